@@ -1,0 +1,1 @@
+"""Benchmarks run by `avtest bench …`: they print tables (median of repeats, sizes, ratios)."""

@@ -1,0 +1,1 @@
+"""Campaign files, the runner, executors (local processes, Dask) and reports."""

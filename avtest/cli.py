@@ -1,0 +1,192 @@
+"""The ``avtest`` command: parse arguments, call one function, print.
+
+Every error a user can cause is printed as one line ``error: …`` on stderr with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from avtest import __version__
+from avtest.errors import AvtestError, TraceError
+
+
+class _UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line ``error: …`` (exit 2) like every user error."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise _UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _cmd_automaton(args: argparse.Namespace) -> int:
+    from avtest.logic.automata import translate
+
+    aut = translate(args.formula, reduce=not args.no_reduce, backend=args.backend)
+    if args.json:
+        print(json.dumps(aut.to_json(), indent=2))
+    elif args.dot:
+        sys.stdout.write(aut.to_dot())
+    elif args.hoa:
+        sys.stdout.write(aut.to_hoa())
+    else:
+        sys.stdout.write(aut.to_text())
+    return 0
+
+
+def _load_trace(path: str) -> tuple[list, list | None]:
+    """A trace file: a JSON list of steps, or {"trace": [...]}, or {"prefix": [...], "loop": [...]}."""
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise TraceError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise TraceError(f"{path}: is a directory, not a trace file") from None
+    except json.JSONDecodeError as e:
+        raise TraceError(f"{path}:{e.lineno}: not valid JSON ({e.msg})") from None
+    if isinstance(data, dict) and "loop" in data:
+        prefix, loop = data.get("prefix", []), data["loop"]
+        if not isinstance(prefix, list) or not isinstance(loop, list):
+            raise TraceError(f"{path}: 'prefix' and 'loop' must be lists of steps")
+        return prefix, loop
+    if isinstance(data, dict) and "trace" in data:
+        data = data["trace"]
+    if not isinstance(data, list):
+        raise TraceError(
+            f"{path}: a trace is a JSON list of steps (each a list of propositions or an object "
+            "of values), or an object with 'trace', or with 'prefix' and 'loop'"
+        )
+    return data, None
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from avtest.logic.ltl import parse
+    from avtest.logic.monitor import evaluate_lasso, positions, progress
+
+    formula = parse(args.formula)
+    steps, loop = _load_trace(args.trace)
+    if loop is not None:
+        value = evaluate_lasso(formula, steps, loop)
+        report = {"formula": str(formula), "value": value, "prefix": len(steps), "loop": len(loop)}
+    else:
+        if not steps:
+            raise TraceError(f"{args.trace}: the trace is empty")
+        pos = positions(formula, steps)
+        value = pos[0]
+        report = {"formula": str(formula), "value": value, "steps": len(steps)}
+        if args.progress or args.json:
+            report["progress"] = progress(formula, steps)
+            report["positions"] = pos
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print("true" if value else "false")
+        if args.progress and loop is None:
+            for k, v in enumerate(report["progress"]):
+                print(f"  after step {k}: {'true' if v else 'false'}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.suite == "logic":
+        from avtest.bench.logic import run_logic_bench
+
+        return run_logic_bench(max_props=args.max_props, repeats=args.repeats, as_json=args.json)
+    raise _UsageError(f"unknown benchmark {args.suite!r}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``avtest`` command."""
+    parser = _Parser(
+        prog="avtest",
+        description=(
+            "Scenario tester for autonomous driving built on formal methods. "
+            "Formulas use Spot's LTL syntax: true false, propositions, comparisons (x <= 3), "
+            "! & | -> <-> xor, X F G U R W M."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"avtest {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    p = sub.add_parser(
+        "automaton",
+        help="translate an LTL formula to a deterministic Büchi automaton",
+        description=(
+            "Translate an LTL formula into a complete deterministic automaton with state-based "
+            "Büchi acceptance (formula progression, reduced by bisimulation). Prints states, "
+            "edges (pairs of states with some letter between them) and acceptance."
+        ),
+    )
+    p.add_argument("formula", help='LTL formula, e.g. "F goal & G !empty"')
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="print one JSON object")
+    fmt.add_argument("--dot", action="store_true", help="print Graphviz dot")
+    fmt.add_argument("--hoa", action="store_true", help="print the HOA format (for Spot)")
+    p.add_argument("--no-reduce", action="store_true", help="skip the bisimulation reduction")
+    p.add_argument(
+        "--backend",
+        choices=["auto", "avtest", "spot"],
+        default="auto",
+        help="auto: own translator, Spot outside its fragment when installed (default)",
+    )
+    p.set_defaults(func=_cmd_automaton)
+
+    p = sub.add_parser(
+        "check",
+        help="evaluate an LTL formula on a trace",
+        description=(
+            "Evaluate an LTL formula on a finite trace extended by its last step forever "
+            '(Sec. 4.2), or on a lasso {"prefix": [...], "loop": [...]}. A step is a list of '
+            'the propositions that hold (["a", "goal"]) or an object of values ({"x": 3}). '
+            "Prints true or false."
+        ),
+    )
+    p.add_argument("formula", help="LTL formula")
+    p.add_argument("--trace", required=True, metavar="FILE", help="JSON trace file")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--progress", action="store_true", help="also print the verdict after each step")
+    p.set_defaults(func=_cmd_check)
+
+    p = sub.add_parser(
+        "bench",
+        help="run a benchmark and print its table",
+        description="Benchmarks print tables of medians over repeats (they are not tests).",
+    )
+    p.add_argument("suite", choices=["logic"], help="logic: LTL translation of Table 4.1 patterns")
+    p.add_argument("--repeats", type=int, default=5, help="repeats per row (median reported)")
+    p.add_argument("--max-props", type=int, default=6, help="largest number of propositions")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.set_defaults(func=_cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``avtest`` console script."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if getattr(args, "func", None) is None:
+            parser.print_help()
+            return 2
+        return args.func(args)
+    except _UsageError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except AvtestError as e:
+        print(f"error: {e.one_line()}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

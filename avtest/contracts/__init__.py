@@ -1,0 +1,1 @@
+"""Assume-guarantee contracts over LTL, test structures and campaigns, polyhedral contracts (Chapter 3)."""

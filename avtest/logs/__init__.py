@@ -1,0 +1,1 @@
+"""MCAP run logs: writing and reading."""

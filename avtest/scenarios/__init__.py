@@ -1,0 +1,1 @@
+"""The case library: pedestrian, lane change, left turn, Alice intersections."""

@@ -1,0 +1,1 @@
+"""Simulators (SUMO through libsumo, highway-env), systems under test, grounding of strategies."""

@@ -1,0 +1,28 @@
+"""The README's quick start and .ci/run agree."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _quick_start_commands() -> list[str]:
+    text = (REPO / "README.md").read_text()
+    section = text.split("## Quick start", 1)[1].split("\n## ", 1)[0]
+    return [block.strip() for block in re.findall(r"```sh\n(.*?)```", section, re.S)]
+
+
+def test_quick_start_has_two_commands():
+    commands = _quick_start_commands()
+    assert len(commands) == 2
+    assert all("\n" not in c for c in commands)
+    assert commands[0].startswith("pip install . && avtest ")
+    assert "pytest" in commands[1]
+
+
+def test_ci_runs_the_readme_test_command_exactly():
+    ci = (REPO / ".ci" / "run").read_text().splitlines()
+    body = [line for line in ci if line.strip() and not line.startswith(("#", "set ", "cd "))]
+    assert body == [_quick_start_commands()[1]]
