@@ -80,6 +80,9 @@ class Formula:
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"{type(self).__name__} is immutable")
 
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"{type(self).__name__} is immutable")
+
     def __eq__(self, other: object) -> bool:
         if self is other:
             return True
@@ -528,6 +531,9 @@ class _Parser:
                 raise self.fail("')' to close the '(' at column " + str(t.col))
             self.take()
             return f
+        if t.kind == "word" and t.text in ("true", "false"):
+            self.take()
+            return Const(t.text == "true")
         if t.kind in ("word", "quoted", "number"):
             self.take()
             if self.is_op(*_COMPARE_OPS):
@@ -541,8 +547,6 @@ class _Parser:
                     f"syntax error at column {t.col} of {self.text!r}: the number {t.text} "
                     "must be part of a comparison such as x <= 3"
                 )
-            if t.kind == "word" and t.text in ("true", "false"):
-                return Const(t.text == "true")
             return Prop(self._term_of(t))  # type: ignore[arg-type]
         raise self.fail("a formula")
 
@@ -603,17 +607,23 @@ def neg(f: Formula) -> Formula:
 def _junction(cls: type[_NAry], unit: Const, zero: Const, args: Iterable[Formula]) -> Formula:
     items: list[Formula] = []
     seen: set[Formula] = set()
-    for a in args:
-        parts = a.args if isinstance(a, cls) else (a,)
-        for p in parts:
-            if p == zero:
-                return zero
-            if p == unit or p in seen:
-                continue
-            if neg(p) in seen:
-                return zero
-            seen.add(p)
-            items.append(p)
+
+    def flat(fs: Iterable[Formula]) -> Iterator[Formula]:
+        for f in fs:
+            if isinstance(f, cls):
+                yield from flat(f.args)
+            else:
+                yield f
+
+    for p in flat(args):
+        if p == zero:
+            return zero
+        if p == unit or p in seen:
+            continue
+        if neg(p) in seen:
+            return zero
+        seen.add(p)
+        items.append(p)
     if not items:
         return unit
     return items[0] if len(items) == 1 else cls(items)

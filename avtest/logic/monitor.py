@@ -113,8 +113,13 @@ def holds_atom(atom: Formula, val: Valuation) -> bool:
     if isinstance(atom, Compare):
         left, lknown = _resolve(atom.left, val)
         right, rknown = _resolve(atom.right, val)
-        if not (lknown or rknown):
-            raise TraceError(f"no value for the variables of {atom} in this step")
+        # An unknown name is an enumeration constant only opposite a variable of the step.
+        for term, known, other_is_variable in (
+            (atom.left, lknown, rknown and isinstance(atom.right, str)),
+            (atom.right, rknown, lknown and isinstance(atom.left, str)),
+        ):
+            if not known and not other_is_variable:
+                raise TraceError(f"no value for the variable {term} of {atom} in this step")
         if atom.op == "=":
             return left == right
         if atom.op == "!=":
