@@ -103,6 +103,34 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     raise _UsageError(f"unknown benchmark {args.suite!r}")
 
 
+def _cmd_structure(args: argparse.Namespace) -> int:
+    from avtest.campaign import structures
+
+    if args.action == "show":
+        if len(args.ids) > 1:
+            raise _UsageError("structure show takes at most one test id")
+        result = structures.show(args.file, args.ids[0] if args.ids else None)
+    elif args.action == "compose":
+        if len(args.ids) < 2:
+            raise _UsageError("structure compose needs at least two test ids")
+        result = structures.compose(args.file, args.ids, not args.no_temporal_constraints)
+    elif args.action == "split":
+        if len(args.ids) != 2:
+            raise _UsageError(
+                "structure split needs two test ids: the test and the unit to split off"
+            )
+        result = structures.split(args.file, args.ids[0], args.ids[1], args.kind, not args.raw)
+    else:
+        if len(args.ids) != 2:
+            raise _UsageError("structure compare needs two test ids")
+        result = structures.compare(args.file, args.ids[0], args.ids[1])
+    if args.json:
+        print(json.dumps(result, indent=2, ensure_ascii=False))
+    else:
+        print(structures.render(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``avtest`` command."""
     parser = _Parser(
@@ -156,6 +184,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_check)
 
     p = sub.add_parser(
+        "structure",
+        help="show, compose, split and compare test structures of a campaign file",
+        description=(
+            "Test structures (Def. 3.3) of a campaign file's [tests]: show them with their "
+            "tester contracts (Eq. 3.1); compose unit tests into one (Def. 3.9, with the checks "
+            "of Section 3.4 and the temporal constraint of Proposition 3.3); split a unit off a "
+            "test (Proposition 3.2, Section 3.5); compare two by refinement (Def. 3.7). Invalid "
+            "combinations are explained, with an unsatisfiable core."
+        ),
+    )
+    p.add_argument("action", choices=["show", "compose", "split", "compare"])
+    p.add_argument("file", help="campaign file (TOML)")
+    p.add_argument("ids", nargs="*", metavar="ID", help="test ids from the file's [tests]")
+    p.add_argument(
+        "--kind",
+        choices=["both", "objective", "system"],
+        default="both",
+        help="split: quotient of both contracts (Prop. 3.2), or only one (Section 3.5)",
+    )
+    p.add_argument("--raw", action="store_true", help="split: the plain quotient, not refined")
+    p.add_argument(
+        "--no-temporal-constraints",
+        action="store_true",
+        help="compose: do not apply Proposition 3.3",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_structure)
+
+    p = sub.add_parser(
         "bench",
         help="run a benchmark and print its table",
         description="Benchmarks print tables of medians over repeats (they are not tests).",
@@ -165,6 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-props", type=int, default=6, help="largest number of propositions")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.set_defaults(func=_cmd_bench)
+
     return parser
 
 

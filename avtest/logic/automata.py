@@ -34,6 +34,7 @@ from itertools import product as cartesian
 import numpy as np
 
 from avtest.errors import SpecError
+from avtest.logic.boolean import cover
 from avtest.logic.ltl import (
     FALSE,
     TRUE,
@@ -151,6 +152,10 @@ def _split(f: Formula, text: str) -> _Leaf | tuple[str, list]:
         return _Leaf("recurrence", rec)
     if isinstance(f, Globally) and isinstance(f.arg, And):  # G(a & b) = G a & G b
         return _split(conj(*(Globally(a) for a in f.arg.args)), text)
+    if isinstance(f, Globally) and isinstance(f.arg, Or):  # G(p | (a & b)) = G(p | a) & G(p | b)
+        clauses = _cnf(f.arg)
+        if clauses is not None and len(clauses) > 1:
+            return _split(conj(*(Globally(c) for c in clauses)), text)
     if isinstance(f, (And, Or)):
         op = "and" if isinstance(f, And) else "or"
         join = conj if op == "and" else disj
@@ -180,6 +185,27 @@ def _split(f: Formula, text: str) -> _Leaf | tuple[str, list]:
         children.extend(rest)
         return children[0] if len(children) == 1 else (op, children)
     raise SpecError(f"{text} is outside the supported fragment: {FRAGMENT} (Spot is not installed)")
+
+
+def _cnf(f: Formula, limit: int = 64) -> list[Formula] | None:
+    """Clauses of f's conjunctive normal form over its non-Boolean parts (None if too many)."""
+    if isinstance(f, And):
+        out: list[Formula] = []
+        for a in f.args:
+            part = _cnf(a, limit)
+            if part is None:
+                return None
+            out.extend(part)
+        return out if len(out) <= limit else None
+    if isinstance(f, Or):
+        out = [FALSE]
+        for a in f.args:
+            part = _cnf(a, limit)
+            if part is None or len(out) * len(part) > limit:
+                return None
+            out = [disj(x, y) for x in out for y in part]
+        return out
+    return [f]
 
 
 def _structure_dnf(node: _Leaf | tuple[str, list], leaves: list[_Leaf]) -> list[frozenset[int]]:
@@ -228,7 +254,7 @@ class Automaton:
         self.table = np.asarray(table, dtype=np.int32)
         self.initial = int(initial)
         self.acceptance: tuple[frozenset[int], ...] = tuple(frozenset(a) for a in acceptance)
-        self.names: tuple[str, ...] = tuple(names)
+        self.names: Sequence[str] = names if isinstance(names, _LazyNames) else tuple(names)
         self.columns: tuple[int, ...] | None = None if columns is None else tuple(columns)
         self.formula = formula
         self._column_of = None if columns is None else {m: i for i, m in enumerate(columns)}
@@ -427,7 +453,7 @@ class Automaton:
             lines.append(f"State: {q}" + (" {" + " ".join(sets) + "}" if sets else ""))
             for r in sorted({int(x) for x in self.table[q]}):
                 hits = {m for m, c in zip(self._letter_masks(), self.table[q]) if c == r}
-                cubes = _cover(hits, set(), len(self.aps))
+                cubes = cover(hits, set(), len(self.aps))
                 label = " | ".join(_hoa_cube(c, len(self.aps)) for c in cubes)
                 lines.append(f"  [{label}] {r}")
         lines.append("--END--")
@@ -440,39 +466,10 @@ def _hoa_cube(cube: tuple[int, int], n: int) -> str:
     return "&".join(lits) if lits else "t"
 
 
-def _cover(minterms: set[int], dont_care: set[int], n: int) -> list[tuple[int, int]]:
-    """Cubes (care mask, value) covering the minterms, expanded greedily into don't-cares."""
-    allowed = minterms | dont_care
-    full = (1 << n) - 1
-    remaining = set(minterms)
-    cubes: list[tuple[int, int]] = []
-
-    def members(care: int, value: int) -> Iterable[int]:
-        free = [i for i in range(n) if not care >> i & 1]
-        for bits in range(1 << len(free)):
-            m = value
-            for j, i in enumerate(free):
-                if bits >> j & 1:
-                    m |= 1 << i
-            yield m
-
-    while remaining:
-        m = min(remaining)
-        care, value = full, m
-        for i in range(n):
-            trial_care = care & ~(1 << i)
-            trial_value = value & trial_care
-            if all(x in allowed for x in members(trial_care, trial_value)):
-                care, value = trial_care, trial_value
-        cubes.append((care, value))
-        remaining -= set(members(care, value))
-    return cubes
-
-
 def _cover_formula(minterms: set[int], dont_care: set[int], aps: Sequence[Formula]) -> Formula:
     if len(minterms | dont_care) == 1 << len(aps) and not dont_care:
         return TRUE
-    cubes = _cover(minterms, dont_care, len(aps))
+    cubes = cover(minterms, dont_care, len(aps))
     clauses = []
     for care, value in cubes:
         lits = [ap if value >> i & 1 else neg(ap) for i, ap in enumerate(aps) if care >> i & 1]
@@ -487,7 +484,9 @@ def _cover_formula(minterms: set[int], dont_care: set[int], aps: Sequence[Formul
 class _Builder:
     """Explores the product of the leaf automata with the degeneralization counters."""
 
-    def __init__(self, formula: Formula, aps: tuple[Formula, ...], text: str):
+    def __init__(
+        self, formula: Formula, aps: tuple[Formula, ...], text: str, generalized: bool = False
+    ):
         self.aps = aps
         bit = {ap: i for i, ap in enumerate(aps)}
         self.prog = Progression(bit.__getitem__)
@@ -503,6 +502,25 @@ class _Builder:
             sorted(i for i in c if self.leaves[i].kind == "cosafe") for c in self.clauses
         ]
         self.k = [max(1, len(r)) for r in self.recur]
+        # one clause with several recurrences: keep one acceptance set per recurrence
+        self.generalized = generalized and len(self.clauses) == 1 and self.k[0] > 1
+        if self.generalized:
+            self.n_sets, self.k = self.k[0], [1]
+        else:
+            self.n_sets = 1
+
+    def acceptance_sets(self, state: tuple) -> list[bool]:
+        """Membership of a state in each acceptance set (one set unless generalized)."""
+        if not self.generalized:
+            return [self.accepting(state)]
+        if state == ("T",):
+            return [True] * self.n_sets
+        if state == ("F",):
+            return [False] * self.n_sets
+        res = state[0]
+        if any(res[i] is None or res[i] == DNF_FALSE for i in self.clauses[0]):
+            return [False] * self.n_sets
+        return [self._condition(0, j, res) for j in range(self.n_sets)]
 
     # state: ("T",) | ("F",) | (residuals tuple, counters tuple)
     def canonical(self, residuals: list, counters: list) -> tuple:
@@ -588,6 +606,27 @@ class _Builder:
         text = str(disj(*parts))
         marks = [f"{c}/{self.k[ci]}" for ci, c in enumerate(cnt) if c is not None]
         return text + (" [" + " ".join(marks) + "]" if marks else "")
+
+
+class _LazyNames(Sequence):
+    """State names computed on first use (printing residuals costs more than building)."""
+
+    def __init__(self, builder: _Builder, states: list[tuple]):
+        self._builder = builder
+        self._states = states
+        self._cache: dict[int, str] = {}
+
+    def __len__(self) -> int:
+        return len(self._states)
+
+    def __getitem__(self, q):  # type: ignore[override]
+        if isinstance(q, slice):
+            return [self[i] for i in range(len(self))[q]]
+        name = self._cache.get(q)
+        if name is None:
+            name = self._builder.name(self._states[q])
+            self._cache[q] = name
+        return name
 
 
 def _explore(builder: _Builder, masks: np.ndarray) -> tuple[list[tuple], np.ndarray]:
@@ -687,13 +726,16 @@ def translate(
     letters: Iterable[Step] | None = None,
     reduce: bool = True,
     backend: str = "auto",
+    generalized: bool = False,
 ) -> Automaton:
     """A complete deterministic Büchi automaton accepting exactly the words satisfying formula.
 
     ``letters``: build only over these label sets / valuations (the automaton then rejects
     stepping on other letters); default: the full alphabet 2^AP. ``reduce``: quotient by
     bisimulation. ``backend``: ``"auto"`` (own translator; Spot outside the fragment when
-    importable), ``"avtest"`` or ``"spot"``.
+    importable), ``"avtest"`` or ``"spot"``. ``generalized``: for a conjunction with several
+    recurrences, keep one acceptance set per recurrence instead of degeneralizing (a run is
+    accepted when it visits every set infinitely often).
     """
     text = formula if isinstance(formula, str) else str(formula)
     f = parse(formula)
@@ -705,7 +747,7 @@ def translate(
         return _translate_spot(f, aps, masks)
     g = nnf(f)
     try:
-        builder = _Builder(g, aps, text)
+        builder = _Builder(g, aps, text, generalized)
     except SpecError:
         if backend == "auto" and spot_available():
             return _translate_spot(f, aps, masks)
@@ -716,15 +758,19 @@ def translate(
         else np.array(masks, dtype=np.int64)
     )
     states, table = _explore(builder, column_masks)
-    acc = np.array([builder.accepting(s) for s in states], dtype=bool)
-    names = [builder.name(s) for s in states]
+    sets = np.array([builder.acceptance_sets(s) for s in states], dtype=bool).reshape(
+        len(states), builder.n_sets
+    )
     initial = 0
+    reps = list(range(len(states)))
     if reduce:
-        table, reps, initial = _reduce(table, [acc], 0)
-        acc = acc[reps]
-        names = [names[q] for q in reps]
-    accepting = frozenset(int(q) for q in np.flatnonzero(acc))
-    return Automaton(aps, table, initial, [accepting], names, masks, f)
+        table, reps, initial = _reduce(table, [sets[:, j] for j in range(builder.n_sets)], 0)
+        sets = sets[reps]
+    names = _LazyNames(builder, [states[q] for q in reps])
+    acceptance = [
+        frozenset(int(q) for q in np.flatnonzero(sets[:, j])) for j in range(builder.n_sets)
+    ]
+    return Automaton(aps, table, initial, acceptance, names, masks, f)
 
 
 # ---------------------------------------------------------------------------------------------

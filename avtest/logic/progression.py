@@ -7,6 +7,8 @@ disjunctive normal form (a set of clauses, each a set of atoms) with absorption 
 complementary-literal removal. This canonical form makes the set of residuals of a formula finite,
 so progression yields a finite deterministic automaton (used by :mod:`avtest.logic.automata`).
 
+A propositional formula waiting for the next letter (from ``X (a | b)``) is kept as one atom.
+
 Progression rules (NNF, σ the letter just read)::
 
     after(ℓ, σ)      = true iff σ ⊨ ℓ            after(X a, σ)   = a
@@ -39,6 +41,7 @@ from avtest.logic.ltl import (
     WeakUntil,
     conj,
     disj,
+    is_propositional,
 )
 
 __all__ = ["Clause", "DNF", "DNF_TRUE", "DNF_FALSE", "Progression", "dnf_formula"]
@@ -89,13 +92,33 @@ def dnf_and(a: DNF, b: DNF) -> DNF:
         return b
     if b == DNF_TRUE:
         return a
+    if len(a) == 1 and len(b) == 1:  # the common case: two conjunctions
+        (x,), (y,) = a, b
+        c = x | y
+        return frozenset({c}) if _consistent(c) else DNF_FALSE
     return _normalize({x | y for x in a for y in b})
+
+
+_DNF_OF: dict[Formula, DNF] = {}
 
 
 def dnf_of(f: Formula) -> DNF:
     """A formula in NNF as a residual, without reading any letter."""
+    out = _DNF_OF.get(f)
+    if out is None:
+        out = _dnf_of(f)
+        if len(_DNF_OF) > 200_000:
+            _DNF_OF.clear()
+        _DNF_OF[f] = out
+    return out
+
+
+def _dnf_of(f: Formula) -> DNF:
     if isinstance(f, Const):
         return DNF_TRUE if f.value else DNF_FALSE
+    if isinstance(f, (And, Or)) and is_propositional(f):
+        # a pending check on the next letter stays one atom: keeps residuals single clauses
+        return frozenset({frozenset({f})})
     if isinstance(f, And):
         out = DNF_TRUE
         for g in f.args:
@@ -128,6 +151,7 @@ class Progression:
         self._care: dict[Formula, int] = {}
         self._dnf_care: dict[DNF, int] = {}
         self._memo: dict[tuple[DNF, int], DNF] = {}
+        self._atom_memo: dict[tuple[Formula, int], DNF] = {}
 
     def care(self, f: Formula) -> int:
         """Bits of the current letter that after(f, ·) depends on."""
@@ -167,13 +191,21 @@ class Progression:
             for clause in d:
                 part = DNF_TRUE
                 for a in clause:
-                    part = dnf_and(part, self._after_formula(a, letter))
+                    part = dnf_and(part, self._after_atom(a, letter))
                     if not part:
                         break
                 out = dnf_or(out, part)
                 if out == DNF_TRUE:
                     break
             self._memo[key] = out
+        return out
+
+    def _after_atom(self, a: Formula, letter: int) -> DNF:
+        key = (a, letter & self.care(a))
+        out = self._atom_memo.get(key)
+        if out is None:
+            out = self._after_formula(a, letter)
+            self._atom_memo[key] = out
         return out
 
     def _after_formula(self, f: Formula, letter: int) -> DNF:

@@ -1,0 +1,357 @@
+"""Campaign files: loading and validating every key before anything runs.
+
+A campaign file (TOML, DESIGN.md) names its tests in ``[tests]``: a library case's unit
+(``{ case = "pedestrian", unit = "t1" }``), inline contracts over a case's arena
+(``{ arena = "pedestrian", objective = {…}, system = {…} }``), or a structure derived from other
+tests (``{ compose = ["t2", "t3"] }``, ``{ split = ["t", "t1"], kind = "both" }``). Every error
+names the file and line: ``error: campaigns/x.toml:12: …``.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from avtest.contracts.algebra import Contract
+from avtest.contracts.arena import Arena
+from avtest.contracts.structure import KINDS, TestStructure, temporal_constraint_refinement
+from avtest.errors import AvtestError, CampaignError, SpecError
+from avtest.scenarios import CASES, case
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["CampaignFile", "LoadedTest", "RunSpec", "load_campaign", "STRATEGIES"]
+
+STRATEGIES = ("rule", "flow", "agent", "mcts")
+_TOP_KEYS = {"campaign", "sut", "tests", "run"}
+_CAMPAIGN_KEYS = {"name", "network", "seeds", "description", "quick"}
+_SUT_KEYS = {"kind", "faults", "params"}
+_RUN_KEYS = {"compose", "test", "split", "kind", "strategy", "faults", "seeds", "name"}
+
+
+@dataclass
+class LoadedTest:
+    """A test of the campaign: its structure, the arena it is read over, how it was made."""
+
+    id: str
+    structure: TestStructure
+    arena: Arena
+    source: str  # "case", "inline", "compose", "split"
+    notes: list[str] = field(default_factory=list)
+    unrefined: TestStructure | None = None  # before Proposition 3.3, for compose
+    line: int | None = None
+
+
+@dataclass
+class RunSpec:
+    """One ``[[run]]`` entry (executed by the runner; checked here)."""
+
+    index: int
+    line: int | None
+    spec: dict[str, Any]
+
+
+@dataclass
+class CampaignFile:
+    """A loaded, validated campaign file."""
+
+    path: Path
+    name: str
+    tests: dict[str, LoadedTest]
+    runs: list[RunSpec]
+    settings: dict[str, Any]
+    sut: dict[str, Any]
+
+    def test(self, test_id: str) -> LoadedTest:
+        """The test with that id (CampaignError naming the known ids otherwise)."""
+        if test_id not in self.tests:
+            known = ", ".join(self.tests) or "none"
+            raise CampaignError(f"no test {test_id!r} in this campaign (tests: {known})", self.path)
+        return self.tests[test_id]
+
+
+class _Lines:
+    """Line numbers of keys in a TOML text: (table path…, key) → line (1-based)."""
+
+    def __init__(self, text: str):
+        self.where: dict[tuple, int] = {}
+        table: tuple = ()
+        counts: dict[str, int] = {}
+        for n, raw in enumerate(text.splitlines(), start=1):
+            line = raw.strip()
+            if not line or line.startswith("#"):
+                continue
+            m = re.match(r"\[\[\s*([A-Za-z0-9_.-]+)\s*\]\]", line)
+            if m:
+                name = m.group(1)
+                idx = counts.get(name, 0)
+                counts[name] = idx + 1
+                table = (name, idx)
+                self.where.setdefault(table, n)
+                continue
+            m = re.match(r"\[\s*([A-Za-z0-9_.\"-]+)\s*\]", line)
+            if m:
+                table = tuple(p.strip('"') for p in m.group(1).split("."))
+                self.where.setdefault(table, n)
+                continue
+            m = re.match(r'("?[A-Za-z0-9_-]+"?)\s*=', line)
+            if m:
+                self.where.setdefault(table + (m.group(1).strip('"'),), n)
+
+    def of(self, *path) -> int | None:
+        while path:
+            if path in self.where:
+                return self.where[path]
+            path = path[:-1]
+        return None
+
+
+def load_campaign(path: str | Path) -> CampaignFile:
+    """Load and validate a campaign file; every error is a CampaignError with file and line."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise CampaignError("no such campaign file", p) from None
+    except (IsADirectoryError, UnicodeDecodeError) as e:
+        raise CampaignError(f"cannot read the campaign file ({e.__class__.__name__})", p) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        m = re.search(r"line (\d+)", str(e))
+        raise CampaignError(f"not valid TOML: {e}", p, int(m.group(1)) if m else None) from None
+    lines = _Lines(text)
+
+    def fail(message: str, *where) -> CampaignError:
+        return CampaignError(message, p, lines.of(*where))
+
+    for key in data:
+        if key not in _TOP_KEYS:
+            raise fail(f"unknown table [{key}]: a campaign has {', '.join(sorted(_TOP_KEYS))}", key)
+    settings = data.get("campaign", {})
+    if not isinstance(settings, dict):
+        raise fail("[campaign] must be a table", "campaign")
+    for key in settings:
+        if key not in _CAMPAIGN_KEYS:
+            raise fail(
+                f"unknown key {key!r} in [campaign]: use {', '.join(sorted(_CAMPAIGN_KEYS))}",
+                "campaign",
+                key,
+            )
+    name = settings.get("name", p.stem)
+    if not isinstance(name, str) or not name:
+        raise fail("[campaign] name must be a non-empty string", "campaign", "name")
+    seeds = settings.get("seeds", [1])
+    if not isinstance(seeds, list) or not all(
+        isinstance(s, int) and not isinstance(s, bool) for s in seeds
+    ):
+        raise fail("[campaign] seeds must be a list of integers", "campaign", "seeds")
+    sut = data.get("sut", {})
+    if not isinstance(sut, dict):
+        raise fail("[sut] must be a table", "sut")
+    for key in sut:
+        if key not in _SUT_KEYS:
+            raise fail(
+                f"unknown key {key!r} in [sut]: use {', '.join(sorted(_SUT_KEYS))}", "sut", key
+            )
+    if "faults" in sut and not (
+        isinstance(sut["faults"], list) and all(isinstance(f, str) for f in sut["faults"])
+    ):
+        raise fail("[sut] faults must be a list of fault names", "sut", "faults")
+
+    raw_tests = data.get("tests", {})
+    if not isinstance(raw_tests, dict):
+        raise fail("[tests] must be a table of tests", "tests")
+    tests: dict[str, LoadedTest] = {}
+    pending = dict(raw_tests)
+    # derived tests may refer to tests defined later: resolve in dependency order
+    progress = True
+    while pending and progress:
+        progress = False
+        for tid in list(pending):
+            spec = pending[tid]
+            line = lines.of("tests", tid)
+            if not isinstance(spec, dict):
+                raise fail(
+                    f'test {tid!r} must be an inline table such as {{ case = "pedestrian", unit = "t1" }}',
+                    "tests",
+                    tid,
+                )
+            deps = _dependencies(spec)
+            missing = [d for d in deps if d not in tests and d not in pending]
+            if missing:
+                raise fail(f"test {tid!r} refers to unknown test {missing[0]!r}", "tests", tid)
+            if any(d in pending for d in deps):
+                continue
+            try:
+                tests[tid] = _load_test(tid, spec, tests, line)
+            except CampaignError:
+                raise
+            except AvtestError as e:
+                raise CampaignError(f"test {tid!r}: {e.one_line()}", p, line) from None
+            del pending[tid]
+            progress = True
+    if pending:
+        tid = sorted(pending)[0]
+        raise fail(f"test {tid!r} is part of a cycle of derived tests", "tests", tid)
+
+    runs_raw = data.get("run", [])
+    if not isinstance(runs_raw, list):
+        raise fail("[[run]] entries must be an array of tables", "run")
+    runs: list[RunSpec] = []
+    for i, spec in enumerate(runs_raw):
+        line = lines.of("run", i)
+        _check_run(
+            spec,
+            tests,
+            lambda msg, key=None, i=i: CampaignError(
+                msg, p, lines.of("run", i, key) if key else lines.of("run", i)
+            ),
+        )
+        runs.append(RunSpec(i, line, spec))
+    return CampaignFile(p, name, tests, runs, settings, sut)
+
+
+def _dependencies(spec: dict) -> list[str]:
+    deps: list[str] = []
+    for key in ("compose", "split"):
+        v = spec.get(key)
+        if isinstance(v, list):
+            deps.extend(x for x in v if isinstance(x, str))
+    return deps
+
+
+def _contract(spec: Any, what: str) -> Contract:
+    if not isinstance(spec, dict):
+        raise SpecError(f'{what} must be a table {{ assume = "…", guarantee = "…" }}')
+    extra = set(spec) - {"assume", "guarantee"}
+    if extra:
+        raise SpecError(f"unknown key {sorted(extra)[0]!r} in {what}: use assume and guarantee")
+    for k in ("assume", "guarantee"):
+        if k in spec and not isinstance(spec[k], str):
+            raise SpecError(f"{what}.{k} must be a formula in quotes")
+    return Contract(spec.get("assume", "true"), spec.get("guarantee", "true"))
+
+
+def _load_test(tid: str, spec: dict, done: dict[str, LoadedTest], line: int | None) -> LoadedTest:
+    kinds = [k for k in ("case", "arena", "compose", "split") if k in spec]
+    if len(kinds) != 1:
+        raise SpecError(
+            "a test is one of { case, unit }, { arena, objective, system }, { compose = [...] } "
+            "or { split = [t, t1], kind }"
+        )
+    kind = kinds[0]
+    if kind == "case":
+        _only(spec, {"case", "unit"})
+        c = case(_text(spec, "case"))
+        unit = _text(spec, "unit")
+        if unit not in c.units:
+            raise SpecError(f"case {c.name} has no unit {unit!r} (units: {', '.join(c.units)})")
+        s = c.units[unit]
+        return LoadedTest(
+            tid, TestStructure(s.objective, s.system, tid), c.arena, "case", line=line
+        )
+    if kind == "arena":
+        _only(spec, {"arena", "objective", "system"})
+        name = _text(spec, "arena")
+        if name not in CASES:
+            raise SpecError(f"unknown arena {name!r}: use the arena of a case ({', '.join(CASES)})")
+        arena = case(name).arena
+        obj = _contract(spec.get("objective", {}), "objective")
+        sys_ = _contract(spec.get("system", {}), "system")
+        for f in (obj.assume, obj.guarantee, sys_.assume, sys_.guarantee):
+            arena.expand(f)  # every name must be in the arena
+        return LoadedTest(tid, TestStructure(obj, sys_, tid), arena, "inline", line=line)
+    if kind == "compose":
+        _only(spec, {"compose", "temporal_constraints"})
+        ids = spec["compose"]
+        if not isinstance(ids, list) or len(ids) < 2 or not all(isinstance(x, str) for x in ids):
+            raise SpecError("compose needs a list of at least two test ids")
+        parts = [done[x] for x in ids]
+        arena = _same_arena(parts)
+        composed = parts[0].structure
+        for t in parts[1:]:
+            composed = composed.compose(t.structure)
+        composed = TestStructure(composed.objective, composed.system, tid)
+        notes: list[str] = []
+        unrefined = None
+        if spec.get("temporal_constraints", True):
+            refined, notes = temporal_constraint_refinement(
+                composed, [t.structure for t in parts], arena
+            )
+            if notes:
+                unrefined, composed = (
+                    composed,
+                    TestStructure(refined.objective, refined.system, tid),
+                )
+        return LoadedTest(tid, composed, arena, "compose", notes, unrefined, line)
+    _only(spec, {"split", "kind", "refine"})
+    ids = spec["split"]
+    if not isinstance(ids, list) or len(ids) != 2 or not all(isinstance(x, str) for x in ids):
+        raise SpecError("split needs two test ids: [test, unit]")
+    k = spec.get("kind", "both")
+    if k not in KINDS:
+        raise SpecError(f"unknown split kind {k!r}: use one of {', '.join(KINDS)}")
+    whole, unit = done[ids[0]], done[ids[1]]
+    arena = _same_arena([whole, unit])
+    if spec.get("refine", True):
+        q = whole.structure.refined_split(unit.structure, k)
+    else:
+        q = whole.structure.split(unit.structure, k)
+    return LoadedTest(tid, TestStructure(q.objective, q.system, tid), arena, "split", line=line)
+
+
+def _same_arena(parts: list[LoadedTest]) -> Arena:
+    arena = parts[0].arena
+    for t in parts[1:]:
+        if t.arena is not arena:
+            raise SpecError(
+                f"tests {parts[0].id} and {t.id} are over different arenas "
+                f"({arena.name}, {t.arena.name}) and cannot be combined"
+            )
+    return arena
+
+
+def _only(spec: dict, allowed: set[str]) -> None:
+    extra = sorted(set(spec) - allowed)
+    if extra:
+        raise SpecError(
+            f"unknown key {extra[0]!r}: this kind of test takes {', '.join(sorted(allowed))}"
+        )
+
+
+def _text(spec: dict, key: str) -> str:
+    v = spec.get(key)
+    if not isinstance(v, str) or not v:
+        raise SpecError(f"{key} must be a non-empty string")
+    return v
+
+
+def _check_run(spec: Any, tests: dict[str, LoadedTest], fail) -> None:
+    if not isinstance(spec, dict):
+        raise fail("a [[run]] entry must be a table")
+    for key in spec:
+        if key not in _RUN_KEYS:
+            raise fail(f"unknown key {key!r} in [[run]]: use {', '.join(sorted(_RUN_KEYS))}", key)
+    what = [k for k in ("compose", "test", "split") if k in spec]
+    if len(what) != 1:
+        raise fail("a [[run]] names exactly one of test = ID, compose = [IDs] or split = [ID, ID]")
+    ids = spec[what[0]]
+    ids = [ids] if what[0] == "test" else ids
+    if not isinstance(ids, list) or not all(isinstance(x, str) for x in ids):
+        raise fail(f"{what[0]} must name tests by id", what[0])
+    for x in ids:
+        if x not in tests:
+            raise fail(f"unknown test {x!r} (tests: {', '.join(tests) or 'none'})", what[0])
+    if "strategy" in spec and spec["strategy"] not in STRATEGIES:
+        raise fail(
+            f"unknown strategy {spec['strategy']!r}: use {', '.join(STRATEGIES)}", "strategy"
+        )
+    if "kind" in spec and spec["kind"] not in KINDS:
+        raise fail(f"unknown split kind {spec['kind']!r}: use {', '.join(KINDS)}", "kind")

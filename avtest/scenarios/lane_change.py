@@ -1,0 +1,76 @@
+"""Example 3.3 (lane change): the system merges from the top lane between two tester cars.
+
+Two lanes of LENGTH cells (x = 0 … LENGTH-1; lane y = 1 top, y = 2 bottom). The system starts at
+x = 0 in the top lane and may stay, move forward, or merge diagonally into the bottom lane; the
+testers start at cells 0 and 1 of the bottom lane and move 0 or +1 per step without overtaking.
+These dynamics are the arena's transition relation (``dyn_sys``, ``dyn_test`` and ``init`` hold on
+every behaviour). Unit tests (Table 3.3): merge in front of tester 1, merge behind tester 2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+
+from avtest.contracts.algebra import Contract
+from avtest.contracts.arena import Arena, IntRange
+from avtest.contracts.structure import TestStructure
+
+LENGTH = 10
+
+
+def _successors(s: Mapping[str, int]) -> Iterator[dict[str, int]]:
+    last = LENGTH - 1
+    x, y = s["x_sys"], s["y_sys"]
+    moves = {(x, y), (min(x + 1, last), y)}
+    if y == 1 and x < last:
+        moves.add((x + 1, 2))
+    for xs, ys in sorted(moves):
+        for d1 in (0, 1):
+            for d2 in (0, 1):
+                t1, t2 = min(s["x_t1"] + d1, last), min(s["x_t2"] + d2, last)
+                if t1 < t2:
+                    yield {"x_sys": xs, "y_sys": ys, "x_t1": t1, "x_t2": t2}
+
+
+def _next_to(tester: str, offset: int) -> str:
+    cells = [
+        f"(x_{tester} = {i} & x_sys = {i + offset})"
+        for i in range(LENGTH)
+        if 0 <= i + offset < LENGTH
+    ]
+    return "y_sys = 2 & (" + " | ".join(cells) + ")"
+
+
+def arena() -> Arena:
+    """The 2 × LENGTH road with the system and two testers."""
+    return Arena(
+        variables={
+            "x_sys": IntRange(0, LENGTH - 1),
+            "y_sys": IntRange(1, 2),
+            "x_t1": IntRange(0, LENGTH - 1),
+            "x_t2": IntRange(0, LENGTH - 1),
+        },
+        definitions={
+            "in_front_of_t1": _next_to("t1", +1),
+            "behind_t2": _next_to("t2", -1),
+            "safe_sys": "G !(y_sys = 2 & (x_sys = x_t1 | x_sys = x_t2))",
+            "merged": "y_sys = 2",
+        },
+        transitions=_successors,
+        initial_states=({"x_sys": 0, "y_sys": 1, "x_t1": 0, "x_t2": 1},),
+        enforced={
+            "dyn_sys": "stay, forward, or merge diagonally into the bottom lane",
+            "dyn_test": "each tester stays or moves one cell forward, without overtaking",
+            "init": "system at x = 0 in the top lane, testers at cells 0 and 1 of the bottom lane",
+        },
+        name="lane_change",
+    )
+
+
+def unit_tests() -> dict[str, TestStructure]:
+    """merge_front (φ_test,1) and merge_behind (φ_test,2) with the system contract (3.8)."""
+    system = Contract("dyn_test & safe_sys", "dyn_sys & safe_sys & F merged")
+    return {
+        "merge_front": TestStructure(Contract("true", "F in_front_of_t1"), system, "merge_front"),
+        "merge_behind": TestStructure(Contract("true", "F behind_t2"), system, "merge_behind"),
+    }
