@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -131,6 +132,43 @@ def _cmd_structure(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_networks(args: argparse.Namespace) -> int:
+    from avtest.sim import networks
+
+    if args.action == "build":
+        for path in networks.build(args.name):
+            print(path)
+        return 0
+    if args.name is None:
+        raise _UsageError("networks show needs a network name")
+    print(networks.show(args.name, plot_png=args.plot, as_json=args.json))
+    return 0
+
+
+def _cmd_log(args: argparse.Namespace) -> int:
+    from avtest.logs.mcap_log import show
+
+    print(show(args.log, topic=args.topic, as_json=args.json))
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from avtest.campaign.runner import run_campaign
+
+    summary = run_campaign(args.campaign, args.out, args.seed)
+    if args.json:
+        print(json.dumps(summary, indent=2, ensure_ascii=False))
+        return 0
+    width = max(len(r["test"]) for r in summary["runs"])
+    for r in summary["runs"]:
+        faults = ",".join(r["faults"]) or "-"
+        print(
+            f"{r['test']:<{width}}  seed {r['seed']:<3} {r['sut']:<13} {faults:<28} {r['verdict']:<12} {r['reason']}"
+        )
+    print(f"results: {summary['out']} (summary.json, report.html, runs/)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``avtest`` command."""
     parser = _Parser(
@@ -184,6 +222,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_check)
 
     p = sub.add_parser(
+        "run",
+        help="run a campaign file in SUMO: test, judge, log, report",
+        description=(
+            "Validate a campaign file, build its test structures (compositions and splits "
+            "through the contract algebra; invalid ones are reported and skipped), run every "
+            "test in SUMO with the tester strategy and the system under test, judge each logged "
+            "run (pass, fail, inconclusive, error) and write results/<campaign>/<timestamp>/ with "
+            "summary.json, report.html and one MCAP log per run."
+        ),
+    )
+    p.add_argument("campaign", help="campaign file (TOML), e.g. campaigns/demo.toml")
+    p.add_argument(
+        "--out", metavar="DIR", help="results folder (default results/<campaign>/<time>)"
+    )
+    p.add_argument("--seed", type=int, help="run this seed only, instead of the file's seeds")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser(
         "structure",
         help="show, compose, split and compare test structures of a campaign file",
         description=(
@@ -223,6 +280,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.set_defaults(func=_cmd_bench)
 
+    p = sub.add_parser(
+        "networks",
+        help="build and show the SUMO road networks of networks/",
+        description=(
+            "build: run the netconvert of the eclipse-sumo wheel on a network's plain-XML "
+            "sources (all networks without NAME); show: its edges, lanes, junctions and "
+            "crossings, and with --plot a drawing."
+        ),
+    )
+    p.add_argument("action", choices=["build", "show"])
+    p.add_argument("name", nargs="?", metavar="NAME", help="network, e.g. crosswalk")
+    p.add_argument("--plot", metavar="PNG", help="show: draw the network to this PNG file")
+    p.add_argument("--json", action="store_true", help="show: print one JSON object")
+    p.set_defaults(func=_cmd_networks)
+
+    p = sub.add_parser(
+        "log",
+        help="show an MCAP run log",
+        description=(
+            "show: the summary of a run log (campaign, test, seed, steps, duration, topics, "
+            "verdict), or with --topic the messages of one topic."
+        ),
+    )
+    p.add_argument("action", choices=["show"])
+    p.add_argument("log", metavar="RUN.mcap", help="an MCAP run log written by avtest")
+    p.add_argument("--topic", metavar="NAME", help="dump this topic (e.g. /avtest/step, or step)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_log)
     return parser
 
 
@@ -244,6 +329,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into head & co.: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

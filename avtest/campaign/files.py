@@ -32,7 +32,7 @@ STRATEGIES = ("rule", "flow", "agent", "mcts")
 _TOP_KEYS = {"campaign", "sut", "tests", "run"}
 _CAMPAIGN_KEYS = {"name", "network", "seeds", "description", "quick"}
 _SUT_KEYS = {"kind", "faults", "params"}
-_RUN_KEYS = {"compose", "test", "split", "kind", "strategy", "faults", "seeds", "name"}
+_RUN_KEYS = {"compose", "test", "split", "kind", "strategy", "faults", "seeds", "name", "sut"}
 
 
 @dataclass
@@ -67,6 +67,11 @@ class CampaignFile:
     runs: list[RunSpec]
     settings: dict[str, Any]
     sut: dict[str, Any]
+    lines: Any = None
+
+    def line(self, *path: Any) -> int | None:
+        """The line of a key (table, key, …) in the file, if it is there."""
+        return None if self.lines is None else self.lines.of(*path)
 
     def test(self, test_id: str) -> LoadedTest:
         """The test with that id (CampaignError naming the known ids otherwise)."""
@@ -215,7 +220,7 @@ def load_campaign(path: str | Path) -> CampaignFile:
             ),
         )
         runs.append(RunSpec(i, line, spec))
-    return CampaignFile(p, name, tests, runs, settings, sut)
+    return CampaignFile(p, name, tests, runs, settings, sut, lines)
 
 
 def _dependencies(spec: dict) -> list[str]:

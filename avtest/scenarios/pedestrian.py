@@ -1,22 +1,27 @@
 """Example 3.1 (stopping maneuver): a car on a single-lane road and a pedestrian at a crosswalk.
 
-Cells 0..ROAD_END along the road, the crosswalk at cell CROSSWALK. The car moves one cell per
-step while its speed v is positive and changes v by at most one per step (so from V_MAX = 4 it
-needs exactly BRAKING = 4 cells to stop). Low visibility: speed at most V_LOW = 2, the pedestrian
-is detected 2 cells ahead; high visibility: speed up to 4, detected 5 cells ahead.
+The road is cut into cells 0..road_end; the crosswalk is cell ``crosswalk``. Speeds are levels
+0..V_MAX; per discrete step the car's speed changes by at most one level and it advances at most
+two cells (one at full speed, plus rounding), never backwards — the envelope any car with the
+simulator's acceleration limits stays in (Section 3.4's grid world: one cell per step at speed,
+±1 speed unit per step). Low visibility: speed at most V_LOW = 2, the pedestrian is detected 2
+cells ahead; high visibility: speed up to 4, detected 5 cells ahead; from full speed the car
+needs BRAKING = 4 cells to stop.
 
 Unit tests: t1 (low visibility), t2 (high visibility), t3 (braking from V_MAX within BRAKING).
-The thesis's bounded quantifier (∃k) becomes a disjunction over the cells.
+The thesis's bounded quantifier (∃k) becomes a disjunction over the cells. The geometry is a
+parameter: Chapter 3's reasoning uses a short road; a simulator grounds the same definitions on
+its network's cells (:class:`Geometry`).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Enum, IntRange
 from avtest.contracts.structure import TestStructure
 
-ROAD_END = 10
-CROSSWALK = 9
 V_MAX = 4
 V_LOW = 2
 BRAKING = 4
@@ -24,31 +29,41 @@ DETECT_LOW = 2
 DETECT_HIGH = 5
 
 
-def _car_dynamics() -> str:
+@dataclass(frozen=True)
+class Geometry:
+    """Cells of the road (0..road_end) and the crosswalk's cell."""
+
+    road_end: int = 10
+    crosswalk: int = 9
+
+
+CHAPTER_3 = Geometry()
+
+
+def _car_dynamics(g: Geometry) -> str:
     rules = []
-    for x in range(ROAD_END + 1):
-        ahead = min(x + 1, ROAD_END)
-        rules.append(f"(x_car = {x} & v > 0 -> X x_car = {ahead})")
-        rules.append(f"(x_car = {x} & v = 0 -> X x_car = {x})")
+    for x in range(g.road_end + 1):
+        rules.append(f"(x_car = {x} -> X(x_car >= {x} & x_car <= {min(x + 2, g.road_end)}))")
     for s in range(V_MAX + 1):
         lo, hi = max(s - 1, 0), min(s + 1, V_MAX)
         rules.append(f"(v = {s} -> X(v >= {lo} & v <= {hi}))")
     return " & ".join(rules)
 
 
-def _braking() -> str:
+def _braking(g: Geometry) -> str:
     cases = [
-        f"x_car = {k} & F(v = 0 & x_car <= {min(k + BRAKING, ROAD_END)})"
-        for k in range(ROAD_END + 1)
+        f"x_car = {k} & F(v = 0 & x_car <= {min(k + BRAKING, g.road_end)})"
+        for k in range(g.road_end + 1)
     ]
     return " | ".join(f"({c})" for c in cases)
 
 
-def arena() -> Arena:
+def arena(geometry: Geometry = CHAPTER_3) -> Arena:
     """Variables x_car, v, ped (off|cw), vis (low|high) and the definitions the tests use."""
+    g = geometry
     return Arena(
         variables={
-            "x_car": IntRange(0, ROAD_END),
+            "x_car": IntRange(0, g.road_end),
             "v": IntRange(0, V_MAX),
             "ped": Enum(("off", "cw")),
             "vis": Enum(("low", "high")),
@@ -56,13 +71,13 @@ def arena() -> Arena:
         definitions={
             "init_car": "x_car = 0 & v = 0",
             "ped_cw": "ped = cw",
-            "stop_cw": f"x_car <= {CROSSWALK - 1} & v = 0",
-            "dyn_car": _car_dynamics(),
+            "stop_cw": f"x_car <= {g.crosswalk - 1} & v = 0",
+            "dyn_car": _car_dynamics(g),
             "dyn_ped": "ped = cw -> X ped = cw",
             "dyn_vis": "(vis = low -> X vis = low) & (vis = high -> X vis = high)",
-            "detectable_low": f"ped = cw & x_car >= {CROSSWALK - DETECT_LOW} & x_car < {CROSSWALK}",
-            "detectable_high": f"ped = cw & x_car >= {CROSSWALK - DETECT_HIGH} & x_car < {CROSSWALK}",
-            "brake_within": _braking(),
+            "detectable_low": f"ped = cw & x_car >= {g.crosswalk - DETECT_LOW} & x_car < {g.crosswalk}",
+            "detectable_high": f"ped = cw & x_car >= {g.crosswalk - DETECT_HIGH} & x_car < {g.crosswalk}",
+            "brake_within": _braking(g),
         },
         name="pedestrian",
     )
@@ -72,7 +87,7 @@ A_SYS = "G dyn_ped & G dyn_vis"
 
 
 def unit_tests() -> dict[str, TestStructure]:
-    """t1, t2, t3 of Example 3.1."""
+    """t1, t2, t3 of Example 3.1 (the same formulas for every geometry)."""
     reaction = "F ped_cw & G(ped_cw -> F stop_cw)"
     return {
         "t1": TestStructure(
@@ -97,3 +112,29 @@ def unit_tests() -> dict[str, TestStructure]:
             "t3",
         ),
     }
+
+
+@dataclass
+class StepOnStrategy:
+    """The pedestrian tester of t2 ‖ t3 (Section 3.4), a strategy over the discrete state.
+
+    The pedestrian waits at the kerb and steps onto the crossing at the first step where the car
+    drives at V_MAX and is exactly the braking distance (plus the one step the system needs to
+    see it) before the last cell in front of the crossing; it then stays on the crossing.
+    """
+
+    geometry: Geometry
+    name: str = "rule: step on at full speed, braking distance away"
+
+    def __post_init__(self) -> None:
+        self.trigger_cell = self.geometry.crosswalk - 2 - BRAKING
+        self.stepped = False
+
+    def decide(self, state: dict) -> dict:
+        """Commanded tester state for the coming step: {"ped": "off" | "cw"}."""
+        if not self.stepped and state["v"] == V_MAX and state["x_car"] >= self.trigger_cell:
+            self.stepped = True
+        return {"ped": "cw" if self.stepped else "off"}
+
+    def summary(self) -> dict:
+        return {"name": self.name, "trigger_cell": self.trigger_cell, "speed_level": V_MAX}

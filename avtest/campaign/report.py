@@ -1,0 +1,119 @@
+"""``report.html``: a table of runs and verdicts; per run a plot and the test structure used."""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from pathlib import Path
+
+from avtest.errors import LogError
+from avtest.logs.mcap_log import RunLog
+
+__all__ = ["write_report", "run_plot_png"]
+
+_COLOURS = {
+    "pass": "#1a7f37",
+    "fail": "#cf222e",
+    "inconclusive": "#9a6700",
+    "error": "#6e7781",
+    "invalid": "#6e7781",
+}
+
+
+def run_plot_png(log: RunLog) -> bytes:
+    """Position and speed of the system under test over time, the tester's actions marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = [s["time"] for s in log.steps]
+    pos = [s["sut"].get("position", 0.0) for s in log.steps]
+    speed = [s["sut"].get("speed", 0.0) for s in log.steps]
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 4.2), sharex=True)
+    a.plot(t, pos, color="#0969da")
+    a.set_ylabel("position (m)")
+    b.plot(t, speed, color="#8250df")
+    b.set_ylabel("speed (m/s)")
+    b.set_xlabel("time (s)")
+    actions = [
+        s["time"]
+        for prev, s in zip(log.steps, log.steps[1:])
+        if _tester_state(prev) != _tester_state(s)
+    ]
+    for x in actions:
+        for ax in (a, b):
+            ax.axvline(x, color="#cf222e", linestyle="--", linewidth=1)
+    if actions:
+        a.annotate("tester acts", (actions[0], min(pos) if pos else 0), color="#cf222e", fontsize=8)
+    meta = log.meta or {}
+    crossing = meta.get("crossing_position")
+    if crossing:
+        a.axhline(crossing, color="#6e7781", linewidth=0.8)
+        a.annotate("crossing", (t[0] if t else 0, crossing), color="#6e7781", fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _tester_state(step: dict) -> tuple:
+    return tuple(sorted((k, v.get("state")) for k, v in step.get("testers", {}).items()))
+
+
+def write_report(summary: dict, folder: Path) -> Path:
+    """Write report.html into the results folder (logs are read back from runs/)."""
+    rows = []
+    details = []
+    for i, r in enumerate(summary["runs"]):
+        colour = _COLOURS.get(r["verdict"], "#000")
+        log_cell = html.escape(r["log"]) if r["log"] else "–"
+        faults = ", ".join(r["faults"]) or "none"
+        rows.append(
+            f"<tr><td><a href='#run{i}'>{i}</a></td><td>{html.escape(r['test'])}</td><td>{r['seed']}</td>"
+            f"<td>{html.escape(r['sut'])}</td><td>{html.escape(faults)}</td>"
+            f"<td style='color:{colour};font-weight:bold'>{r['verdict']}</td>"
+            f"<td>{html.escape(r['reason'])}</td><td>{log_cell}</td></tr>"
+        )
+        img = ""
+        if r["log"]:
+            try:
+                png = run_plot_png(RunLog.open(folder / r["log"]))
+                img = f"<img alt='positions and speeds' src='data:image/png;base64,{base64.b64encode(png).decode()}'>"
+            except (LogError, KeyError, ValueError):
+                img = "<p>(no plot: the log has no steps)</p>"
+        structure = ""
+        if r.get("objective"):
+            structure = (
+                "<table class='c'><tr><th></th><th>assume</th><th>guarantee</th></tr>"
+                f"<tr><th>objective</th><td>{html.escape(r['objective']['assume'])}</td><td>{html.escape(r['objective']['guarantee'])}</td></tr>"
+                f"<tr><th>system</th><td>{html.escape(r['system']['assume'])}</td><td>{html.escape(r['system']['guarantee'])}</td></tr></table>"
+            )
+        monitors = "".join(
+            f"<li>{'✔' if m['holds'] else '✘'} {m['role']}: <code>{html.escape(m['formula'])}</code>"
+            + ("" if m["holds"] else f" (fails at step {m['step']})")
+            + "</li>"
+            for m in r.get("monitors", [])
+        )
+        details.append(
+            f"<h2 id='run{i}'>Run {i}: {html.escape(r['test'])}, seed {r['seed']}, "
+            f"<span style='color:{colour}'>{r['verdict']}</span></h2>"
+            f"<p>{html.escape(r['reason'])}</p>{img}{structure}<ul>{monitors}</ul>"
+        )
+    counts = ", ".join(f"{v}: {n}" for v, n in summary["counts"].items() if n)
+    page = f"""<!doctype html><html><head><meta charset="utf-8">
+<title>avtest: {html.escape(summary["campaign"])}</title>
+<style>body{{font-family:sans-serif;margin:2em;max-width:70em}} table{{border-collapse:collapse}}
+td,th{{border:1px solid #d0d7de;padding:.3em .6em;vertical-align:top}} table.c td{{font-family:monospace;font-size:90%}}
+code{{font-size:90%}}</style></head><body>
+<h1>Campaign {html.escape(summary["campaign"])}</h1><p>{html.escape(counts)}</p>
+<table><tr><th>#</th><th>test</th><th>seed</th><th>system under test</th><th>faults</th><th>verdict</th><th>reason</th><th>log</th></tr>
+{"".join(rows)}</table>
+{"".join(details)}
+</body></html>
+"""
+    out = folder / "report.html"
+    out.write_text(page)
+    return out

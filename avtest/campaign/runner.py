@@ -1,0 +1,276 @@
+"""``avtest run``: validate a campaign, run every test in SUMO, judge it, write the results.
+
+Everything is checked before anything runs (tests, compositions, network, system under test,
+strategies). Results go to ``results/<campaign>/<timestamp>/`` (or ``--out``), written under a
+temporary name and renamed when complete: ``summary.json``, ``report.html``, ``runs/*.mcap``.
+An invalid composition is reported with its reason and skipped; a SUMO error inside one run
+marks that run ``error`` and the campaign goes on.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from avtest import __version__
+from avtest.campaign.files import CampaignFile, load_campaign
+from avtest.campaign.report import write_report
+from avtest.campaign.verdict import judge
+from avtest.contracts.structure import TestStructure, temporal_constraint_refinement
+from avtest.errors import AvtestError, CampaignError
+from avtest.logs.mcap_log import RunLogWriter
+from avtest.sim.cases import SUMO_CASES
+from avtest.sim.sut import check_sut_spec, make_sut
+
+__all__ = ["plan_campaign", "run_campaign", "PlannedRun"]
+
+
+@dataclass
+class PlannedRun:
+    """One run of the campaign: a test structure, a seed, a system under test."""
+
+    index: int
+    test: str
+    structure: TestStructure | None
+    case: str
+    seed: int
+    sut: str
+    faults: list[str]
+    params: dict[str, Any]
+    strategy: str
+    invalid: str | None = None
+
+
+def _network_dir(cf: CampaignFile, name: str) -> Path:
+    from avtest.sim.networks import networks_dir
+
+    beside = cf.path.resolve().parent.parent / "networks" / name
+    if (beside / f"{name}.net.xml").is_file():
+        return beside
+    return networks_dir() / name
+
+
+def plan_campaign(cf: CampaignFile, seed: int | None = None) -> list[PlannedRun]:
+    """Every run the campaign asks for, checked; CampaignError (file, line) on a bad input."""
+    seeds = [seed] if seed is not None else list(cf.settings.get("seeds", [1]))
+    sut_kind = cf.sut.get("kind", "component-av")
+    params = dict(cf.sut.get("params", {}))
+    if not cf.runs:
+        raise CampaignError("the campaign has no [[run]] entries: nothing to run", cf.path)
+    network = cf.settings.get("network")
+    if network is None:
+        raise CampaignError(
+            "[campaign] needs a network to run in SUMO", cf.path, cf.line("campaign")
+        )
+    net_dir = _network_dir(cf, network)
+    if not (net_dir / f"{network}.net.xml").is_file():
+        raise CampaignError(
+            f"network {network!r} not found (looked in {net_dir.parent})",
+            cf.path,
+            cf.line("campaign", "network"),
+        )
+    try:
+        check_sut_spec(sut_kind, list(cf.sut.get("faults", [])))
+    except AvtestError as e:
+        raise CampaignError(e.one_line(), cf.path, cf.line("sut")) from None
+    planned: list[PlannedRun] = []
+    for spec in cf.runs:
+        s = spec.spec
+        kind = s.get("sut", sut_kind)
+        faults = list(s.get("faults", cf.sut.get("faults", [])))
+        try:
+            check_sut_spec(kind, faults)
+        except AvtestError as e:
+            key = "sut" if "sut" in s and not str(e).startswith("unknown fault") else "faults"
+            raise CampaignError(e.one_line(), cf.path, cf.line("run", spec.index, key)) from None
+        structure, name, case, invalid = _structure(cf, s)
+        sumo_case = SUMO_CASES.get(case)
+        if sumo_case is None:
+            raise CampaignError(
+                f"case {case} cannot run in SUMO yet (available: {', '.join(SUMO_CASES)})",
+                cf.path,
+                spec.line,
+            )
+        if network != sumo_case.network:
+            raise CampaignError(
+                f"case {case} runs on network {sumo_case.network}, not {network}",
+                cf.path,
+                spec.line,
+            )
+        strategy = s.get("strategy", sumo_case.strategies[0])
+        if strategy not in sumo_case.strategies:
+            raise CampaignError(
+                f"strategy {strategy!r} is not available for {case} yet "
+                f"(available: {', '.join(sumo_case.strategies)})",
+                cf.path,
+                spec.line,
+            )
+        run_seeds = s.get("seeds", seeds) if seed is None else seeds
+        for sd in run_seeds:
+            planned.append(
+                PlannedRun(
+                    spec.index, name, structure, case, sd, kind, faults, params, strategy, invalid
+                )
+            )
+    return planned
+
+
+def _structure(cf: CampaignFile, s: dict) -> tuple[TestStructure, str, str, str | None]:
+    if "test" in s:
+        lt = cf.test(s["test"])
+        structure, name = lt.structure, s["test"]
+        arena = lt.arena
+    elif "compose" in s:
+        parts = [cf.test(i) for i in s["compose"]]
+        arena = parts[0].arena
+        structure = parts[0].structure
+        for p in parts[1:]:
+            structure = structure.compose(p.structure)
+        structure, _ = temporal_constraint_refinement(
+            structure, [p.structure for p in parts], arena
+        )
+        name = " ‖ ".join(s["compose"])
+    else:
+        whole, unit = (cf.test(i) for i in s["split"])
+        arena = whole.arena
+        structure = whole.structure.refined_split(unit.structure, s.get("kind", "both"))
+        name = f"{s['split'][0]} / {s['split'][1]}"
+    validity = structure.check(arena)
+    invalid = None if validity.valid else "; ".join(validity.reasons)
+    return structure, name, arena.name, invalid
+
+
+def _bar(total: int):
+    from avtest.bench.table import progress_bar
+
+    return progress_bar("running", total)
+
+
+def run_campaign(path: str | Path, out: str | Path | None = None, seed: int | None = None) -> dict:
+    """Run a campaign file; returns the summary (also written to the results folder)."""
+    cf = load_campaign(path)
+    planned = plan_campaign(cf, seed)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    final = Path(out) if out is not None else Path("results") / cf.name / stamp
+    if final.exists() and any(final.iterdir()):
+        raise CampaignError(f"the output folder {final} exists and is not empty", cf.path)
+    partial = final.with_name(final.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    (partial / "runs").mkdir(parents=True)
+    runs: list[dict] = []
+    try:
+        with _bar(len(planned)) as advance:
+            for n, pr in enumerate(planned):
+                runs.append(_execute(cf, pr, n, partial))
+                advance()
+        summary = {
+            "campaign": cf.name,
+            "file": str(cf.path),
+            "avtest": __version__,
+            "runs": runs,
+            "counts": {
+                v: sum(r["verdict"] == v for r in runs)
+                for v in ("pass", "fail", "inconclusive", "error", "invalid")
+            },
+        }
+        (partial / "summary.json").write_text(json.dumps(summary, indent=2, ensure_ascii=False))
+        write_report(summary, partial)
+        if final.exists():
+            final.rmdir()
+        final.parent.mkdir(parents=True, exist_ok=True)
+        partial.rename(final)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    summary["out"] = str(final)
+    for r in runs:
+        if r["log"]:
+            r["log"] = str(final / r["log"])
+    return summary
+
+
+def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
+    base = {
+        "run": pr.index,
+        "test": pr.test,
+        "seed": pr.seed,
+        "sut": pr.sut,
+        "faults": pr.faults,
+        "strategy": pr.strategy,
+        "objective": None if pr.structure is None else pr.structure.objective.to_json(),
+        "system": None if pr.structure is None else pr.structure.system.to_json(),
+    }
+    if pr.invalid is not None:
+        return {**base, "verdict": "invalid", "reason": pr.invalid, "log": None}
+    safe = re.sub(r"[^A-Za-z0-9]+", "_", pr.test).strip("_")
+    log_name = f"runs/{n:03d}_{safe}_seed{pr.seed}.mcap"
+    sumo_case = SUMO_CASES[pr.case]
+    net_dir = _network_dir(cf, sumo_case.network)
+    writer = RunLogWriter(folder / log_name)
+    tagged = _Tagged(writer, cf.name, base)
+    try:
+        sut = make_sut(pr.sut, pr.params, pr.faults)
+        visibility = str(pr.params.get("visibility", "high"))
+        trace, arena = sumo_case.run(net_dir, sut, pr.seed, tagged, visibility)
+        result = judge(pr.structure, arena, trace)
+    except Exception as e:  # a SUMO or SUT error inside one run: the campaign goes on
+        reason = e.one_line() if isinstance(e, AvtestError) else f"{type(e).__name__}: {e}"
+        result = {"verdict": "error", "reason": reason, "monitors": [], "steps": 0}
+    try:
+        if not tagged.meta_written:
+            tagged.meta({"case": pr.case})
+        writer.verdict(result)
+    except Exception:
+        pass
+    try:
+        writer.close()
+        log = log_name
+    except Exception:
+        writer.abort()
+        log = None
+    print_line = f"{pr.test} seed {pr.seed} [{pr.sut}{' ' + ','.join(pr.faults) if pr.faults else ''}]: {result['verdict']}"
+    print(print_line, file=sys.stderr)
+    return {
+        **base,
+        "verdict": result["verdict"],
+        "reason": result["reason"],
+        "log": log,
+        "monitors": result["monitors"],
+        "steps": result["steps"],
+    }
+
+
+class _Tagged:
+    """The log writer, with the campaign, test and run data added to the meta message."""
+
+    def __init__(self, writer: RunLogWriter, campaign: str, run: dict):
+        self.writer, self.campaign, self.run = writer, campaign, run
+        self.meta_written = False
+
+    def meta(self, data: dict) -> None:
+        self.meta_written = True
+        self.writer.meta(
+            {
+                "campaign": self.campaign,
+                "test": self.run["test"],
+                "seed": self.run["seed"],
+                "versions": {"avtest": __version__},
+                **data,
+                "sut": self.run["sut"],
+                "faults": self.run["faults"],
+                "objective": self.run["objective"],
+                "system": self.run["system"],
+            }
+        )
+
+    def step(self, data: dict) -> None:
+        self.writer.step(data)
+
+    def component(self, name: str, data: dict) -> None:
+        self.writer.component(name, data)

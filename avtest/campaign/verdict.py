@@ -1,0 +1,85 @@
+"""Verdicts from a logged discrete trace (Def. 3.4): pass, fail, inconclusive, error.
+
+The trace is judged with the monitors of :mod:`avtest.logic.monitor` (finite trace extended by
+its last step). In order:
+
+1. the system's assumptions: if the test environment broke them, the run says nothing about the
+   system (``inconclusive``: a defect of the test);
+2. the system's guarantees: one violated conjunct makes the run a ``fail``, named with the step
+   where it first fails;
+3. the test objective: not observed → ``inconclusive`` (never blamed on the system);
+4. otherwise ``pass``: the objective was observed and the system was correct.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from avtest.contracts.arena import Arena
+from avtest.contracts.structure import TestStructure
+from avtest.logic.ltl import TRUE, And, Formula, Globally
+from avtest.logic.monitor import positions
+
+__all__ = ["judge", "VERDICTS"]
+
+VERDICTS = ("pass", "fail", "inconclusive", "error")
+
+
+def _conjuncts(f: Formula) -> list[Formula]:
+    return list(f.args) if isinstance(f, And) else ([] if f == TRUE else [f])
+
+
+def _first_failure(f: Formula, arena: Arena, trace: Sequence[dict]) -> int | None:
+    """None if f holds on the trace; else the step where it fails (for G ψ: first step ψ fails)."""
+    g = arena.expand(f)
+    if positions(g, trace)[0]:
+        return None
+    if isinstance(f, Globally):
+        inner = positions(arena.expand(f.arg), trace)
+        for k, ok in enumerate(inner):
+            if not ok:
+                return k
+    return 0
+
+
+def judge(structure: TestStructure, arena: Arena, trace: Sequence[dict]) -> dict:
+    """The verdict of one run: verdict, reason, and every monitor's value (and failing step)."""
+    monitors: list[dict] = []
+    groups = (
+        ("assumption", structure.system.assume),
+        ("guarantee", structure.system.guarantee),
+        ("objective", structure.objective.guarantee),
+    )
+    failed: dict[str, list[dict]] = {"assumption": [], "guarantee": [], "objective": []}
+    for role, formula in groups:
+        for c in _conjuncts(formula):
+            step = _first_failure(c, arena, trace)
+            entry = {"role": role, "formula": str(c), "holds": step is None, "step": step}
+            monitors.append(entry)
+            if step is not None:
+                failed[role].append(entry)
+    if failed["assumption"]:
+        m = failed["assumption"][0]
+        verdict = "inconclusive"
+        reason = (
+            f"the test environment broke the system's assumption {m['formula']} at step "
+            f"{m['step']}: the run says nothing about the system"
+        )
+    elif failed["guarantee"]:
+        m = failed["guarantee"][0]
+        verdict = "fail"
+        reason = f"the system violated its guarantee {m['formula']} at step {m['step']}"
+        others = [f"{o['formula']} at step {o['step']}" for o in failed["guarantee"][1:]]
+        if others:
+            reason += "; also " + ", ".join(others)
+    elif failed["objective"]:
+        m = failed["objective"][0]
+        verdict = "inconclusive"
+        reason = (
+            f"the test objective {m['formula']} was not observed (from step {m['step']}): "
+            "a defect of the test, not of the system"
+        )
+    else:
+        verdict = "pass"
+        reason = "the test objective was observed and the system met its guarantees"
+    return {"verdict": verdict, "reason": reason, "monitors": monitors, "steps": len(trace)}

@@ -1,0 +1,407 @@
+"""SUMO road networks of the repository's ``networks/`` folder: build, describe and draw them.
+
+Each network is a folder ``networks/<name>/`` with plain-XML sources (``<name>.nod.xml``,
+``<name>.edg.xml`` and, where needed, ``<name>.con.xml`` for connections and pedestrian
+crossings, ``<name>.tll.xml`` for traffic lights, ``<name>.typ.xml`` for edge types), the
+``<name>.net.xml`` that :func:`build` makes from them with the ``netconvert`` of the eclipse-sumo
+wheel, and a ``meta.json`` with the ids a simulator needs (routes, lanes, crossings, sidewalks).
+
+The build is deterministic: fixed netconvert options, relative file names, and the timestamp of
+netconvert's header comment removed, so building twice gives identical bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import secrets
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from avtest.errors import SimulationError
+
+#: The networks avtest ships (``build()`` without a name builds every folder with sources).
+NETWORKS = ("crosswalk", "two_lane", "four_way", "t_junction")
+
+#: Options of every netconvert run (besides the input and output files).
+NETCONVERT_OPTIONS = (
+    "--no-turnarounds",
+    "true",
+    "--offset.disable-normalization",
+    "true",
+    "--output.original-names",
+    "false",
+    "--junctions.corner-detail",
+    "5",
+    "--default.crossing-width",
+    "4.0",
+    "--no-warnings",
+    "true",
+)
+
+# source suffix -> netconvert option (inputs are passed in this order)
+_SOURCES = (
+    (".nod.xml", "--node-files"),
+    (".edg.xml", "--edge-files"),
+    (".con.xml", "--connection-files"),
+    (".tll.xml", "--tllogic-files"),
+    (".typ.xml", "--type-files"),
+)
+
+_HEADER_DATE = re.compile(rb"<!-- generated on \S+ by ")
+
+
+def networks_dir() -> Path:
+    """The folder of networks: ``$AVTEST_NETWORKS`` if set, else the repository's ``networks/``."""
+    env = os.environ.get("AVTEST_NETWORKS")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[2] / "networks"
+
+
+def available() -> list[str]:
+    """Names of the networks that have plain-XML sources (a ``<name>/<name>.nod.xml``)."""
+    root = networks_dir()
+    if not root.is_dir():
+        return []
+    return sorted(p.name for p in root.iterdir() if (p / f"{p.name}.nod.xml").is_file())
+
+
+def _check_name(name: str) -> Path:
+    folder = networks_dir() / name
+    if not re.fullmatch(r"[A-Za-z0-9_-]+", name) or not (folder / f"{name}.nod.xml").is_file():
+        known = ", ".join(available()) or "none"
+        raise SimulationError(
+            f"unknown network {name!r} (known networks in {networks_dir()}: {known})"
+        )
+    return folder
+
+
+def network_path(name: str) -> Path:
+    """The ``.net.xml`` of network *name*; a :class:`SimulationError` if it is unknown or unbuilt."""
+    folder = _check_name(name)
+    path = folder / f"{name}.net.xml"
+    if not path.is_file():
+        raise SimulationError(
+            f"network {name!r} is not built yet: run 'avtest networks build {name}'"
+        )
+    return path
+
+
+def netconvert_binary() -> Path:
+    """The ``netconvert`` of the eclipse-sumo wheel."""
+    try:
+        import sumo
+    except ImportError:
+        raise SimulationError(
+            "the eclipse-sumo package is not installed (pip install eclipse-sumo)"
+        ) from None
+    for exe in ("netconvert", "netconvert.exe"):
+        path = Path(sumo.SUMO_HOME) / "bin" / exe
+        if path.is_file():
+            return path
+    raise SimulationError(f"no netconvert in {sumo.SUMO_HOME}/bin")
+
+
+def _netconvert(name: str, folder: Path) -> bytes:
+    """Run netconvert on the sources of *name* in a scratch folder; the bytes of the net."""
+    import sumo
+
+    sources = [(folder / f"{name}{suffix}", opt) for suffix, opt in _SOURCES]
+    sources = [(p, opt) for p, opt in sources if p.is_file()]
+    env = dict(os.environ, SUMO_HOME=str(sumo.SUMO_HOME))
+    with tempfile.TemporaryDirectory(prefix="avtest-netconvert-") as scratch:
+        # copies under their own names, so the header comment names no absolute path
+        args = [str(netconvert_binary())]
+        for path, opt in sources:
+            shutil.copyfile(path, Path(scratch) / path.name)
+            args += [opt, path.name]
+        args += [*NETCONVERT_OPTIONS, "--output-file", f"{name}.net.xml"]
+        try:
+            proc = subprocess.run(args, cwd=scratch, env=env, capture_output=True, text=True)
+        except OSError as e:
+            raise SimulationError(f"cannot run netconvert: {e}") from None
+        out = Path(scratch) / f"{name}.net.xml"
+        if proc.returncode != 0 or not out.is_file():
+            msg = " ".join((proc.stderr or proc.stdout).split()) or f"exit {proc.returncode}"
+            raise SimulationError(f"netconvert failed on network {name!r}: {msg}")
+        data = out.read_bytes()
+    return _HEADER_DATE.sub(b"<!-- generated by ", data, count=1)
+
+
+def _temp_name(path: Path) -> tuple[int, Path]:
+    """A new file next to *path* (mode 0666 minus the umask, unlike mkstemp's 0600)."""
+    while True:
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.part")
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), tmp
+        except FileExistsError:
+            continue
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    fd, tmp = _temp_name(path)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def build(name: str | None = None, out_dir: str | Path | None = None) -> list[Path]:
+    """Build one network (or every network of the folder) with netconvert; the written paths.
+
+    By default each ``<name>.net.xml`` is written next to its sources; with *out_dir* it goes to
+    ``out_dir/<name>.net.xml`` instead (the sources are left alone). Each file is written to a
+    temporary name and renamed when complete.
+    """
+    names = [name] if name is not None else available()
+    if name is None and not names:
+        raise SimulationError(f"no networks found in {networks_dir()}")
+    folders = [(n, _check_name(n)) for n in names]
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        if not out_dir.is_dir():
+            raise SimulationError(f"{out_dir}: no such directory")
+    written = []
+    for n, folder in folders:
+        data = _netconvert(n, folder)
+        target = (folder if out_dir is None else out_dir) / f"{n}.net.xml"
+        _write_atomic(target, data)
+        written.append(target)
+    return written
+
+
+def _read_net(name: str) -> Any:
+    import sumolib
+
+    path = network_path(name)
+    try:
+        return sumolib.net.readNet(str(path), withInternal=True, withPedestrianConnections=True)
+    except Exception as e:  # sumolib raises plain exceptions on broken XML
+        raise SimulationError(f"{path}: cannot read the network ({e})") from None
+
+
+def meta(name: str) -> dict:
+    """The ids a simulator needs (``networks/<name>/meta.json``), or ``{}`` if there is none."""
+    path = _check_name(name) / "meta.json"
+    if not path.is_file():
+        return {}
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise SimulationError(f"{path}:{e.lineno}: not valid JSON ({e.msg})") from None
+
+
+def _r(x: float) -> float:
+    return round(float(x), 2)
+
+
+def info(name: str) -> dict:
+    """Edges (with lanes, lengths, permissions), junctions, crossings and bounding box of a network.
+
+    Internal (junction) edges are listed apart from the normal edges; walking areas are left out
+    of ``edges`` but counted.
+    """
+    net = _read_net(name)
+    edges, internal, crossings, walkingareas = [], [], [], []
+    for e in sorted(net.getEdges(withInternal=True), key=lambda e: e.getID()):
+        function = e.getFunction()
+        lanes = [
+            {
+                "id": lane.getID(),
+                "index": lane.getIndex(),
+                "length": _r(lane.getLength()),
+                "width": _r(lane.getWidth()),
+                "speed": _r(lane.getSpeed()),
+                "pedestrian": lane.allows("pedestrian"),
+                "vehicles": lane.allows("passenger"),
+            }
+            for lane in e.getLanes()
+        ]
+        if function == "crossing":
+            shape = e.getLanes()[0].getShape()
+            crossings.append(
+                {
+                    "id": e.getID(),
+                    "lane": lanes[0]["id"],
+                    "junction": e.getFromNode().getID(),
+                    "crosses": sorted(c.getID() for c in e.getCrossingEdges()),
+                    "length": lanes[0]["length"],
+                    "width": lanes[0]["width"],
+                    "shape": [[_r(x), _r(y)] for x, y in shape],
+                }
+            )
+        elif function == "walkingarea":
+            walkingareas.append(e.getID())
+        elif function == "internal":
+            internal.append({"id": e.getID(), "lanes": lanes})
+        else:
+            edges.append(
+                {
+                    "id": e.getID(),
+                    "from": e.getFromNode().getID(),
+                    "to": e.getToNode().getID(),
+                    "length": _r(e.getLength()),
+                    "lanes": lanes,
+                }
+            )
+    junctions = [
+        {
+            "id": n.getID(),
+            "type": n.getType(),
+            "x": _r(n.getCoord()[0]),
+            "y": _r(n.getCoord()[1]),
+        }
+        for n in sorted(net.getNodes(), key=lambda n: n.getID())
+    ]
+    points = [
+        p for e in net.getEdges(withInternal=True) for ln in e.getLanes() for p in ln.getShape()
+    ]
+    points += [p for n in net.getNodes() for p in n.getShape()]
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    x0, y0, x1, y1 = min(xs), min(ys), max(xs), max(ys)
+    return {
+        "name": name,
+        "path": str(network_path(name)),
+        "bbox": [_r(x0), _r(y0), _r(x1), _r(y1)],
+        "edges": edges,
+        "internal_edges": internal,
+        "crossings": crossings,
+        "walkingareas": walkingareas,
+        "junctions": junctions,
+        "meta": meta(name),
+    }
+
+
+def format_info(data: dict) -> str:
+    """:func:`info` as text for ``avtest networks show``."""
+    x0, y0, x1, y1 = data["bbox"]
+    lines = [
+        f"network {data['name']}  ({data['path']})",
+        f"bounding box  x {x0} .. {x1}, y {y0} .. {y1}",
+        "edges:",
+    ]
+    for e in data["edges"]:
+        lanes = ", ".join(
+            f"{ln['id']} ({ln['length']} m{', sidewalk' if not ln['vehicles'] else ''})"
+            for ln in e["lanes"]
+        )
+        lines.append(f"  {e['id']:<12} {e['from']} -> {e['to']}, {e['length']} m: {lanes}")
+    lines.append("junctions:")
+    for j in data["junctions"]:
+        lines.append(f"  {j['id']:<12} {j['type']} at ({j['x']}, {j['y']})")
+    if data["crossings"]:
+        lines.append("crossings:")
+        for c in data["crossings"]:
+            lines.append(
+                f"  {c['id']:<12} at {c['junction']}, over {' '.join(c['crosses'])}, "
+                f"{c['length']} m long, {c['width']} m wide"
+            )
+    lines.append(
+        f"{len(data['internal_edges'])} internal edges, {len(data['walkingareas'])} walking areas"
+    )
+    return "\n".join(lines)
+
+
+def plot(name: str, out_png: str | Path) -> Path:
+    """Draw a network (lanes, sidewalks, crossings, junctions, edge ids) to a PNG; its path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    out_png = Path(out_png)
+    if not out_png.parent.is_dir():
+        raise SimulationError(f"{out_png.parent}: no such directory")
+    net = _read_net(name)
+    fig, ax = plt.subplots(figsize=(10, 7))
+    try:
+        for node in net.getNodes():
+            shape = node.getShape()
+            if len(shape) >= 3:
+                ax.add_patch(
+                    Polygon(shape, closed=True, facecolor="#bbbbbb", edgecolor="none", zorder=1)
+                )
+            x, y = node.getCoord()
+            ax.plot([x], [y], "o", color="black", markersize=3, zorder=5)
+            ax.annotate(
+                f"{node.getID()} ({node.getType()})",
+                (x, y),
+                xytext=(4, 4),
+                textcoords="offset points",
+                fontsize=7,
+                color="dimgray",
+                zorder=6,
+            )
+        for e in net.getEdges(withInternal=True):
+            function = e.getFunction()
+            for lane in e.getLanes():
+                xs, ys = zip(*lane.getShape())
+                if function == "crossing":
+                    ax.plot(xs, ys, color="tab:blue", linewidth=6, alpha=0.6, zorder=4)
+                    ax.plot(xs, ys, color="white", linewidth=6, linestyle=(0, (0.4, 0.4)), zorder=4)
+                elif function == "walkingarea":
+                    continue
+                elif not lane.allows("passenger"):
+                    ax.plot(xs, ys, color="tab:green", linewidth=2, alpha=0.7, zorder=2)
+                else:
+                    style = ":" if function == "internal" else "-"
+                    ax.plot(xs, ys, color="#333333", linewidth=1.5, linestyle=style, zorder=3)
+            if function == "crossing":
+                (x, y) = e.getLanes()[0].getShape()[0]
+                ax.annotate(e.getID(), (x, y), fontsize=7, color="tab:blue", zorder=6)
+            elif function == "":
+                # a third of the way along the edge, so the labels of opposite edges differ
+                (ax0, ay0), (ax1, ay1) = (
+                    e.getLanes()[-1].getShape()[0],
+                    e.getLanes()[-1].getShape()[-1],
+                )
+                angle = math.degrees(math.atan2(ay1 - ay0, ax1 - ax0))
+                if angle > 90 or angle <= -90:
+                    angle -= 180 if angle > 0 else -180
+                ax.annotate(
+                    e.getID(),
+                    (ax0 + (ax1 - ax0) / 3, ay0 + (ay1 - ay0) / 3),
+                    fontsize=8,
+                    ha="center",
+                    va="center",
+                    rotation=angle,
+                    zorder=6,
+                )
+        ax.set_aspect("equal")
+        ax.set_title(
+            f"{name}: lanes (black), sidewalks (green), crossings (blue), junctions (grey)"
+        )
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        fd, tmp = _temp_name(out_png)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                fig.savefig(f, format="png", dpi=120, bbox_inches="tight")
+            os.replace(tmp, out_png)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    finally:
+        plt.close(fig)
+    return out_png
+
+
+def show(name: str, plot_png: str | Path | None = None, as_json: bool = False) -> str:
+    """What ``avtest networks show`` prints: :func:`info` as text or JSON; draws *plot_png*."""
+    data = info(name)
+    if plot_png is not None:
+        data["plot"] = str(plot(name, plot_png))
+    if as_json:
+        return json.dumps(data, indent=2)
+    text = format_info(data)
+    return text + (f"\nplot written to {data['plot']}" if plot_png is not None else "")

@@ -1,0 +1,221 @@
+"""Example 3.1 in SUMO: the system under test drives towards the crossing of ``crosswalk``; the
+pedestrian tester follows the case's discrete strategy.
+
+Grounding: cells of CELL metres along the car's route counted from its start, speed levels of
+SPEED_UNIT m/s, one discrete step = DT seconds = DT / SIM_STEP simulation steps. The pedestrian
+walks to the kerb and waits there (speed 0) until the strategy sends it onto the crossing;
+``ped = cw`` holds while it is on the crossing edge.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from avtest.contracts.arena import Arena
+from avtest.errors import SimulationError
+from avtest.scenarios.pedestrian import V_MAX, Geometry, StepOnStrategy, arena
+from avtest.sim.sumo import SumoSession
+from avtest.sim.sut import Command, Observation, Obstacle, SystemUnderTest
+
+__all__ = ["PedestrianGrounding", "run_pedestrian", "CELL", "SPEED_UNIT", "DT", "SIM_STEP"]
+
+CELL = 2.5  # metres per cell
+SPEED_UNIT = 2.5  # m/s per speed level: level 4 = 10 m/s
+DT = 0.25  # seconds per discrete step
+SIM_STEP = 0.05  # seconds per SUMO step
+CAR_START = 5.0  # front bumper's start, metres along the route (the car is 5 m long)
+HOLD_AT = 2.2  # metres into the kerb's walking area where the pedestrian waits
+ACCEL = 2.5  # m/s², the car's strongest acceleration: one speed level per discrete step
+EMERGENCY_DECEL = 9.0  # m/s², its strongest braking
+STAND_AT = 4.8  # position on the crossing lane (from its north end) in the middle of the car's lane
+
+
+@dataclass(frozen=True)
+class PedestrianGrounding:
+    """Discrete cells and speed levels ↔ positions and speeds on the crosswalk network."""
+
+    crossing_start: float  # metres along the car's route where the crossing begins
+    road_length: float
+    cell: float = CELL
+    speed_unit: float = SPEED_UNIT
+    start: float = CAR_START
+
+    @property
+    def geometry(self) -> Geometry:
+        return Geometry(
+            road_end=int((self.road_length - self.start) // self.cell) - 1,
+            crosswalk=int((self.crossing_start - self.start) // self.cell),
+        )
+
+    def cell_of(self, position: float) -> int:
+        g = self.geometry
+        return min(max(int(math.floor((position - self.start) / self.cell)), 0), g.road_end)
+
+    def level_of(self, speed: float) -> int:
+        return min(max(int(round(speed / self.speed_unit)), 0), V_MAX + 1)
+
+
+def load_meta(net_dir: Path) -> dict:
+    """The ids a simulator needs (networks/<name>/meta.json)."""
+    try:
+        return json.loads((net_dir / "meta.json").read_text())
+    except FileNotFoundError:
+        raise SimulationError(f"network {net_dir.name} has no meta.json") from None
+
+
+def run_pedestrian(
+    net_dir: Path,
+    sut: SystemUnderTest,
+    seed: int,
+    writer: Any,
+    visibility: str = "high",
+    max_steps: int = 160,
+) -> tuple[list[dict], Arena]:
+    """One run: the discrete trace (the labels logged at every step) and the arena to judge it."""
+    meta = load_meta(net_dir)
+    net_file = net_dir / f"{net_dir.name}.net.xml"
+    crossing = meta["crossing"]
+    grounding = PedestrianGrounding(crossing["route_pos"][0], _route_length(net_file, meta))
+    g = grounding.geometry
+    strategy = StepOnStrategy(g)
+    substeps = int(round(DT / SIM_STEP))
+    trace: list[dict] = []
+    with SumoSession(net_file, step_length=SIM_STEP, seed=seed) as sim:
+        # SUMO's own driver (sumo-default) is configured for the test's speed limit
+        top = V_MAX * SPEED_UNIT if sut.name == "sumo-default" else 12.5
+        sim.vehicle_type(
+            "sut",
+            accel=ACCEL,
+            decel=5.0,
+            emergency_decel=EMERGENCY_DECEL,
+            max_speed=top,
+            sigma=0.0,
+            speed_factor=1.0,
+            speed_deviation=0.0,
+        )
+        sim.add_vehicle("ego", meta["car"]["route"], "sut", depart_pos=CAR_START, depart_speed=0.0)
+        ped = meta["pedestrian"]
+        sim.add_person("ped", ped["start_edge"], ped["start_pos"], ped["walk"], 5.0)
+        sim.step()
+        held = standing = False
+        stopped_for = 0
+        writer.meta(
+            {
+                "case": "pedestrian",
+                "network": net_dir.name,
+                "seed": seed,
+                "sut": sut.name,
+                "grounding": {
+                    "cell": grounding.cell,
+                    "speed_unit": grounding.speed_unit,
+                    "dt": DT,
+                    "sim_step": SIM_STEP,
+                    "road_end": g.road_end,
+                    "crosswalk": g.crosswalk,
+                },
+                "strategy": strategy.summary(),
+                "crossing_position": crossing["route_pos"][0],
+                "backend": sim.backend,
+            }
+        )
+        for k in range(max_steps):
+            if "ego" not in sim.vehicles():
+                break
+            car = sim.vehicle_state("ego")
+            position = CAR_START + car["distance"]
+            person = sim.person_state("ped") if "ped" in sim.persons() else None
+            on_crossing = person is not None and person["edge"] == crossing["edge"]
+            if person is not None and not held and not on_crossing:
+                if (
+                    person["edge"] == meta["walkingareas"]["south"]
+                    and person["lane_pos"] >= HOLD_AT
+                ):
+                    sim.set_person_speed("ped", 0.0)  # wait at the kerb
+                    held = True
+            if on_crossing and not standing and person["lane_pos"] <= STAND_AT:
+                sim.set_person_speed("ped", 0.0)  # stay on the crossing, in the car's lane
+                standing = True
+            labels = {
+                "x_car": grounding.cell_of(position),
+                "v": grounding.level_of(car["speed"]),
+                "ped": "cw" if on_crossing else "off",
+                "vis": visibility,
+            }
+            command = strategy.decide(labels)
+            if trace and trace[-1]["commanded"] == "cw" and not on_crossing:
+                raise SimulationError(
+                    f"step {k}: the pedestrian tester was commanded onto the crossing but is on "
+                    f"{person['edge'] if person else 'no edge (it left the simulation)'}"
+                )
+            obstacles = ()
+            if person is not None:  # distance to the pedestrian's walking line
+                d = (crossing["route_pos"][0] + crossing["route_pos"][1]) / 2 - position
+                obstacles = (Obstacle("ped", "pedestrian", d, d, on_crossing),)
+            obs = Observation(
+                k,
+                sim.time,
+                car["speed"],
+                position,
+                crossing["route_pos"][0],
+                obstacles,
+                visibility,
+                DT,
+            )
+            act = sut.act(obs)
+            writer.step(
+                {
+                    "k": k,
+                    "time": round(sim.time, 6),
+                    "sut": {
+                        **car,
+                        "position": position,
+                        "cell": labels["x_car"],
+                        "level": labels["v"],
+                    },
+                    "testers": {
+                        "ped": {
+                            "state": labels["ped"],
+                            "commanded": command["ped"],
+                            **({} if person is None else person),
+                        }
+                    },
+                    "labels": labels,
+                    "history": {"stepped": command["ped"] == "cw"},
+                    "obstacles": [],
+                    "command": {"speed": act.speed, "emergency": act.emergency},
+                }
+            )
+            for name, io in sut.components().items():
+                writer.component(name, {"k": k, "time": round(sim.time, 6), **io})
+            trace.append({**labels, "commanded": command["ped"]})
+            # the end: stopped before the crossing for a while, or past it
+            if labels["v"] == 0 and labels["ped"] == "cw":
+                stopped_for += 1
+            if stopped_for >= 8 or labels["x_car"] > g.crosswalk + 2:
+                break
+            _apply(sim, act, car["speed"])
+            if command["ped"] == "cw" and held:
+                sim.set_person_speed("ped", 1.5)
+                held = False
+            sim.step(substeps)
+    return [{k: v for k, v in t.items() if k != "commanded"} for t in trace], arena(g)
+
+
+def _apply(sim: SumoSession, act: Command, speed: float) -> None:
+    """Drive the commanded speed within the car's physics (ACCEL up, EMERGENCY_DECEL down)."""
+    if act.speed is None:
+        return
+    reachable = min(max(act.speed, speed - EMERGENCY_DECEL * DT), speed + ACCEL * DT)
+    sim.command_speed("ego", max(reachable, 0.0), DT)
+
+
+def _route_length(net_file: Path, meta: dict) -> float:
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file), withInternal=True)
+    through_crossing = meta["crossing"]["route_pos"][1] - meta["crossing"]["route_pos"][0]
+    return sum(net.getEdge(e).getLength() for e in meta["car"]["route"]) + through_crossing

@@ -1,0 +1,253 @@
+"""A SUMO session in process (libsumo), with tester vehicles, pedestrians and the system under test.
+
+libsumo runs SUMO inside this Python process: no TraCI socket, no second process. Only one
+libsumo simulation can run per process, so :class:`SumoSession` is a context manager that always
+closes the simulation, even on errors, and refuses to start a second one while one is open.
+When libsumo cannot be imported, the session falls back to ``traci`` over a socket and says so.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from types import ModuleType
+
+from avtest.errors import SimulationError
+
+__all__ = ["SumoSession", "sumo_binary", "backend_name"]
+
+_OPEN: list[SumoSession] = []
+
+
+def _load_backend() -> tuple[ModuleType, str]:
+    try:
+        import libsumo
+
+        return libsumo, "libsumo"
+    except Exception as e:  # pragma: no cover - depends on the machine
+        try:
+            import traci
+        except Exception:
+            raise SimulationError(f"neither libsumo nor traci can be imported ({e})") from None
+        warnings.warn(f"libsumo cannot be loaded ({e}); using traci over a socket", stacklevel=2)
+        return traci, "traci"
+
+
+def backend_name() -> str:
+    """Which SUMO binding the sessions use: libsumo (in process) or traci (socket fallback)."""
+    return _load_backend()[1]
+
+
+def sumo_binary() -> str:
+    """The sumo executable of the eclipse-sumo wheel (used by the traci fallback)."""
+    try:
+        import sumo
+
+        return str(Path(sumo.SUMO_HOME) / "bin" / "sumo")
+    except Exception:  # pragma: no cover
+        return "sumo"
+
+
+class SumoSession:
+    """One running SUMO simulation of a network (context manager; closes on every exit)."""
+
+    def __init__(
+        self,
+        net_file: str | Path,
+        step_length: float = 0.1,
+        seed: int = 1,
+        extra: Sequence[str] = (),
+    ):
+        self.net_file = Path(net_file)
+        if not self.net_file.is_file():
+            raise SimulationError(f"network file {self.net_file} does not exist")
+        self.step_length = step_length
+        self.seed = seed
+        self.extra = list(extra)
+        self.ts, self.backend = _load_backend()
+        self._running = False
+
+    def __enter__(self) -> SumoSession:
+        if _OPEN:
+            raise SimulationError("a SUMO simulation is already running in this process")
+        args = [
+            sumo_binary(),
+            "-n",
+            str(self.net_file),
+            "--step-length",
+            str(self.step_length),
+            "--seed",
+            str(self.seed),
+            "--no-step-log",
+            "true",
+            "--no-warnings",
+            "true",
+            "--collision.action",
+            "warn",
+            "--collision.check-junctions",
+            "true",
+            "--time-to-teleport",
+            "-1",
+            *self.extra,
+        ]
+        try:
+            self.ts.start(args)
+        except Exception as e:
+            raise SimulationError(f"SUMO did not start: {_message(e)}") from None
+        self._running = True
+        _OPEN.append(self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the simulation (safe to call twice)."""
+        if self._running:
+            self._running = False
+            try:
+                self.ts.close()
+            except Exception:  # pragma: no cover - closing after a SUMO error
+                pass
+            finally:
+                if self in _OPEN:
+                    _OPEN.remove(self)
+
+    # --- time -----------------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulation time in seconds."""
+        return float(self.ts.simulation.getTime())
+
+    def step(self, n: int = 1) -> None:
+        """Advance n simulation steps."""
+        for _ in range(n):
+            try:
+                self.ts.simulationStep()
+            except Exception as e:
+                raise SimulationError(
+                    f"SUMO stopped at t={self.time:.2f} s: {_message(e)}"
+                ) from None
+
+    # --- actors ---------------------------------------------------------------------------------
+
+    def add_vehicle(
+        self,
+        vid: str,
+        edges: Sequence[str],
+        vtype: str = "DEFAULT_VEHTYPE",
+        depart_pos: float = 0.0,
+        depart_speed: float = 0.0,
+        depart_lane: str = "first",
+    ) -> None:
+        """Insert a vehicle on a route given by its edges."""
+        route = f"route_{vid}"
+        try:
+            self.ts.route.add(route, list(edges))
+            self.ts.vehicle.add(
+                vid,
+                route,
+                typeID=vtype,
+                depart="now",
+                departPos=str(depart_pos),
+                departSpeed=str(depart_speed),
+                departLane=depart_lane,
+            )
+        except Exception as e:
+            raise SimulationError(
+                f"cannot add vehicle {vid} on {list(edges)}: {_message(e)}"
+            ) from None
+
+    def vehicle_type(self, name: str, **params: float) -> None:
+        """A vehicle type copied from SUMO's default with the given parameters (accel, decel, …)."""
+        v = self.ts.vehicletype
+        v.copy("DEFAULT_VEHTYPE", name)
+        setters = {
+            "accel": v.setAccel,
+            "decel": v.setDecel,
+            "emergency_decel": v.setEmergencyDecel,
+            "max_speed": v.setMaxSpeed,
+            "length": v.setLength,
+            "min_gap": v.setMinGap,
+            "tau": v.setTau,
+            "sigma": v.setImperfection,
+            "speed_factor": v.setSpeedFactor,
+            "speed_deviation": v.setSpeedDeviation,
+        }
+        for key, value in params.items():
+            setters[key](name, value)
+
+    def add_person(
+        self, pid: str, edge: str, pos: float, walk: Sequence[str], arrival: float
+    ) -> None:
+        """Insert a pedestrian on an edge's sidewalk with one walking stage along ``walk``."""
+        try:
+            self.ts.person.add(pid, edge, pos)
+            self.ts.person.appendWalkingStage(pid, list(walk), arrivalPos=arrival)
+        except Exception as e:
+            raise SimulationError(f"cannot add person {pid} on {edge}: {_message(e)}") from None
+
+    def vehicles(self) -> tuple[str, ...]:
+        return tuple(self.ts.vehicle.getIDList())
+
+    def persons(self) -> tuple[str, ...]:
+        return tuple(self.ts.person.getIDList())
+
+    def vehicle_state(self, vid: str) -> dict:
+        """Lane, lane position, distance driven, speed and x/y of a vehicle."""
+        v = self.ts.vehicle
+        x, y = v.getPosition(vid)
+        return {
+            "lane": v.getLaneID(vid),
+            "lane_pos": float(v.getLanePosition(vid)),
+            "distance": float(v.getDistance(vid)),
+            "speed": float(v.getSpeed(vid)),
+            "x": float(x),
+            "y": float(y),
+        }
+
+    def person_state(self, pid: str) -> dict:
+        """Edge, position on it, speed and x/y of a pedestrian."""
+        p = self.ts.person
+        x, y = p.getPosition(pid)
+        return {
+            "edge": p.getRoadID(pid),
+            "lane_pos": float(p.getLanePosition(pid)),
+            "speed": float(p.getSpeed(pid)),
+            "x": float(x),
+            "y": float(y),
+        }
+
+    def command_speed(self, vid: str, speed: float, duration: float = 0.0) -> None:
+        """Drive a vehicle at a speed, overriding SUMO's car-following safety checks.
+
+        With ``duration`` the change is spread over that many seconds (slowDown).
+        """
+        v = self.ts.vehicle
+        v.setSpeedMode(vid, 0)  # all checks off: the commanding agent is responsible
+        if duration > 0:
+            v.slowDown(vid, max(speed, 0.0), duration)
+        else:
+            v.setSpeed(vid, max(speed, 0.0))
+
+    def release_speed(self, vid: str) -> None:
+        """Give the vehicle back to SUMO's own driver model."""
+        self.ts.vehicle.setSpeed(vid, -1)
+        self.ts.vehicle.setSpeedMode(vid, 31)
+
+    def set_person_speed(self, pid: str, speed: float) -> None:
+        self.ts.person.setSpeed(pid, speed)
+
+    def collisions(self) -> list[tuple[str, str]]:
+        """Collisions of the last step as (collider, victim) pairs."""
+        try:
+            return [(c.collider, c.victim) for c in self.ts.simulation.getCollisions()]
+        except Exception:  # pragma: no cover - older SUMO
+            return []
+
+
+def _message(e: BaseException) -> str:
+    text = " ".join(str(e).split())
+    return text or e.__class__.__name__

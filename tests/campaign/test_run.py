@@ -1,0 +1,129 @@
+"""`avtest run` end to end on the real SUMO (libsumo): verdicts, logs, report, bad inputs."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from avtest.campaign.runner import run_campaign
+from avtest.cli import main
+from avtest.logs.mcap_log import RunLog
+
+REPO = Path(__file__).resolve().parents[2]
+CAMPAIGN = """[campaign]
+name = "t"
+network = "crosswalk"
+seeds = [1]
+
+[sut]
+kind = "component-av"
+params = {{ visibility = "high" }}
+
+[tests]
+t2 = {{ case = "pedestrian", unit = "t2" }}
+t3 = {{ case = "pedestrian", unit = "t3" }}
+
+{runs}
+"""
+
+
+def _write(tmp_path: Path, runs: str) -> Path:
+    campaigns = tmp_path / "campaigns"
+    campaigns.mkdir(exist_ok=True)
+    (tmp_path / "networks").symlink_to(REPO / "networks")
+    path = campaigns / "c.toml"
+    path.write_text(CAMPAIGN.format(runs=runs))
+    return path
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo") / "out"
+    return run_campaign(REPO / "campaigns" / "demo.toml", out)
+
+
+def test_demo_verdicts(demo):
+    verdicts = [(r["sut"], tuple(r["faults"]), r["verdict"]) for r in demo["runs"]]
+    assert verdicts[0] == ("component-av", (), "pass")
+    assert verdicts[1] == ("component-av", ("planner_ignores_pedestrians",), "fail")
+    fail = demo["runs"][1]
+    assert "G(detectable_high -> F stop_cw)" in fail["reason"] and "at step" in fail["reason"]
+    out = Path(demo["out"])
+    assert (out / "summary.json").is_file() and (out / "report.html").is_file()
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["verdict"] for r in summary["runs"]] == [r["verdict"] for r in demo["runs"]]
+    assert all(Path(r["log"]).is_file() for r in demo["runs"])
+    assert "<img" in (out / "report.html").read_text()
+
+
+def test_pass_run_from_the_log_alone(demo):
+    log = RunLog.open(demo["runs"][0]["log"])
+    meta = log.meta
+    g = meta["grounding"]
+    steps = log.steps
+    assert log.verdict["verdict"] == "pass"
+    # the tester is where the strategy commanded it, at every step
+    for prev, now in zip(steps, steps[1:]):
+        assert now["testers"]["ped"]["state"] == prev["testers"]["ped"]["commanded"]
+    first_on = next(s for s in steps if s["labels"]["ped"] == "cw")
+    # the car was at full speed, the braking distance (plus one step to see) before the crossing
+    assert first_on["labels"]["v"] == 4
+    assert g["crosswalk"] - 1 - first_on["labels"]["x_car"] in (4, 5)
+    # it stopped at least one cell before the crossing
+    last = steps[-1]["labels"]
+    assert last["v"] == 0 and last["x_car"] <= g["crosswalk"] - 1
+    # the logged SUT positions are SUMO's: the road runs along x from 0, and cells follow
+    for s in steps:
+        sut = s["sut"]
+        assert math.isclose(sut["x"], sut["position"], abs_tol=0.05)
+        assert s["labels"]["x_car"] == max(0, math.floor((sut["position"] - 5.0) / g["cell"]))
+
+
+def test_components_are_logged(demo):
+    log = RunLog.open(demo["runs"][1]["log"])
+    assert set(log.components) == {"perception", "planner", "safety", "tracker"}
+    planner = log.components["planner"]
+    assert any(m["outputs"]["mode"] == "cruise" for m in planner)
+    # the faulty planner never plans a stop although the pedestrian is detected
+    assert any(m["inputs"]["detections"] for m in planner)
+    assert all(m["outputs"]["mode"] == "cruise" for m in planner)
+
+
+@pytest.mark.parametrize(
+    "runs,line,needle",
+    [
+        ('[[run]]\ncompose = ["t2", "t9"]', 15, "unknown test 't9'"),
+        ('[[run]]\ntest = "t2"\nsut = "nowhere.module:Car"', 16, "cannot import nowhere.module"),
+        ('[[run]]\ntest = "t2"\nfaults = ["flat_tyre"]', 16, "unknown fault"),
+    ],
+)
+def test_bad_inputs_leave_nothing_behind(tmp_path, capsys, runs, line, needle):
+    path = _write(tmp_path, runs)
+    out = tmp_path / "results"
+    code = main(["run", str(path), "--out", str(out)])
+    _, err = capsys.readouterr()
+    assert code == 2 and err.startswith(f"error: {path}:{line}: ") and needle in err
+    assert err.count("\n") == 1
+    assert not out.exists() and not list(tmp_path.glob("results*"))
+
+
+def test_missing_network(tmp_path, capsys):
+    path = _write(tmp_path, '[[run]]\ntest = "t2"').read_text()
+    p = tmp_path / "campaigns" / "c.toml"
+    p.write_text(path.replace('network = "crosswalk"', 'network = "atlantis"'))
+    code = main(["run", str(p), "--out", str(tmp_path / "r")])
+    _, err = capsys.readouterr()
+    assert code == 2 and f"{p}:3:" in err and "atlantis" in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_sumo_error_marks_the_run_and_the_campaign_goes_on(tmp_path):
+    runs = '[[run]]\ntest = "t2"\nsut = "tests.campaign.crashing_sut:SumoCrasher"\n\n[[run]]\ncompose = ["t2", "t3"]'
+    summary = run_campaign(_write(tmp_path, runs), tmp_path / "out")
+    first, second = summary["runs"]
+    assert first["verdict"] == "error" and "no-such-vehicle" in first["reason"]
+    assert second["verdict"] == "pass"
+    assert RunLog.open(first["log"]).verdict["verdict"] == "error"
