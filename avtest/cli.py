@@ -101,6 +101,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from avtest.bench.logic import run_logic_bench
 
         return run_logic_bench(max_props=args.max_props, repeats=args.repeats, as_json=args.json)
+    if args.suite == "sim":
+        from avtest.bench.sim import run_sim_bench
+
+        return run_sim_bench(repeats=args.repeats, as_json=args.json)
     raise _UsageError(f"unknown benchmark {args.suite!r}")
 
 
@@ -274,7 +278,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a benchmark and print its table",
         description="Benchmarks print tables of medians over repeats (they are not tests).",
     )
-    p.add_argument("suite", choices=["logic"], help="logic: LTL translation of Table 4.1 patterns")
+    p.add_argument(
+        "suite",
+        choices=["logic", "sim"],
+        help="logic: LTL translation of Table 4.1 patterns; "
+        "sim: a pedestrian run in SUMO against bare libsumo stepping",
+    )
     p.add_argument("--repeats", type=int, default=5, help="repeats per row (median reported)")
     p.add_argument("--max-props", type=int, default=6, help="largest number of propositions")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")

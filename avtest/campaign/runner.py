@@ -217,8 +217,8 @@ def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
     try:
         sut = make_sut(pr.sut, pr.params, pr.faults)
         visibility = str(pr.params.get("visibility", "high"))
-        trace, arena = sumo_case.run(net_dir, sut, pr.seed, tagged, visibility)
-        result = judge(pr.structure, arena, trace)
+        trace, geometry = sumo_case.run(net_dir, sut, pr.seed, tagged, visibility)
+        result = judge(pr.structure, sumo_case.arena(geometry), trace)
     except Exception as e:  # a SUMO or SUT error inside one run: the campaign goes on
         reason = e.one_line() if isinstance(e, AvtestError) else f"{type(e).__name__}: {e}"
         result = {"verdict": "error", "reason": reason, "monitors": [], "steps": 0}

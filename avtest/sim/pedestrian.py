@@ -9,15 +9,15 @@ walks to the kerb and waits there (speed 0) until the strategy sends it onto the
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from avtest.contracts.arena import Arena
 from avtest.errors import SimulationError
-from avtest.scenarios.pedestrian import V_MAX, Geometry, StepOnStrategy, arena
+from avtest.scenarios.pedestrian import V_MAX, Geometry, StepOnStrategy
 from avtest.sim.sumo import SumoSession
 from avtest.sim.sut import Command, Observation, Obstacle, SystemUnderTest
 
@@ -74,8 +74,8 @@ def run_pedestrian(
     writer: Any,
     visibility: str = "high",
     max_steps: int = 160,
-) -> tuple[list[dict], Arena]:
-    """One run: the discrete trace (the labels logged at every step) and the arena to judge it."""
+) -> tuple[list[dict], Geometry]:
+    """One run: the discrete trace (the labels logged at every step) and the cells it was on."""
     meta = load_meta(net_dir)
     net_file = net_dir / f"{net_dir.name}.net.xml"
     crossing = meta["crossing"]
@@ -202,7 +202,7 @@ def run_pedestrian(
                 sim.set_person_speed("ped", 1.5)
                 held = False
             sim.step(substeps)
-    return [{k: v for k, v in t.items() if k != "commanded"} for t in trace], arena(g)
+    return [{k: v for k, v in t.items() if k != "commanded"} for t in trace], g
 
 
 def _apply(sim: SumoSession, act: Command, speed: float) -> None:
@@ -213,9 +213,15 @@ def _apply(sim: SumoSession, act: Command, speed: float) -> None:
     sim.command_speed("ego", max(reachable, 0.0), DT)
 
 
-def _route_length(net_file: Path, meta: dict) -> float:
+@functools.lru_cache(maxsize=8)
+def _edge_lengths(net_file: Path) -> dict[str, float]:
     import sumolib
 
     net = sumolib.net.readNet(str(net_file), withInternal=True)
+    return {e.getID(): e.getLength() for e in net.getEdges(withInternal=True)}
+
+
+def _route_length(net_file: Path, meta: dict) -> float:
+    lengths = _edge_lengths(net_file)
     through_crossing = meta["crossing"]["route_pos"][1] - meta["crossing"]["route_pos"][0]
-    return sum(net.getEdge(e).getLength() for e in meta["car"]["route"]) + through_crossing
+    return sum(lengths[e] for e in meta["car"]["route"]) + through_crossing
