@@ -1,15 +1,14 @@
-"""Plain-text tables for benchmark output, and a progress bar on stderr."""
+"""Plain-text tables for benchmark output."""
 
 from __future__ import annotations
 
 import statistics
-import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
-from contextlib import contextmanager
 
-from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from avtest.progress import progress_bar
+
+__all__ = ["format_table", "median_seconds", "progress_bar"]
 
 
 def format_table(headers: Sequence[str], rows: Iterable[Sequence[object]]) -> str:
@@ -57,20 +56,3 @@ def median_seconds(fn: Callable[[], object], repeats: int) -> tuple[float, objec
         result = fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times), result
-
-
-@contextmanager
-def progress_bar(description: str, total: int):
-    """A progress bar on stderr (hidden when stderr is not a terminal); yields advance()."""
-    console = Console(file=sys.stderr)
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console,
-        transient=True,
-        disable=not console.is_terminal,
-    ) as bar:
-        task = bar.add_task(description, total=total)
-        yield lambda: bar.advance(task)

@@ -25,6 +25,7 @@ from avtest.campaign.verdict import judge
 from avtest.contracts.structure import TestStructure, temporal_constraint_refinement
 from avtest.errors import AvtestError, CampaignError
 from avtest.logs.mcap_log import RunLogWriter
+from avtest.progress import progress_bar
 from avtest.sim.cases import SUMO_CASES
 from avtest.sim.sut import check_sut_spec, make_sut
 
@@ -147,8 +148,6 @@ def _structure(cf: CampaignFile, s: dict) -> tuple[TestStructure, str, str, str 
 
 
 def _bar(total: int):
-    from avtest.bench.table import progress_bar
-
     return progress_bar("running", total)
 
 
