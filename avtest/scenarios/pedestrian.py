@@ -58,27 +58,64 @@ def _braking(g: Geometry) -> str:
     return " | ".join(f"({c})" for c in cases)
 
 
-def arena(geometry: Geometry = CHAPTER_3) -> Arena:
-    """Variables x_car, v, ped (off|cw), vis (low|high) and the definitions the tests use."""
+def _car_moves(g: Geometry):
+    """The car dynamics as a transition relation (every value of ped and vis may follow)."""
+
+    def successors(s):
+        for x in range(s["x_car"], min(s["x_car"] + 2, g.road_end) + 1):
+            for v in range(max(s["v"] - 1, 0), min(s["v"] + 1, V_MAX) + 1):
+                for ped in ("off", "cw"):
+                    for vis in ("low", "high"):
+                        yield {"x_car": x, "v": v, "ped": ped, "vis": vis}
+
+    return successors
+
+
+def arena(geometry: Geometry = CHAPTER_3, enforce_dynamics: bool = True) -> Arena:
+    """Variables x_car, v, ped (off|cw), vis (low|high) and the definitions the tests use.
+
+    With ``enforce_dynamics`` the car dynamics ``dyn_car`` are the arena's transition relation
+    (decisions are faster: the automata need not track them); without, ``dyn_car`` is a formula,
+    as a monitor judging a simulator's trace needs it.
+    """
     g = geometry
+    variables = {
+        "x_car": IntRange(0, g.road_end),
+        "v": IntRange(0, V_MAX),
+        "ped": Enum(("off", "cw")),
+        "vis": Enum(("low", "high")),
+    }
+    dynamics: dict = {"definitions": {"dyn_car": _car_dynamics(g)}}
+    if enforce_dynamics:
+        everything = [
+            {"x_car": x, "v": v, "ped": p, "vis": w}
+            for x in range(g.road_end + 1)
+            for v in range(V_MAX + 1)
+            for p in ("off", "cw")
+            for w in ("low", "high")
+        ]
+        dynamics = {
+            "definitions": {},
+            "transitions": _car_moves(g),
+            "initial_states": tuple(everything),
+            "enforced": {"dyn_car": "speed changes by at most one level, at most two cells a step"},
+        }
     return Arena(
-        variables={
-            "x_car": IntRange(0, g.road_end),
-            "v": IntRange(0, V_MAX),
-            "ped": Enum(("off", "cw")),
-            "vis": Enum(("low", "high")),
-        },
+        variables=variables,
         definitions={
             "init_car": "x_car = 0 & v = 0",
             "ped_cw": "ped = cw",
             "stop_cw": f"x_car <= {g.crosswalk - 1} & v = 0",
-            "dyn_car": _car_dynamics(g),
+            **dynamics["definitions"],
             "dyn_ped": "ped = cw -> X ped = cw",
             "dyn_vis": "(vis = low -> X vis = low) & (vis = high -> X vis = high)",
             "detectable_low": f"ped = cw & x_car >= {g.crosswalk - DETECT_LOW} & x_car < {g.crosswalk}",
             "detectable_high": f"ped = cw & x_car >= {g.crosswalk - DETECT_HIGH} & x_car < {g.crosswalk}",
             "brake_within": _braking(g),
         },
+        transitions=dynamics.get("transitions"),
+        initial_states=dynamics.get("initial_states", ()),
+        enforced=dynamics.get("enforced", {}),
         name="pedestrian",
     )
 

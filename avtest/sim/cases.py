@@ -25,5 +25,11 @@ class SumoCase:
 
 
 SUMO_CASES = {
-    "pedestrian": SumoCase("pedestrian", "crosswalk", ("rule",), run_pedestrian, pedestrian.arena),
+    "pedestrian": SumoCase(
+        "pedestrian",
+        "crosswalk",
+        ("rule",),
+        run_pedestrian,
+        lambda geometry: pedestrian.arena(geometry, enforce_dynamics=False),
+    ),
 }
