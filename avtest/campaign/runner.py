@@ -113,6 +113,8 @@ def plan_campaign(cf: CampaignFile, seed: int | None = None) -> list[PlannedRun]
                 spec.line,
             )
         run_seeds = s.get("seeds", seeds) if seed is None else seeds
+        if invalid is not None:
+            run_seeds = run_seeds[:1]  # an invalid test is reported once, and not run
         for sd in run_seeds:
             planned.append(
                 PlannedRun(
