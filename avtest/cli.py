@@ -173,6 +173,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_diagnose(args: argparse.Namespace) -> int:
+    from avtest.diagnostics.diagnose import format_text, run_diagnose
+
+    out = run_diagnose(args.system, args.run, args.values, args.step, args.report)
+    print(json.dumps(out, indent=2, ensure_ascii=False) if args.json else format_text(out))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``avtest`` command."""
     parser = _Parser(
@@ -317,6 +325,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--topic", metavar="NAME", help="dump this topic (e.g. /avtest/step, or step)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_log)
+
+    p = sub.add_parser(
+        "diagnose",
+        help="find the component to blame for a failed system-level guarantee (Ch. 5)",
+        description=(
+            "Compose the components of a system file with Pacti in its composition order "
+            "(Def. 5.4), build the diagnostics graph and map (Def. 5.5, Eq. 5.2) from exact "
+            "Farkas certificates, and run DIAGNOSE (Alg. 5.2) on a run log's component topics "
+            "(the first step where a system-level guarantee fails under satisfied system "
+            "assumptions, or --step) or on one assignment of values (--values). Prints the "
+            "violated guarantee, its diagnostics map, every statement checked, the components "
+            "blamed and L of K statements checked (Prop. 5.1)."
+        ),
+    )
+    p.add_argument("run", nargs="?", metavar="RUN.mcap", help="an MCAP run log written by avtest")
+    p.add_argument("--system", required=True, metavar="SYSTEM.toml", help="system file")
+    p.add_argument("--values", metavar="FILE", help="JSON object variable -> value (one instant)")
+    p.add_argument("--step", type=int, metavar="N", help="diagnose step k = N of the log")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--report", metavar="HTML", help="also write an HTML report with the graph")
+    p.set_defaults(func=_cmd_diagnose)
     return parser
 
 
