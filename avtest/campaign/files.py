@@ -31,7 +31,7 @@ __all__ = ["CampaignFile", "LoadedTest", "RunSpec", "load_campaign", "STRATEGIES
 STRATEGIES = ("rule", "flow", "agent", "mcts")
 _TOP_KEYS = {"campaign", "sut", "tests", "run"}
 _CAMPAIGN_KEYS = {"name", "network", "seeds", "description", "quick"}
-_SUT_KEYS = {"kind", "faults", "params"}
+_SUT_KEYS = {"kind", "faults", "params", "system"}
 _RUN_KEYS = {"compose", "test", "split", "kind", "strategy", "faults", "seeds", "name", "sut"}
 
 

@@ -59,6 +59,13 @@ def run_plot_png(log: RunLog) -> bytes:
     return buf.getvalue()
 
 
+def _blamed(r: dict) -> str:
+    d = r.get("diagnosis")
+    if not d or "error" in d:
+        return "–"
+    return html.escape(", ".join(d.get("blamed") or []) or "none")
+
+
 def _tester_state(step: dict) -> tuple:
     return tuple(sorted((k, v.get("state")) for k, v in step.get("testers", {}).items()))
 
@@ -75,7 +82,7 @@ def write_report(summary: dict, folder: Path) -> Path:
             f"<tr><td><a href='#run{i}'>{i}</a></td><td>{html.escape(r['test'])}</td><td>{r['seed']}</td>"
             f"<td>{html.escape(r['sut'])}</td><td>{html.escape(faults)}</td>"
             f"<td style='color:{colour};font-weight:bold'>{r['verdict']}</td>"
-            f"<td>{html.escape(r['reason'])}</td><td>{log_cell}</td></tr>"
+            f"<td>{html.escape(r['reason'])}</td><td>{_blamed(r)}</td><td>{log_cell}</td></tr>"
         )
         img = ""
         if r["log"]:
@@ -97,10 +104,23 @@ def write_report(summary: dict, folder: Path) -> Path:
             + "</li>"
             for m in r.get("monitors", [])
         )
+        diag = ""
+        d = r.get("diagnosis")
+        if d and "error" in d:
+            diag = f"<p><b>Diagnosis</b> not possible: {html.escape(d['error'])}</p>"
+        elif d:
+            blamed = ", ".join(d.get("blamed") or []) or "no component"
+            violated = ", ".join(d.get("violated") or [])
+            diag = (
+                f"<p><b>Diagnosis</b> (Chapter 5): {html.escape(blamed)} to blame for "
+                f"<code>{html.escape(violated)}</code> at step {d.get('step')}, "
+                f"{d.get('checked')} of {d.get('total')} statements checked "
+                f"(<a href='{html.escape(d['report'])}'>diagnosis report</a>)</p>"
+            )
         details.append(
             f"<h2 id='run{i}'>Run {i}: {html.escape(r['test'])}, seed {r['seed']}, "
             f"<span style='color:{colour}'>{r['verdict']}</span></h2>"
-            f"<p>{html.escape(r['reason'])}</p>{img}{structure}<ul>{monitors}</ul>"
+            f"<p>{html.escape(r['reason'])}</p>{diag}{img}{structure}<ul>{monitors}</ul>"
         )
     counts = ", ".join(f"{v}: {n}" for v, n in summary["counts"].items() if n)
     page = f"""<!doctype html><html><head><meta charset="utf-8">
@@ -109,7 +129,7 @@ def write_report(summary: dict, folder: Path) -> Path:
 td,th{{border:1px solid #d0d7de;padding:.3em .6em;vertical-align:top}} table.c td{{font-family:monospace;font-size:90%}}
 code{{font-size:90%}}</style></head><body>
 <h1>Campaign {html.escape(summary["campaign"])}</h1><p>{html.escape(counts)}</p>
-<table><tr><th>#</th><th>test</th><th>seed</th><th>system under test</th><th>faults</th><th>verdict</th><th>reason</th><th>log</th></tr>
+<table><tr><th>#</th><th>test</th><th>seed</th><th>system under test</th><th>faults</th><th>verdict</th><th>reason</th><th>blamed</th><th>log</th></tr>
 {"".join(rows)}</table>
 {"".join(details)}
 </body></html>

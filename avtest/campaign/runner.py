@@ -46,6 +46,7 @@ class PlannedRun:
     params: dict[str, Any]
     strategy: str
     invalid: str | None = None
+    system_file: Path | None = None  # components to diagnose a failure with (Chapter 5)
 
 
 def _network_dir(cf: CampaignFile, name: str) -> Path:
@@ -80,6 +81,7 @@ def plan_campaign(cf: CampaignFile, seed: int | None = None) -> list[PlannedRun]
         check_sut_spec(sut_kind, list(cf.sut.get("faults", [])))
     except AvtestError as e:
         raise CampaignError(e.one_line(), cf.path, cf.line("sut")) from None
+    system_file = _system_file(cf)
     planned: list[PlannedRun] = []
     for spec in cf.runs:
         s = spec.spec
@@ -118,10 +120,37 @@ def plan_campaign(cf: CampaignFile, seed: int | None = None) -> list[PlannedRun]
         for sd in run_seeds:
             planned.append(
                 PlannedRun(
-                    spec.index, name, structure, case, sd, kind, faults, params, strategy, invalid
+                    spec.index,
+                    name,
+                    structure,
+                    case,
+                    sd,
+                    kind,
+                    faults,
+                    params,
+                    strategy,
+                    invalid,
+                    system_file if kind == sut_kind else None,
                 )
             )
     return planned
+
+
+def _system_file(cf: CampaignFile) -> Path | None:
+    """The [sut] system file (components for diagnostics), checked; None if not given."""
+    name = cf.sut.get("system")
+    if name is None:
+        return None
+    from avtest.diagnostics.system_file import load_system
+
+    path = Path(name)
+    if not path.is_absolute():
+        beside = cf.path.resolve().parent / path
+        path = beside if beside.exists() else path
+    if not path.is_file():
+        raise CampaignError(f"system file {name!r} not found", cf.path, cf.line("sut", "system"))
+    load_system(path)  # its own errors name its file and line
+    return path
 
 
 def _structure(cf: CampaignFile, s: dict) -> tuple[TestStructure, str, str, str | None]:
@@ -235,6 +264,9 @@ def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
     except Exception:
         writer.abort()
         log = None
+    diagnosis = None
+    if result["verdict"] == "fail" and pr.system_file is not None and log is not None:
+        diagnosis = _diagnose(pr.system_file, folder, log)
     print_line = f"{pr.test} seed {pr.seed} [{pr.sut}{' ' + ','.join(pr.faults) if pr.faults else ''}]: {result['verdict']}"
     print(print_line, file=sys.stderr)
     return {
@@ -244,6 +276,27 @@ def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
         "log": log,
         "monitors": result["monitors"],
         "steps": result["steps"],
+        "diagnosis": diagnosis,
+    }
+
+
+def _diagnose(system: Path, folder: Path, log: str) -> dict:
+    """Chapter 5 on a failed run: which component is to blame (its report beside the log)."""
+    from avtest.diagnostics.diagnose import run_diagnose
+
+    report = Path(log).with_suffix(".diagnosis.html").name
+    try:
+        d = run_diagnose(system, run=folder / log, report=folder / "runs" / report)
+    except AvtestError as e:
+        return {"error": e.one_line()}
+    return {
+        "system": str(system),
+        "step": d.get("step"),
+        "violated": d.get("violated"),
+        "blamed": d.get("blamed"),
+        "checked": d.get("checked"),
+        "total": d.get("total"),
+        "report": f"runs/{report}",
     }
 
 

@@ -125,12 +125,21 @@ class ComponentAV:
                 detections.append({"id": o.id, "kind": o.kind, "distance": round(d, 3)})
         if "perception_dropout" in self.faults and decelerating:
             detections = []
+        # n_T: a pedestrian in the conflict zone within reach (ground truth); n_P: perceived
+        present = int(
+            any(
+                o.on_path and o.kind == "pedestrian" and 0 <= o.path_distance <= reach
+                for o in obs.obstacles
+            )
+        )
+        perceived = int(any(d["kind"] == "pedestrian" for d in detections))
         perception = {
             "inputs": {
                 "obstacles": [o.__dict__ for o in obs.obstacles],
                 "visibility": obs.visibility,
+                "n_T": present,
             },
-            "outputs": {"detections": detections},
+            "outputs": {"detections": detections, "n_P": perceived},
         }
         # planner: cruise at the visibility's limit, or stop before the conflict
         limit = self.limits.get(obs.visibility, self.limits["high"]) * self.speed_unit
@@ -150,8 +159,18 @@ class ComponentAV:
                 needed = obs.speed**2 / (2 * gap)
                 target = max(0.0, obs.speed - min(max(needed, 0.0), self.emergency_decel) * obs.dt)
         planner = {
-            "inputs": {"detections": detections, "speed": obs.speed, "position": obs.position},
-            "outputs": {"mode": mode, "target_speed": round(target, 4), "limit": limit},
+            "inputs": {
+                "detections": detections,
+                "speed": obs.speed,
+                "position": obs.position,
+                "n_P": perceived,
+            },
+            "outputs": {
+                "mode": mode,
+                "target_speed": round(target, 4),
+                "limit": limit,
+                "stop": int(mode == "stop"),
+            },
         }
         # safety layer: emergency stop when the next conflict cannot be cleared otherwise
         emergency = False
@@ -167,12 +186,27 @@ class ComponentAV:
         sent = (
             command * 1.25 + 1.0 if "tracker_overshoot" in self.faults and command > 0 else command
         )
-        tracker = {"inputs": {"command": round(command, 4)}, "outputs": {"speed": round(sent, 4)}}
+        # brake: the tracker keeps to the commanded speed when the planner asks for a stop
+        stop = int(mode == "stop")
+        tracker = {
+            "inputs": {"command": round(command, 4), "stop": stop},
+            "outputs": {
+                "speed": round(sent, 4),
+                "brake": int(stop == 1 and sent <= command + 1e-9),
+            },
+        }
+        # the reaction to a pedestrian in range, as the system-level measure of Chapter 5
+        brake = tracker["outputs"]["brake"]
+        reaction = {
+            "inputs": {"n_T": present, "brake": brake},
+            "outputs": {"ok": 1 - present + brake},
+        }
         self._last = {
             "perception": perception,
             "planner": planner,
             "safety": safety,
             "tracker": tracker,
+            "reaction": reaction,
         }
         return Command(sent, emergency)
 

@@ -59,6 +59,18 @@ def test_demo_verdicts(demo):
     assert "<img" in (out / "report.html").read_text()
 
 
+def test_failed_run_is_diagnosed(demo):
+    passed, failed = demo["runs"][0], demo["runs"][1]
+    assert passed["diagnosis"] is None
+    d = failed["diagnosis"]
+    assert d["blamed"] == ["planner"] and d["violated"] == ["ok >= 1"]
+    assert d["checked"] <= d["total"]
+    out = Path(demo["out"])
+    assert (out / d["report"]).is_file()
+    report = (out / "report.html").read_text()
+    assert "planner to blame" in report and d["report"] in report
+
+
 def test_pass_run_from_the_log_alone(demo):
     log = RunLog.open(demo["runs"][0]["log"])
     meta = log.meta
@@ -84,7 +96,7 @@ def test_pass_run_from_the_log_alone(demo):
 
 def test_components_are_logged(demo):
     log = RunLog.open(demo["runs"][1]["log"])
-    assert set(log.components) == {"perception", "planner", "safety", "tracker"}
+    assert set(log.components) == {"perception", "planner", "safety", "tracker", "reaction"}
     planner = log.components["planner"]
     assert any(m["outputs"]["mode"] == "cruise" for m in planner)
     # the faulty planner never plans a stop although the pedestrian is detected
@@ -108,6 +120,19 @@ def test_bad_inputs_leave_nothing_behind(tmp_path, capsys, runs, line, needle):
     assert code == 2 and err.startswith(f"error: {path}:{line}: ") and needle in err
     assert err.count("\n") == 1
     assert not out.exists() and not list(tmp_path.glob("results*"))
+
+
+def test_missing_system_file(tmp_path, capsys):
+    p = _write(tmp_path, '[[run]]\ntest = "t2"')
+    p.write_text(
+        p.read_text().replace(
+            'kind = "component-av"', 'kind = "component-av"\nsystem = "nope.toml"'
+        )
+    )
+    code = main(["run", str(p), "--out", str(tmp_path / "r")])
+    _, err = capsys.readouterr()
+    assert code == 2 and f"{p}:8:" in err and "nope.toml" in err
+    assert not (tmp_path / "r").exists()
 
 
 def test_missing_network(tmp_path, capsys):
