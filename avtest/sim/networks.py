@@ -57,11 +57,15 @@ _HEADER_DATE = re.compile(rb"<!-- generated on \S+ by ")
 
 
 def networks_dir() -> Path:
-    """The folder of networks: ``$AVTEST_NETWORKS`` if set, else the repository's ``networks/``."""
+    """The folder of networks: ``$AVTEST_NETWORKS`` if set, else the source checkout's
+    ``networks/`` (editable install), else ``./networks`` (run from the repository folder)."""
     env = os.environ.get("AVTEST_NETWORKS")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[2] / "networks"
+    checkout = Path(__file__).resolve().parents[2] / "networks"
+    if checkout.is_dir():
+        return checkout
+    return Path.cwd() / "networks"
 
 
 def available() -> list[str]:
