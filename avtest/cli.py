@@ -101,11 +101,37 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from avtest.bench.logic import run_logic_bench
 
         return run_logic_bench(max_props=args.max_props, repeats=args.repeats, as_json=args.json)
+    if args.suite == "flow":
+        from avtest.bench.flow import run_flow_bench
+
+        return run_flow_bench(
+            sizes=args.sizes,
+            instances=args.instances,
+            time_limit=args.time_limit,
+            modes=args.modes,
+            solver=args.solver,
+            seed=args.seed,
+            as_json=args.json,
+        )
     if args.suite == "sim":
         from avtest.bench.sim import run_sim_bench
 
         return run_sim_bench(repeats=args.repeats, as_json=args.json)
     raise _UsageError(f"unknown benchmark {args.suite!r}")
+
+
+def _cmd_synth(args: argparse.Namespace) -> int:
+    from avtest.synthesis.problem import format_text, synthesize_file
+
+    out = synthesize_file(
+        args.problem,
+        mode=args.mode,
+        solver=args.solver,
+        time_limit=args.time_limit,
+        plot=args.plot,
+    )
+    print(json.dumps(out, indent=2) if args.json else format_text(out))
+    return 0
 
 
 def _cmd_structure(args: argparse.Namespace) -> int:
@@ -288,14 +314,61 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "suite",
-        choices=["logic", "sim"],
-        help="logic: LTL translation of Table 4.1 patterns; "
+        choices=["logic", "flow", "sim"],
+        help="logic: LTL translation of Table 4.1 patterns; flow: random grids of Sec. 4.10; "
         "sim: a pedestrian run in SUMO against bare libsumo stepping",
     )
     p.add_argument("--repeats", type=int, default=5, help="repeats per row (median reported)")
     p.add_argument("--max-props", type=int, default=6, help="largest number of propositions")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.add_argument(
+        "--sizes",
+        type=lambda s: [int(x) for x in s.split(",")],
+        default=[5, 10, 15, 20],
+        help="flow: grid sizes n for n×n grids, comma-separated (default 5,10,15,20)",
+    )
+    p.add_argument("--instances", type=int, default=25, help="flow: instances per row")
+    p.add_argument(
+        "--time-limit", type=float, default=60.0, help="flow: seconds per MILP (default 60)"
+    )
+    p.add_argument(
+        "--modes",
+        type=lambda s: s.split(","),
+        default=["reactive", "static"],
+        help="flow: MILPs to run, comma-separated (default reactive,static)",
+    )
+    p.add_argument("--solver", default="auto", help="flow: auto, highs, cbc or gurobi")
+    p.add_argument("--seed", type=int, default=0, help="flow: seed of the random grids")
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser(
+        "synth",
+        help="synthesize a test environment for a discrete problem file (flow MILP, Ch. 4)",
+        description=(
+            "Build the product graphs of a problem file, solve MILP-STATIC, -REACTIVE or -MIXED, "
+            "check the answer with an independent certificate and print the cuts, obstacles "
+            "and reactive map."
+        ),
+    )
+    p.add_argument("problem", help="problem file (TOML, see DESIGN.md)")
+    p.add_argument(
+        "--mode", choices=["static", "reactive", "mixed"], help="override [problem] mode"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="PNG", help="draw grid, obstacles and cuts per history")
+    p.add_argument(
+        "--solver",
+        choices=["auto", "highs", "cbc", "gurobi"],
+        default="auto",
+        help="MILP solver (default: HiGHS, CBC if HiGHS is missing)",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        help="seconds; the best solution found is returned with its gap (anytime)",
+    )
+    p.set_defaults(func=_cmd_synth)
 
     p = sub.add_parser(
         "networks",

@@ -1,0 +1,246 @@
+"""Independent check of synthesized cuts by graph search — no solver involved (Sec. 4.5).
+
+A :class:`Certificate` re-derives, from the product graphs and the cut edges alone:
+
+* the bypass flow on G_by = (V ∖ I, E ∖ (E(I) ∪ C)) is 0 (Theorem 4.4);
+* for every history variable q and every s ∈ S_Gsys(q), a path to T_sys on G_sys avoiding the
+  transitions of C(q) (Theorem 4.5);
+* no new dead ends (Corollary 4.6): every node the test can reach (from S on G without the cut
+  edges) whose projection could reach T_sys before the cuts still can under C(q);
+* the max flow from S to T on G without the cuts equals the reported flow F (Lemma 4.7);
+* the cuts respect the harness (c1) and, for static transitions, the grouping (c9).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+from avtest.synthesis.product import ProductGraphs
+
+
+@dataclass
+class Certificate:
+    """The outcome of the independent checks; ``holds`` when every one passed."""
+
+    bypass_flow: int
+    system_paths_ok: bool
+    no_new_dead_ends: bool
+    max_flow: int
+    reported_flow: int
+    harness_ok: bool
+    grouping_ok: bool
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def flow_ok(self) -> bool:
+        """The max flow under the cuts equals the reported F."""
+        return self.max_flow == self.reported_flow
+
+    @property
+    def holds(self) -> bool:
+        """All checks passed."""
+        return (
+            self.bypass_flow == 0
+            and self.system_paths_ok
+            and self.no_new_dead_ends
+            and self.flow_ok
+            and self.harness_ok
+            and self.grouping_ok
+            and self.reported_flow >= 1
+        )
+
+    def to_json(self) -> dict:
+        """The certificate as plain data."""
+        return {
+            "holds": self.holds,
+            "bypass_flow": self.bypass_flow,
+            "system_paths_ok": self.system_paths_ok,
+            "no_new_dead_ends": self.no_new_dead_ends,
+            "max_flow": self.max_flow,
+            "flow_ok": self.flow_ok,
+            "harness_ok": self.harness_ok,
+            "grouping_ok": self.grouping_ok,
+            "problems": list(self.problems),
+        }
+
+
+def max_flow(
+    n: int, edges: list[tuple[int, int]], sources: set[int], targets: set[int], usable: set[int]
+) -> int:
+    """Unit-capacity max flow (augmenting paths, BFS) over the edge ids in ``usable``.
+
+    Edges into a source or out of a target carry no flow (2.4).
+    """
+    if sources & targets:
+        return 0
+    cap: dict[tuple[int, int], int] = {}
+    adj: list[set[int]] = [set() for _ in range(n + 2)]
+    S, T = n, n + 1
+    for k in usable:
+        u, v = edges[k]
+        if u in targets or v in sources or u == v:
+            continue
+        cap[(u, v)] = cap.get((u, v), 0) + 1
+        cap.setdefault((v, u), 0)
+        adj[u].add(v)
+        adj[v].add(u)
+    big = len(usable) + 1
+    for s in sources:
+        cap[(S, s)] = big
+        cap.setdefault((s, S), 0)
+        adj[S].add(s)
+        adj[s].add(S)
+    for t in targets:
+        cap[(t, T)] = big
+        cap.setdefault((T, t), 0)
+        adj[t].add(T)
+        adj[T].add(t)
+    flow = 0
+    while True:
+        parent = {S: S}
+        queue = deque([S])
+        while queue and T not in parent:
+            x = queue.popleft()
+            for y in adj[x]:
+                if y not in parent and cap.get((x, y), 0) > 0:
+                    parent[y] = x
+                    queue.append(y)
+        if T not in parent:
+            return flow
+        y = T
+        while y != S:
+            x = parent[y]
+            cap[(x, y)] -= 1
+            cap[(y, x)] += 1
+            y = x
+        flow += 1
+
+
+def reachable(
+    starts: list[int] | set[int], out: list[list[int]], edges: list[tuple[int, int]], ok
+) -> set[int]:
+    """Nodes reachable from ``starts`` over the edges k with ``ok(k)``."""
+    seen = set(starts)
+    stack = list(starts)
+    while stack:
+        x = stack.pop()
+        for k in out[x]:
+            y = edges[k][1]
+            if y not in seen and ok(k):
+                seen.add(y)
+                stack.append(y)
+    return seen
+
+
+def sys_can_reach_goal(pg: ProductGraphs, blocked: set[tuple[str, str]]) -> set[int]:
+    """G_sys nodes with a path to T_sys avoiding the transitions in ``blocked``."""
+    Gs = pg.G_sys
+    pred: list[list[int]] = [[] for _ in Gs.nodes]
+    for u, v in Gs.edges:
+        if (Gs.nodes[u][0], Gs.nodes[v][0]) not in blocked:
+            pred[v].append(u)
+    seen = set(pg.T_sys)
+    stack = list(seen)
+    while stack:
+        v = stack.pop()
+        for u in pred[v]:
+            if u not in seen:
+                seen.add(u)
+                stack.append(u)
+    return seen
+
+
+def certify(
+    pg: ProductGraphs,
+    cuts: list[int],
+    reported_flow: int,
+    static_transitions: frozenset[tuple[str, str]] = frozenset(),
+    static_obstacles: frozenset[tuple[str, str]] | set = frozenset(),
+) -> Certificate:
+    """Check cut edges of G (edge ids) by graph search alone (Theorems 4.4, 4.5, Cor. 4.6).
+
+    ``static_obstacles`` (4.19) are in place in every history, so the system's paths must avoid
+    them in every history too.
+    """
+    G = pg.G
+    cutset = set(cuts)
+    problems: list[str] = []
+    nodes = list(range(len(G.nodes)))
+    # Theorem 4.4: bypass flow on G_by
+    by_edges = {
+        k for k, (u, v) in enumerate(G.edges) if k not in cutset and u not in pg.I and v not in pg.I
+    }
+    bypass = (
+        0 if pg.source in pg.I else max_flow(len(nodes), G.edges, {pg.source}, set(pg.T), by_edges)
+    )
+    if bypass:
+        problems.append(
+            f"bypass flow {bypass}: some run reaches the goal without the test objective"
+        )
+    # Lemma 4.7: max flow with the cuts
+    kept = {k for k in range(len(G.edges)) if k not in cutset}
+    mf = max_flow(len(nodes), G.edges, {pg.source}, set(pg.T), kept)
+    if mf != reported_flow:
+        problems.append(f"max flow with the cuts is {mf}, reported {reported_flow}")
+    # (c1) harness
+    harness_ok = all(k in pg.harness_edges for k in cutset)
+    if not harness_ok:
+        problems.append("a cut is not in the test harness")
+    # (c9) grouping of static transitions
+    grouping_ok = True
+    for tr in static_transitions:
+        ks = [k for k in pg.Gr_static.get(tr, ()) if k in pg.harness_edges]
+        cut_here = {k in cutset for k in ks}
+        if len(cut_here) > 1:
+            grouping_ok = False
+            problems.append(f"static transition {tr} is cut in some histories only")
+    # reactive map C(q)
+    C: dict[int, set[tuple[str, str]]] = {}
+    for k in cutset:
+        C.setdefault(pg.history(G.edges[k][0]), set()).add(G.transition(k))
+    cache: dict[int, set[int]] = {}
+
+    def live_under(q: int) -> set[int]:
+        if q not in cache:
+            cache[q] = sys_can_reach_goal(pg, C.get(q, set()) | set(static_obstacles))
+        return cache[q]
+
+    # Theorem 4.5
+    sys_ok = True
+    for q, sources in pg.S_Gsys.items():
+        ok = live_under(q)
+        for s in sources:
+            if s not in ok:
+                sys_ok = False
+                problems.append(
+                    f"history {q}: the system at {pg.G_sys.nodes[s][0]} has no path to its goal "
+                    "under the cuts C(q)"
+                )
+    # Corollary 4.6, on the nodes a test can reach
+    reach = reachable(
+        [pg.source], G.out, G.edges, lambda k: k not in cutset and k not in pg.no_flow
+    )
+    dead_ok = True
+    for u in sorted(reach):
+        if u in pg.T:
+            continue
+        p = pg.project(u)
+        if p is None or p not in pg.sys_live:
+            continue
+        if p not in live_under(pg.history(u)):
+            dead_ok = False
+            problems.append(
+                f"dead end: reachable state {G.nodes[u][0]} in history {pg.history(u)} lost its "
+                "path to the goal"
+            )
+    return Certificate(
+        bypass_flow=bypass,
+        system_paths_ok=sys_ok,
+        no_new_dead_ends=dead_ok,
+        max_flow=mf,
+        reported_flow=reported_flow,
+        harness_ok=harness_ok,
+        grouping_ok=grouping_ok,
+        problems=problems[:10],
+    )

@@ -1,0 +1,606 @@
+"""Flow MILPs of test synthesis: MILP-STATIC (4.14), MILP-REACTIVE (4.13), MILP-MIXED (4.15).
+
+Variables: the edge cuts d (binary, one per group of edges that must share a value), the flow f on
+G, the partition potentials μ and, for the reactive and mixed settings, the system-perspective
+flows on G_sys. Objective (4.9): F − (1/(|E|+1)) Σ_e d^e, so that the flow always wins over the
+number of cuts (the +1 keeps the penalty strictly below one unit of flow).
+
+Constraints, in the thesis's numbering: (c1) d binary and 0 outside the harness; (c2) flow on G
+(2.2)–(2.4); (c3) d + f ≤ 1; (c4) 0 ≤ μ ≤ 1, μ^S = 1, μ^T = 0; (c5) d^{uv} − μ^u + μ^v ≥ 0 on
+E∖E(I); (c6)–(c8) for every history variable q a flow from S_Gsys(q) to T_sys on G_sys under the
+cuts of Gr(q) (c7); (c9) static groups Gr_static share one cut value; (c14) optionally, a cut
+blocks both directions. F ≥ 1 is required (Sec. 4.5: a test needs a strictly positive flow).
+
+Two exact reformulations keep the model small without changing its feasible cut vectors:
+edges that must share a cut value get a single binary; and (c6)–(c8) use, by default, one flow per
+history variable with a unit supply at each source and capacity |S_Gsys(q)|·(1 − d) per edge
+(feasible iff every source reaches T_sys, as with one network per source). ``per_source=True``
+builds the thesis's one network per (q, s) instead. Edges into or out of I are never worth cutting
+unless tied to another edge, so their cut is fixed to 0 (their cut only lowers F); (c4)–(c5) are
+written only on the bypass region (edges on some S → T path of G minus I), the only place a cut
+can matter.
+
+Valid inequalities (``strengthen=True``, default) tighten the weak relaxation of the potential
+formulation without removing any optimal answer: with μ = 1 exactly on the nodes S reaches in
+G_by after the cuts, a flow path has μ = 1 until it meets I (so μ ≥ f on region edges and no flow
+on a bypass edge into T), and an optimal cut group contains an edge from μ = 1 to μ = 0 (else
+uncutting it keeps every bypass blocked and saves cuts). The exhaustive-search tests check that
+the answers are unchanged; on 5×5 random grids they cut the median solve time by about 10×.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+from avtest.errors import Inconsistent, Infeasible, SynthesisError
+from avtest.synthesis.product import ProductGraphs
+
+MODES = ("static", "reactive", "mixed")
+SOLVERS = ("auto", "highs", "cbc", "gurobi")
+
+
+@dataclass
+class FlowResult:
+    """The optimal (or best found) cuts and what they mean (Sec. 4.5–4.6).
+
+    ``cuts``: edge ids of G with d = 1 (the set C of (4.16), E(I) included for static groups);
+    ``reactive_map[q]``: C(q) (4.17) as sorted transitions; ``static_obstacles``: Obs (4.19);
+    ``status``: ``optimal`` (proven), ``feasible`` (time limit hit with a solution; ``gap`` is the
+    relative MIP gap) — infeasible and inconsistent problems raise instead.
+    """
+
+    mode: str
+    status: str
+    solver: str
+    flow: int
+    cuts: list[int]
+    reactive_map: dict[int, list[tuple[str, str]]]
+    static_obstacles: list[tuple[str, str]]
+    static_transitions: frozenset[tuple[str, str]]
+    objective: float
+    bound: float | None
+    gap: float | None
+    model: dict[str, int]
+    seconds: float
+    solver_status: str = ""
+    bidirectional: bool = False
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def n_cuts(self) -> int:
+        """|C|: number of cut edges on G."""
+        return len(self.cuts)
+
+    @property
+    def optimal(self) -> bool:
+        """Whether optimality was proven."""
+        return self.status == "optimal"
+
+
+# ---------------------------------------------------------------------------------------------
+# Inconsistent problem data (Sec. 4.5)
+
+
+def check_consistency(pg: ProductGraphs) -> None:
+    """Raise Inconsistent for case (i) (no path S → T) or case (ii) (no path S → I → T)."""
+    if not pg.T:
+        raise Inconsistent(
+            "inconsistent problem data, case (i) of Sec. 4.5: the virtual product graph has no "
+            "path from the source S to the target nodes T (the system cannot reach its goal)"
+        )
+    if pg.source in pg.I:
+        return
+    if not pg.I:
+        raise Inconsistent(
+            "inconsistent problem data, case (ii) of Sec. 4.5: S reaches T, but no path from S "
+            "through an intermediate node I to T exists (the test objective cannot be observed "
+            "on the way to the goal)"
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# The bypass region
+
+
+def bypass_region(pg: ProductGraphs) -> frozenset[int]:
+    """Edges on some path S → T of G_by = G minus I: the only edges a cut ever needs (Thm. 4.4).
+
+    The partition constraints (c4)–(c5) need only these edges: every bypass path uses them only,
+    so a cut vector blocks all bypass paths iff it does so on this region.
+    """
+    G = pg.G
+    if pg.source in pg.I:
+        return frozenset()
+    ok = [
+        k not in pg.no_flow and u not in pg.I and v not in pg.I for k, (u, v) in enumerate(G.edges)
+    ]
+    fwd = {pg.source}
+    stack = [pg.source]
+    while stack:
+        x = stack.pop()
+        for k in G.out[x]:
+            y = G.edges[k][1]
+            if ok[k] and y not in fwd:
+                fwd.add(y)
+                stack.append(y)
+    bwd = set(pg.T)
+    stack = list(bwd)
+    while stack:
+        y = stack.pop()
+        for k in G.inc[y]:
+            x = G.edges[k][0]
+            if ok[k] and x not in bwd:
+                bwd.add(x)
+                stack.append(x)
+    return frozenset(k for k, (u, v) in enumerate(G.edges) if ok[k] and u in fwd and v in bwd)
+
+
+def _test_acceptance_absorbing(pg: ProductGraphs) -> bool:
+    """Whether B_test never leaves its accepting states (visit tasks, Def. 4.4)."""
+    acc = pg.b_test.accepting
+    return all(int(r) in acc for q in acc for r in pg.b_test.table[q])
+
+
+# ---------------------------------------------------------------------------------------------
+# Cut groups
+
+
+class _UnionFind:
+    def __init__(self, n: int):
+        self.parent = list(range(n))
+
+    def find(self, a: int) -> int:
+        while self.parent[a] != a:
+            self.parent[a] = self.parent[self.parent[a]]
+            a = self.parent[a]
+        return a
+
+    def union(self, a: int, b: int) -> None:
+        ra, rb = self.find(a), self.find(b)
+        if ra != rb:
+            self.parent[max(ra, rb)] = min(ra, rb)
+
+
+def cut_groups(
+    pg: ProductGraphs,
+    mode: str,
+    static_transitions: frozenset[tuple[str, str]] = frozenset(),
+    bidirectional: bool = False,
+) -> list[list[int]]:
+    """Edges of G that share one cut variable: (c9) for static transitions, (c14) if asked.
+
+    Only harness edges (c1) are in groups. Static: all edges of a transition (Gr_static, 4.24).
+    Reactive: one edge per group. Mixed: Gr_static for ``static_transitions``, single edges
+    otherwise. (c14), bidirectional: the edge of (s, s') and of (s', s) are tied — within one
+    history variable in the reactive setting, across all of them for static transitions.
+    Groups of E(I) edges only are dropped (cutting them never helps: it only removes flow),
+    sorted by first edge.
+    """
+    if mode not in MODES:
+        raise SynthesisError(f"unknown mode {mode!r}: use static, reactive or mixed")
+    G = pg.G
+    nE = len(G.edges)
+    uf = _UnionFind(nE)
+    harness = pg.harness_edges
+    if mode == "static":
+        static_transitions = frozenset(pg.Gr_static)
+    elif mode == "reactive":
+        static_transitions = frozenset()
+    for tr in static_transitions:
+        ks = [k for k in pg.Gr_static.get(tr, ()) if k in harness]
+        for k in ks[1:]:
+            uf.union(ks[0], k)
+    if bidirectional:
+        at: dict[tuple[int, str, str], int] = {}
+        for k in harness:
+            u, v = G.edges[k]
+            at[(G.nodes[u][1], G.nodes[u][0], G.nodes[v][0])] = k
+        for (q, s, t), k in at.items():
+            r = at.get((q, t, s))
+            if r is not None:
+                uf.union(k, r)
+        # static transitions: the reverse transition's group joins too
+        for tr in static_transitions:
+            rev = (tr[1], tr[0])
+            a = [k for k in pg.Gr_static.get(tr, ()) if k in harness]
+            b = [k for k in pg.Gr_static.get(rev, ()) if k in harness]
+            if a and b:
+                uf.union(a[0], b[0])
+    groups: dict[int, list[int]] = {}
+    for k in sorted(harness):
+        groups.setdefault(uf.find(k), []).append(k)
+    EI = pg.E_I()
+    out = [g for g in groups.values() if any(k not in EI for k in g)]
+    return sorted(out, key=lambda g: g[0])
+
+
+# ---------------------------------------------------------------------------------------------
+# Solvers
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence the solver's native banner on file descriptor 1 (it would corrupt --json output)."""
+    sys.stdout.flush()
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    saved = os.dup(fd)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+        yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+        os.close(devnull)
+
+
+def _make_solver(name: str, time_limit: float | None, gap_abs: float, threads: int | None):
+    import pulp
+
+    if name not in SOLVERS:
+        raise SynthesisError(f"unknown solver {name!r}: use {', '.join(SOLVERS)}")
+    available = set(pulp.listSolvers(onlyAvailable=True))
+    if name == "auto":
+        name = "highs" if "HiGHS" in available else "cbc"
+    if name == "highs":
+        if "HiGHS" not in available:
+            raise SynthesisError("solver highs is not available (pip install highspy)")
+        kw = {"threads": threads} if threads else {}
+        return "highs", pulp.HiGHS(
+            msg=False, timeLimit=time_limit, gapRel=0.0, gapAbs=gap_abs, random_seed=0, **kw
+        )
+    if name == "cbc":
+        if "PULP_CBC_CMD" not in available:
+            raise SynthesisError("solver cbc is not available (PuLP's bundled CBC is missing)")
+        return "cbc", pulp.PULP_CBC_CMD(
+            msg=False, timeLimit=time_limit, gapRel=0.0, gapAbs=gap_abs, threads=threads
+        )
+    for cls in ("GUROBI", "GUROBI_CMD"):
+        if cls in available:
+            solver_cls = getattr(pulp, cls)
+            return "gurobi", solver_cls(msg=False, timeLimit=time_limit, gapRel=0.0, gapAbs=gap_abs)
+    raise SynthesisError("solver gurobi is not installed (gurobipy or gurobi_cl not found)")
+
+
+# ---------------------------------------------------------------------------------------------
+# The MILP
+
+
+def solve_flow(
+    pg: ProductGraphs,
+    mode: str = "reactive",
+    static_transitions: frozenset[tuple[str, str]] | set | None = None,
+    bidirectional: bool = False,
+    solver: str = "auto",
+    time_limit: float | None = None,
+    per_source: bool = False,
+    threads: int | None = None,
+    exclude: list[list[int]] | None = None,
+    strengthen: bool = True,
+) -> FlowResult:
+    """Solve MILP-STATIC (4.14), MILP-REACTIVE (4.13) or MILP-MIXED (4.15) on the product graphs.
+
+    ``static_transitions``: T.E_static for the mixed setting. ``time_limit`` (s): anytime — the
+    best solution found is returned with status ``feasible`` and its gap (Appendix A).
+    ``exclude``: cut sets (edge ids) to exclude as in (c15). ``strengthen``: add the valid
+    inequalities of the module docstring (they never change the answer, only the solve time).
+    Raises Inconsistent (Sec. 4.5) and Infeasible (no cut vector satisfies the constraints, or
+    none was found in time; then ``timed_out`` is set on the error).
+    """
+    import pulp
+
+    check_consistency(pg)
+    t0 = time.perf_counter()
+    static = frozenset(static_transitions or ())
+    if mode == "mixed":
+        unknown = [tr for tr in static if tr not in pg.ts.transitions]
+        if unknown:
+            raise SynthesisError(f"static transition {unknown[0]} is not a move of the system")
+    G = pg.G
+    nE = len(G.edges)
+    weight = 1.0 / (nE + 1)
+    groups = cut_groups(pg, mode, static, bidirectional)
+    group_of: dict[int, int] = {}
+    for gi, g in enumerate(groups):
+        for k in g:
+            group_of[k] = gi
+
+    prob = pulp.LpProblem("flow_test_synthesis", pulp.LpMaximize)
+    d = [_var(prob, f"d{gi}", 0, 1, "Binary") for gi in range(len(groups))]
+    # (2.2); edges into S or out of T carry no flow (2.4) and get no variable
+    f = {k: _var(prob, f"f{k}", 0, 1) for k in range(nE) if k not in pg.no_flow}
+    n_cont = len(f)
+    n_cons = 0
+    src, Tn, In = pg.source, pg.T, pg.I
+    F = pulp.lpSum(f[k] for k in G.out[src] if k in f)
+    prob += F - weight * pulp.lpSum(len(g) * d[gi] for gi, g in enumerate(groups))
+    # (c2) conservation (no flow into S or out of T: such edges are not in G's flow network)
+    for v in range(len(G.nodes)):
+        if v == src or v in Tn:
+            continue
+        if G.out[v] or G.inc[v]:
+            prob += pulp.lpSum(f[k] for k in G.inc[v] if k in f) == pulp.lpSum(
+                f[k] for k in G.out[v] if k in f
+            )
+            n_cons += 1
+    prob += F >= 1
+    n_cons += 1
+    # (c3)
+    for k, gi in group_of.items():
+        if k in f:
+            prob += f[k] + d[gi] <= 1
+            n_cons += 1
+    # (c4), (c5) partition
+    region = bypass_region(pg)
+    if src not in In:
+        mu: dict[int, object] = {src: 1}
+        for k in sorted(region):
+            for v in G.edges[k]:
+                if v not in mu:
+                    if v in Tn:
+                        mu[v] = 0
+                    else:
+                        mu[v] = _var(prob, f"mu{v}", 0, 1)
+                        n_cont += 1
+        for k in sorted(region):
+            u, v = G.edges[k]
+            mu_u, mu_v = mu[u], mu[v]
+            if isinstance(mu_u, int) and isinstance(mu_v, int):
+                if mu_u - mu_v > 0:  # S → T directly: must be cut
+                    if k not in group_of:
+                        raise Infeasible(
+                            "no test exists: the system can move from S straight to its goal "
+                            "on a transition the test harness cannot restrict"
+                        )
+                    prob += d[group_of[k]] >= 1
+                    n_cons += 1
+                continue
+            lhs = (d[group_of[k]] if k in group_of else 0) - mu_u + mu_v
+            prob += lhs >= 0
+            n_cons += 1
+        if _test_acceptance_absorbing(pg) and strengthen:
+            # Valid inequalities (they cut off no optimal answer, they tighten the relaxation):
+            # with the potential μ = 1 exactly on the nodes S reaches in G_by without the cuts
+            # (which satisfies (c4)–(c5) for every cut vector that blocks all bypasses), every
+            # region node a flow path passes before it meets I has μ = 1, so μ ≥ f on its
+            # edges; for a bypass edge into T (μ = 0) that means no flow.
+            for k in sorted(region):
+                if G.edges[k][1] in Tn and k in f:
+                    f[k].upBound = 0
+            for v, m in mu.items():
+                if isinstance(m, int):
+                    continue
+                for k in G.inc[v] + G.out[v]:
+                    if k in f:
+                        prob += m >= f[k]
+                        n_cons += 1
+            # An optimal answer has no redundant cut: a cut on an edge alone in its group
+            # leaves a node S reaches (μ = 1) for one it does not (μ = 0).
+            # For a group (c9), (c14) some edge of it must do so, or uncutting the whole group
+            # keeps every bypass blocked.
+            for gi, g in enumerate(groups):
+                ends = [G.edges[k] for k in g if k in region]
+                if not ends:  # on no bypass path: a cut here only removes flow
+                    d[gi].upBound = 0
+                    continue
+                prob += d[gi] <= pulp.lpSum(mu[u] for u, _ in ends)
+                prob += d[gi] <= pulp.lpSum(1 - mu[v] for _, v in ends)
+                n_cons += 2
+    # (c6)–(c8) system-perspective feasibility (reactive and mixed settings)
+    n_sys_flows = 0
+    if mode in ("reactive", "mixed"):
+        cons, conts, nets = _feasibility(prob, pg, d, group_of, per_source, static)
+        n_cons += cons
+        n_cont += conts
+        n_sys_flows = nets
+    # (c15) excluded cut sets
+    for ex in exclude or ():
+        gis = sorted({group_of[k] for k in ex if k in group_of})
+        if gis:
+            prob += pulp.lpSum(d) - pulp.lpSum(d[gi] for gi in gis) >= 1
+            n_cons += 1
+    build = time.perf_counter() - t0
+
+    solver_name, solver_obj = _make_solver(solver, time_limit, weight / 4, threads)
+    t1 = time.perf_counter()
+    try:
+        with _quiet_stdout():
+            prob.solve(solver_obj)
+    except pulp.PulpSolverError as e:
+        raise SynthesisError(f"solver {solver_name} failed: {e}") from None
+    seconds = time.perf_counter() - t1
+    status, bound, gap, raw = _status(prob, solver_name)
+    model = {
+        "binary": len(d),
+        "continuous": n_cont,
+        "constraints": n_cons,
+        "system_flows": n_sys_flows,
+    }
+    if status == "infeasible":
+        raise Infeasible(
+            f"no {mode} test exists: every cut set that routes all runs through the test "
+            "objective leaves some history without a path to the system's goal "
+            f"(MILP-{mode.upper()} is infeasible; solver {solver_name}: {raw})"
+        )
+    if status == "none":
+        err = Infeasible(
+            f"no {mode} test found within the time limit of {time_limit} s "
+            f"(solver {solver_name}: {raw})"
+        )
+        err.timed_out = True  # type: ignore[attr-defined]
+        raise err
+    values = [v.value() or 0.0 for v in d]
+    if status == "feasible":
+        # anytime answer: the incumbent's flow need not be the max flow of its cuts; fix the
+        # cuts and let the solver maximize the flow for them
+        for v, x in zip(d, values):
+            v.lowBound = v.upBound = 1 if x > 0.5 else 0
+        _, polish = _make_solver(solver_name, time_limit, weight / 4, threads)
+        with _quiet_stdout():
+            prob.solve(polish)
+        values = [v.value() or 0.0 for v in d]
+    cut_groups_on = [gi for gi, x in enumerate(values) if x > 0.5]
+    cuts = sorted(k for gi in cut_groups_on for k in groups[gi])
+    flow_value = sum((f[k].value() or 0.0) for k in G.out[src] if k in f)
+    flow = int(round(flow_value))
+    rmap = reactive_map(pg, cuts)
+    if mode == "static":
+        obstacles = sorted({G.transition(k) for k in cuts})
+    elif mode == "mixed":
+        obstacles = sorted({G.transition(k) for k in cuts if G.transition(k) in static})
+    else:
+        obstacles = []
+    objective = flow - weight * len(cuts)
+    return FlowResult(
+        mode=mode,
+        status=status,
+        solver=solver_name,
+        flow=flow,
+        cuts=cuts,
+        reactive_map=rmap,
+        static_obstacles=obstacles,
+        static_transitions=static if mode == "mixed" else frozenset(),
+        objective=objective,
+        bound=bound,
+        gap=gap,
+        model=model,
+        seconds=seconds,
+        solver_status=raw,
+        bidirectional=bidirectional,
+        extra={"build_seconds": build, "weight": weight},
+    )
+
+
+def _feasibility(
+    prob, pg: ProductGraphs, d, group_of: dict[int, int], per_source: bool, static: frozenset
+):
+    """(c6)–(c8): a path from every s ∈ S_Gsys(q) to T_sys on G_sys under the cuts of Gr(q)."""
+    import pulp
+
+    G, Gs = pg.G, pg.G_sys
+    # the G edge of history q that takes transition (a, b): unique, since q' = δ(q, L(b))
+    edge_at: dict[tuple[int, str, str], int] = {}
+    for k in group_of:
+        u, v = G.edges[k]
+        edge_at[(G.nodes[u][1], G.nodes[u][0], G.nodes[v][0])] = k
+    # a static group (c9) is an obstacle in every history, also where G has no edge of it
+    static_at: dict[tuple[str, str], int] = {}
+    for k in group_of:
+        if G.transition(k) in static:
+            static_at[G.transition(k)] = k
+    hist_with_cuts = {q for (q, _, _) in edge_at} | (set(pg.S_Gsys) if static_at else set())
+    n_cons = n_cont = nets = 0
+    for q in sorted(pg.S_Gsys):
+        sources = pg.S_Gsys[q]
+        if not sources or q not in hist_with_cuts:
+            continue  # no cut can be placed in q: the sources keep their paths (4.11)
+        if pg.components[q][0] in pg.b_sys.accepting:
+            continue  # already at the goal
+        batches = [[s] for s in sources] if per_source else [sources]
+        for bi, batch in enumerate(batches):
+            # the part of G_sys that flow from these sources can use
+            reach = set(batch)
+            stack = list(batch)
+            while stack:
+                x = stack.pop()
+                for k in Gs.out[x]:
+                    y = Gs.edges[k][1]
+                    if y not in reach and y in pg.sys_live:
+                        reach.add(y)
+                        stack.append(y)
+            cap = len(batch)
+            srcset = set(batch)
+            ks = [
+                k
+                for k in range(len(Gs.edges))
+                if Gs.edges[k][0] in reach
+                and Gs.edges[k][1] in reach
+                and not (per_source and Gs.edges[k][1] in srcset)
+            ]
+            g = {k: _var(prob, f"g{q}_{bi}_{k}", 0, cap) for k in ks}
+            n_cont += len(ks)
+            nets += 1
+            inc: dict[int, list[int]] = {}
+            out: dict[int, list[int]] = {}
+            for k in ks:
+                a, b = Gs.edges[k]
+                out.setdefault(a, []).append(k)
+                inc.setdefault(b, []).append(k)
+                tr = (Gs.nodes[a][0], Gs.nodes[b][0])
+                e = static_at.get(tr, edge_at.get((q, tr[0], tr[1])))
+                if e is not None:  # (c7)
+                    prob += g[k] + cap * d[group_of[e]] <= cap
+                    n_cons += 1
+            for x in reach:
+                if x in pg.T_sys:
+                    continue
+                balance = pulp.lpSum(g[k] for k in out.get(x, ())) - pulp.lpSum(
+                    g[k] for k in inc.get(x, ())
+                )
+                if x in srcset:
+                    prob += balance >= 1  # (c8)
+                else:
+                    prob += balance == 0  # (c6)
+                n_cons += 1
+    return n_cons, n_cont, nets
+
+
+def _var(prob, name: str, low: float, up: float, cat: str = "Continuous"):
+    """A PuLP variable attached to prob (PuLP ≥ 3.3 API, older constructor otherwise)."""
+    import pulp
+
+    if hasattr(prob, "add_variable"):
+        return prob.add_variable(name, lowBound=low, upBound=up, cat=cat)
+    return pulp.LpVariable(name, lowBound=low, upBound=up, cat=cat)
+
+
+def _status(prob, solver_name: str) -> tuple[str, float | None, float | None, str]:
+    """(status, dual bound, relative gap, raw solver status)."""
+    import pulp
+
+    if solver_name == "highs" and getattr(prob, "solverModel", None) is not None:
+        import highspy
+
+        h = prob.solverModel
+        ms = h.getModelStatus()
+        raw = h.modelStatusToString(ms)
+        info = h.getInfo()
+        # PuLP hands HiGHS the minimization of −objective: flip the dual bound back
+        bound = -info.mip_dual_bound if math.isfinite(info.mip_dual_bound) else None
+        gap = info.mip_gap if math.isfinite(info.mip_gap) else None
+        if ms == highspy.HighsModelStatus.kOptimal:
+            return "optimal", bound, gap, raw
+        if ms in (highspy.HighsModelStatus.kInfeasible,):
+            return "infeasible", None, None, raw
+        if info.primal_solution_status == 2:  # kSolutionStatusFeasible
+            return "feasible", bound, gap, raw
+        return "none", None, None, raw
+    raw = pulp.LpStatus[prob.status]
+    sol = getattr(prob, "sol_status", None)
+    if prob.status == pulp.LpStatusInfeasible:
+        return "infeasible", None, None, raw
+    if sol == pulp.LpSolutionOptimal or (prob.status == pulp.LpStatusOptimal and sol is None):
+        return "optimal", None, 0.0, raw
+    if sol == pulp.LpSolutionIntegerFeasible:
+        return "feasible", None, None, raw
+    if prob.status == pulp.LpStatusOptimal:
+        return "optimal", None, 0.0, raw
+    return "none", None, None, raw
+
+
+def reactive_map(pg: ProductGraphs, cuts: list[int]) -> dict[int, list[tuple[str, str]]]:
+    """C(q) (4.17): the transitions (s, s') cut on an edge out of a node (s, q)."""
+    out: dict[int, set[tuple[str, str]]] = {}
+    for k in cuts:
+        u, _ = pg.G.edges[k]
+        out.setdefault(pg.G.nodes[u][1], set()).add(pg.G.transition(k))
+    return {q: sorted(v) for q, v in sorted(out.items())}

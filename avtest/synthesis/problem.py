@@ -1,0 +1,371 @@
+"""Discrete problem files (DESIGN.md, ``avtest synth problem.toml``) and the synthesis pipeline.
+
+:func:`load_problem` validates a TOML problem file (every error names the file and line);
+:func:`synthesize` runs Algorithm 4.1 on it: product graphs, the MILP of the chosen mode, the
+independent certificate (a failed certificate is an error), the test strategy, and returns the
+JSON object that ``avtest synth --json`` prints.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from avtest.errors import AvtestError, CampaignError, SpecError, SynthesisError
+from avtest.logic.ltl import parse
+from avtest.synthesis.certificate import certify
+from avtest.synthesis.flow import MODES, solve_flow
+from avtest.synthesis.product import ProductGraphs, build_product_graphs
+from avtest.synthesis.strategy import REALIZATIONS, Strategy, strategy_from_result
+from avtest.synthesis.transition_system import TransitionSystem, from_grid, parse_cell
+
+try:  # Python ≥ 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+ALL_MODES = (*MODES, "agent")
+MAX_EXCLUDED = 20  # re-solves for cuts that would trap the system (Remark 4.3)
+KEYS = {
+    "problem": {"name", "mode", "bidirectional", "static", "realization"},
+    "system": {"grid", "labels", "cells", "objective", "moves", "harness", "exclude"},
+    "test": {"objective"},
+    "tester": {"cells", "park"},
+}
+
+
+@dataclass
+class Problem:
+    """A validated problem file."""
+
+    path: str
+    name: str
+    mode: str
+    ts: TransitionSystem
+    phi_sys: str
+    phi_test: str
+    bidirectional: bool = False
+    static: frozenset[tuple[str, str]] = frozenset()
+    realization: str = "instantaneous"
+    tester: dict = field(default_factory=dict)
+
+
+def _line_of(text: str, section: str, key: str | None = None) -> int | None:
+    """1-based line of ``key =`` inside ``[section]`` (or of the section header)."""
+    lines = text.splitlines()
+    current = None
+    header = None
+    for i, line in enumerate(lines, 1):
+        m = re.match(r"\s*\[\s*([A-Za-z0-9_.-]+)\s*\]", line)
+        if m:
+            current = m.group(1)
+            if current == section:
+                header = i
+            continue
+        if current == section and key is not None and re.match(rf"\s*{re.escape(key)}\s*=", line):
+            return i
+    return header
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read and validate a problem file; CampaignError (file, line, what is wrong) otherwise."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise CampaignError("no such problem file", p) from None
+    except IsADirectoryError:
+        raise CampaignError("is a directory, not a problem file", p) from None
+    except UnicodeDecodeError:
+        raise CampaignError("not a text file", p) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        m = re.search(r"line (\d+)", str(e))
+        msg = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(e))
+        raise CampaignError(f"not valid TOML: {msg}", p, int(m.group(1)) if m else None) from None
+
+    def fail(msg: str, section: str, key: str | None = None, offset: int = 0):
+        line = _line_of(text, section, key)
+        raise CampaignError(msg, p, None if line is None else line + offset)
+
+    for section, value in data.items():
+        if section not in KEYS:
+            fail(f"unknown section [{section}] (expected {', '.join(KEYS)})", section)
+        if not isinstance(value, dict):
+            fail(f"{section} must be a table [{section}]", section)
+        for key in value:
+            if key not in KEYS[section]:
+                fail(
+                    f"unknown key {key!r} in [{section}] (expected {', '.join(sorted(KEYS[section]))})",
+                    section,
+                    key,
+                )
+    for section in ("problem", "system", "test"):
+        if section not in data:
+            raise CampaignError(f"missing section [{section}]", p, None)
+    prob, system, test = data["problem"], data["system"], data["test"]
+
+    def need(section: str, key: str, table: dict, kind=str):
+        if key not in table:
+            fail(f"[{section}] needs {key!r}", section)
+        v = table[key]
+        if not isinstance(v, kind):
+            fail(f"[{section}] {key} must be {kind.__name__}, not {type(v).__name__}", section, key)
+        return v
+
+    name = prob.get("name", p.stem)
+    if not isinstance(name, str):
+        fail("[problem] name must be text", "problem", "name")
+    mode = prob.get("mode", "reactive")
+    if mode not in ALL_MODES:
+        fail(f"[problem] mode {mode!r} is not one of {', '.join(ALL_MODES)}", "problem", "mode")
+    bidirectional = prob.get("bidirectional", False)
+    if not isinstance(bidirectional, bool):
+        fail("[problem] bidirectional must be true or false", "problem", "bidirectional")
+    realization = prob.get("realization", "instantaneous")
+    if realization not in REALIZATIONS:
+        fail(
+            f"[problem] realization {realization!r} is not one of {', '.join(REALIZATIONS)}",
+            "problem",
+            "realization",
+        )
+    grid = need("system", "grid", system)
+    labels = system.get("labels", {})
+    cells = system.get("cells", {})
+    for key, table in (("labels", labels), ("cells", cells)):
+        if not isinstance(table, dict) or not all(
+            isinstance(v, list) and all(isinstance(x, str) for x in v) for v in table.values()
+        ):
+            fail(f"[system] {key} maps names to lists of propositions", "system", key)
+    moves = str(system.get("moves", "4"))
+    phi_sys = need("system", "objective", system)
+    phi_test = need("test", "objective", test)
+    for section, key, formula in (
+        ("system", "objective", phi_sys),
+        ("test", "objective", phi_test),
+    ):
+        try:
+            parse(formula)
+        except SpecError as e:
+            fail(f"[{section}] objective: {e.one_line()}", section, key)
+    try:
+        ts = from_grid(grid, labels, cells, moves)
+    except SpecError as e:
+        offset = 0
+        m = re.search(r"row (\d+)", str(e))
+        line = _line_of(text, "system", "grid")
+        if m and line is not None:
+            head = text.splitlines()[line - 1].rstrip()
+            offset = int(m.group(1)) + (1 if head.endswith(('"""', "'''")) else 0)
+        key = "cells" if str(e).startswith("grid labels: cell") else "grid"
+        fail(e.one_line(), "system", key if key in system else "grid", offset)
+
+    def transitions(section: str, key: str, value) -> set[tuple[str, str]]:
+        if not isinstance(value, list) or not all(
+            isinstance(x, list) and len(x) == 2 and all(isinstance(c, str) for c in x)
+            for x in value
+        ):
+            fail(f'[{section}] {key} is a list of ["r,c", "r,c"] moves', section, key)
+        out = set()
+        for a, b in value:
+            try:
+                parse_cell(a), parse_cell(b)
+            except SpecError as e:
+                fail(e.one_line(), section, key)
+            if (a, b) not in ts.transitions or a == b:
+                fail(f"[{section}] {key}: [{a!r}, {b!r}] is not a move of the grid", section, key)
+            out.add((a, b))
+        return out
+
+    harness = set(ts.harness)
+    if "harness" in system:
+        harness = transitions("system", "harness", system["harness"])
+    if "exclude" in system:
+        harness -= transitions("system", "exclude", system["exclude"])
+    ts = ts.with_harness(harness)
+    static: set[tuple[str, str]] = set()
+    if "static" in prob:
+        static = transitions("problem", "static", prob["static"])
+        if mode != "mixed":
+            fail('[problem] static lists T.E_static and needs mode = "mixed"', "problem", "static")
+    tester = data.get("tester", {})
+    if mode == "agent" and not tester:
+        raise CampaignError(
+            'mode = "agent" needs a [tester] section', p, _line_of(text, "problem", "mode")
+        )
+    return Problem(
+        path=str(p),
+        name=name,
+        mode=mode,
+        ts=ts,
+        phi_sys=phi_sys,
+        phi_test=phi_test,
+        bidirectional=bidirectional,
+        static=frozenset(static),
+        realization=realization,
+        tester=tester,
+    )
+
+
+def _names(pg: ProductGraphs) -> list[str]:
+    return [f"q{i}" for i in range(pg.b_pi.n_states)]
+
+
+def result_json(pg: ProductGraphs, res, cert, strategy: Strategy, times: dict, name: str) -> dict:
+    """The JSON object of ``avtest synth --json`` (DESIGN.md)."""
+    names = _names(pg)
+    G = pg.G
+    cuts = []
+    for k in res.cuts:
+        u, v = G.edges[k]
+        cuts.append(
+            {
+                "from": G.nodes[u][0],
+                "to": G.nodes[v][0],
+                "history": names[G.nodes[u][1]],
+            }
+        )
+    walls = {frozenset(t) for t in res.static_obstacles}
+    sizes = pg.sizes()
+    return {
+        "problem": name,
+        "mode": res.mode,
+        "status": res.status,
+        "solver": res.solver,
+        "solver_status": res.solver_status,
+        "gap": res.gap,
+        "flow": res.flow,
+        "n_cuts": res.n_cuts,
+        "cuts": cuts,
+        "static_obstacles": [list(t) for t in res.static_obstacles],
+        "n_static_obstacles": len(walls),
+        "reactive_map": {names[q]: [list(t) for t in ts] for q, ts in res.reactive_map.items()},
+        "histories": {
+            names[q]: {
+                "B_sys": pg.b_sys.names[c[0]],
+                "B_test": pg.b_test.names[c[1]],
+            }
+            for q, c in enumerate(pg.components)
+        },
+        "realization": strategy.realization,
+        "bidirectional": res.bidirectional,
+        "certificate": cert.to_json(),
+        "sizes": sizes,
+        "model": res.model,
+        "times": times,
+    }
+
+
+def synthesize(
+    problem: Problem,
+    mode: str | None = None,
+    solver: str = "auto",
+    time_limit: float | None = None,
+    plot: str | Path | None = None,
+) -> dict:
+    """Algorithm 4.1 on a problem: graphs, MILP, certificate, strategy; returns the result JSON.
+
+    A failed certificate raises SynthesisError: no uncertified answer is ever printed. Cuts
+    that would leave the system a dead end are excluded by (c15) and the MILP solved again
+    (Remark 4.3), up to MAX_EXCLUDED times.
+    """
+    mode = mode or problem.mode
+    if mode == "agent":
+        raise SynthesisError(
+            "mode agent (MILP-AGENT with a GR(1) test agent, Sec. 4.7) is not available in this "
+            "version: use static, reactive or mixed"
+        )
+    static = problem.static if mode == "mixed" else frozenset()
+    t0 = time.perf_counter()
+    pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
+    t_graph = time.perf_counter() - t0
+    excluded: list[list[int]] = []
+    opt_seconds = 0.0
+    t_cert = 0.0
+    while True:
+        res = solve_flow(
+            pg,
+            mode,
+            static,
+            bidirectional=problem.bidirectional,
+            solver=solver,
+            time_limit=time_limit,
+            exclude=excluded,
+        )
+        opt_seconds += res.seconds
+        t2 = time.perf_counter()
+        cert = certify(pg, res.cuts, res.flow, res.static_transitions, set(res.static_obstacles))
+        t_cert += time.perf_counter() - t2
+        only_dead_ends = (
+            not cert.no_new_dead_ends
+            and cert.bypass_flow == 0
+            and cert.flow_ok
+            and cert.system_paths_ok
+        )
+        if not only_dead_ends or len(excluded) >= MAX_EXCLUDED:
+            break
+        # Remark 4.3: the cuts trap the system somewhere; exclude them (c15) and solve again
+        excluded.append(list(res.cuts))
+    res.seconds = opt_seconds
+    t1 = time.perf_counter()
+    strategy = strategy_from_result(pg, res, problem.realization)
+    t_ctrl = time.perf_counter() - t1
+    if not cert.holds:
+        raise SynthesisError(
+            "the certificate of the solver's answer failed: " + "; ".join(cert.problems[:3])
+        )
+    times = {
+        "graph": t_graph,
+        "opt": res.seconds,
+        "model_build": res.extra.get("build_seconds", 0.0),
+        "controller": t_ctrl,
+        "certificate": t_cert,
+    }
+    out = result_json(pg, res, cert, strategy, times, problem.name)
+    out["n_excluded"] = len(excluded)
+    if plot is not None:
+        from avtest.synthesis.plot import plot_result
+
+        plot_result(pg, res, plot, title=problem.name)
+        out["plot"] = str(plot)
+    return out
+
+
+def synthesize_file(
+    path: str | Path,
+    mode: str | None = None,
+    solver: str = "auto",
+    time_limit: float | None = None,
+    plot: str | Path | None = None,
+) -> dict:
+    """``avtest synth``: load the problem file and :func:`synthesize` it."""
+    problem = load_problem(path)
+    try:
+        return synthesize(problem, mode, solver, time_limit, plot)
+    except CampaignError:
+        raise
+    except AvtestError as e:
+        if isinstance(e, SpecError):
+            raise CampaignError(e.one_line(), problem.path) from None
+        raise
+
+
+def format_text(out: dict) -> str:
+    """A short human-readable summary of a synthesis result."""
+    lines = [
+        f"{out['problem']}: {out['mode']} test, {out['status']} ({out['solver']})",
+        f"flow {out['flow']}, {out['n_cuts']} cuts on G, "
+        f"{len(out['static_obstacles'])} static obstacles",
+        f"certificate: {'holds' if out['certificate']['holds'] else 'FAILED'} "
+        f"(bypass flow {out['certificate']['bypass_flow']})",
+    ]
+    for q, ts in out["reactive_map"].items():
+        lines.append(f"  C({q}) = " + ", ".join(f"{a}->{b}" for a, b in ts))
+    s = out["sizes"]
+    lines.append("sizes: " + ", ".join(f"{k} {v[0]}/{v[1]}" for k, v in s.items()))
+    t = out["times"]
+    lines.append(f"times: graph {t['graph']:.4f} s, opt {t['opt']:.4f} s")
+    return "\n".join(lines)

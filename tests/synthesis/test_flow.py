@@ -1,0 +1,153 @@
+"""MILP-STATIC / REACTIVE / MIXED on the thesis's examples, solvers, inconsistency, anytime."""
+
+from __future__ import annotations
+
+import pytest
+
+from avtest.errors import Inconsistent, Infeasible
+from avtest.synthesis.certificate import certify
+from avtest.synthesis.flow import cut_groups, solve_flow
+from avtest.synthesis.product import build_product_graphs
+from avtest.synthesis.transition_system import from_grid
+
+
+def example_4_2():
+    ts = from_grid("..T\nS..", cell_labels={"0,0": ["I1"], "1,2": ["I2"]})
+    return build_product_graphs(ts, "F goal", "F I1 & F I2")
+
+
+def example_4_1():
+    ts = from_grid("T.a.T\n.....\na.S.a", {"a": ["I"]})
+    return build_product_graphs(ts, "F goal", "F I")
+
+
+def _certify(pg, res):
+    return certify(pg, res.cuts, res.flow, res.static_transitions, set(res.static_obstacles))
+
+
+@pytest.mark.parametrize("solver", ["highs", "cbc"])
+def test_example_4_2_reactive_flow_2_with_4_cuts(solver):
+    pg = example_4_2()
+    res = solve_flow(pg, "reactive", solver=solver)
+    assert (res.status, res.flow, res.n_cuts) == ("optimal", 2, 4)  # Table A.2
+    assert res.model["binary"] == 25  # Table A.3
+    assert res.solver == solver
+    cert = _certify(pg, res)
+    assert cert.holds and cert.bypass_flow == 0 and cert.max_flow == 2
+    # every restriction is a move of the harness out of a node of its history
+    for moves in res.reactive_map.values():
+        for s, t in moves:
+            assert (s, t) in pg.ts.harness
+
+
+def test_example_4_1_static_flow_3_four_obstacles_no_bypass():
+    pg = example_4_1()
+    res = solve_flow(pg, "static")
+    assert (res.flow, len(res.static_obstacles)) == (3, 4)
+    assert _certify(pg, res).bypass_flow == 0
+    # with walls that block both directions (c14): the thesis's 14 cuts on G (Table A.2)
+    res = solve_flow(pg, "static", bidirectional=True)
+    assert (res.flow, res.n_cuts) == (3, 14)
+    walls = {frozenset(t) for t in res.static_obstacles}
+    assert len(walls) == 4
+    for s, t in res.static_obstacles:
+        assert (t, s) in res.static_obstacles or t in pg.ts.goals
+    assert _certify(pg, res).holds
+
+
+def test_static_cuts_are_grouped_by_transition():
+    pg = example_4_1()
+    res = solve_flow(pg, "static")
+    cut = set(res.cuts)
+    for tr in res.static_obstacles:
+        assert set(pg.Gr_static[tr]) <= cut
+    assert len({tuple(v) for v in res.reactive_map.values()}) == 1  # C(q) = C(q') (Sec. 4.6)
+
+
+def test_reactive_is_never_more_restrictive_than_static():
+    for pg in (example_4_1(), example_4_2()):
+        r, s = solve_flow(pg, "reactive"), solve_flow(pg, "static")
+        assert r.flow >= s.flow
+        assert r.objective >= s.objective - 1e-9
+
+
+def test_mixed_between_static_and_reactive():
+    pg = example_4_2()
+    static = frozenset({("1,1", "0,1"), ("0,1", "1,1")})
+    m = solve_flow(pg, "mixed", static)
+    r = solve_flow(pg, "reactive")
+    all_static = solve_flow(pg, "mixed", frozenset(pg.ts.harness))
+    s = solve_flow(pg, "static")
+    assert r.objective >= m.objective >= all_static.objective - 1e-9
+    assert all_static.flow >= s.flow  # the same cuts plus (c6)-(c8) can only lose answers
+    assert set(m.static_obstacles) <= static
+    assert _certify(pg, m).holds
+
+
+def test_per_source_networks_give_the_same_answer():
+    for pg in (example_4_1(), example_4_2()):
+        a = solve_flow(pg, "reactive")
+        b = solve_flow(pg, "reactive", per_source=True)
+        assert (a.flow, a.n_cuts) == (b.flow, b.n_cuts)
+        assert b.model["system_flows"] >= a.model["system_flows"]
+
+
+def test_cut_groups_tie_both_directions_with_c14():
+    pg = example_4_2()
+    groups = cut_groups(pg, "reactive", bidirectional=True)
+    tied = [g for g in groups if len(g) == 2]
+    assert tied
+    for g in tied:
+        (a, b), (c, d) = (pg.G.transition(k) for k in g)
+        assert (a, b) == (d, c)
+        assert len({pg.history(pg.G.edges[k][0]) for k in g}) == 1
+
+
+def test_inconsistent_case_i_no_path_to_goal():
+    ts = from_grid("S.#.T\n..#a.", {"a": ["I"]})
+    pg = build_product_graphs(ts, "F goal", "F I")
+    with pytest.raises(Inconsistent, match=r"case \(i\)"):
+        solve_flow(pg, "reactive")
+
+
+def test_inconsistent_case_ii_no_path_through_I():
+    # I lies behind the goal: S reaches T, but never through I
+    ts = from_grid("S.T#\n##.a", {"a": ["I"]})
+    ts = ts.with_harness(ts.harness)
+    pg = build_product_graphs(ts, "F goal", "F I")
+    with pytest.raises(Inconsistent, match=r"case \(ii\)"):
+        solve_flow(pg, "static")
+
+
+def test_infeasible_when_the_harness_cannot_block_the_bypass():
+    ts = from_grid("S.T\na..", {"a": ["I"]})
+    ts = ts.with_harness([])
+    pg = build_product_graphs(ts, "F goal", "F I")
+    with pytest.raises(Infeasible):
+        solve_flow(pg, "reactive")
+
+
+def test_anytime_returns_best_solution_with_status_and_certificate():
+    ts = from_grid("a...b\n.....\nT.S.c", {"a": ["I1"], "b": ["I2"], "c": ["I3"]})
+    pg = build_product_graphs(ts, "F goal", "F I1 & F I2 & F I3")
+    exact = solve_flow(pg, "static")
+    assert exact.status == "optimal"
+    seen = []
+    for limit in (0.5, 1.0, 2.0, 4.0, 8.0):
+        try:
+            res = solve_flow(pg, "static", time_limit=limit)
+        except Infeasible as e:
+            assert "time limit" in str(e)  # nothing found yet: said so, not "infeasible"
+            continue
+        seen.append(res.status)
+        assert res.status in ("feasible", "optimal")
+        assert 1 <= res.flow <= exact.flow
+        assert res.objective <= exact.objective + 1e-9
+        if res.status == "feasible":
+            assert res.gap is not None and res.gap > 0
+            assert res.bound is not None and res.bound >= exact.objective - 1e-6
+        else:
+            assert (res.flow, res.n_cuts) == (exact.flow, exact.n_cuts)
+        cert = _certify(pg, res)
+        assert cert.bypass_flow == 0 and cert.flow_ok
+    assert seen, "no solution within 8 s"
