@@ -9,8 +9,6 @@ names the file and line: ``error: campaigns/x.toml:12: …``.
 
 from __future__ import annotations
 
-import re
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,11 +18,7 @@ from avtest.contracts.arena import Arena
 from avtest.contracts.structure import KINDS, TestStructure, temporal_constraint_refinement
 from avtest.errors import AvtestError, CampaignError, SpecError
 from avtest.scenarios import CASES, case
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from avtest.tomlfile import read_toml
 
 __all__ = ["CampaignFile", "LoadedTest", "RunSpec", "load_campaign", "STRATEGIES"]
 
@@ -81,57 +75,10 @@ class CampaignFile:
         return self.tests[test_id]
 
 
-class _Lines:
-    """Line numbers of keys in a TOML text: (table path…, key) → line (1-based)."""
-
-    def __init__(self, text: str):
-        self.where: dict[tuple, int] = {}
-        table: tuple = ()
-        counts: dict[str, int] = {}
-        for n, raw in enumerate(text.splitlines(), start=1):
-            line = raw.strip()
-            if not line or line.startswith("#"):
-                continue
-            m = re.match(r"\[\[\s*([A-Za-z0-9_.-]+)\s*\]\]", line)
-            if m:
-                name = m.group(1)
-                idx = counts.get(name, 0)
-                counts[name] = idx + 1
-                table = (name, idx)
-                self.where.setdefault(table, n)
-                continue
-            m = re.match(r"\[\s*([A-Za-z0-9_.\"-]+)\s*\]", line)
-            if m:
-                table = tuple(p.strip('"') for p in m.group(1).split("."))
-                self.where.setdefault(table, n)
-                continue
-            m = re.match(r'("?[A-Za-z0-9_-]+"?)\s*=', line)
-            if m:
-                self.where.setdefault(table + (m.group(1).strip('"'),), n)
-
-    def of(self, *path) -> int | None:
-        while path:
-            if path in self.where:
-                return self.where[path]
-            path = path[:-1]
-        return None
-
-
 def load_campaign(path: str | Path) -> CampaignFile:
     """Load and validate a campaign file; every error is a CampaignError with file and line."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise CampaignError("no such campaign file", p) from None
-    except (IsADirectoryError, UnicodeDecodeError) as e:
-        raise CampaignError(f"cannot read the campaign file ({e.__class__.__name__})", p) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        m = re.search(r"line (\d+)", str(e))
-        raise CampaignError(f"not valid TOML: {e}", p, int(m.group(1)) if m else None) from None
-    lines = _Lines(text)
+    data, _, lines = read_toml(p, "campaign file")
 
     def fail(message: str, *where) -> CampaignError:
         return CampaignError(message, p, lines.of(*where))

@@ -20,17 +20,12 @@ Every error names the file and line (:class:`CampaignError`).
 from __future__ import annotations
 
 import re
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from avtest.diagnostics.terms import Term, parse_terms
 from avtest.errors import CampaignError, SpecError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib  # type: ignore[no-redef]
+from avtest.tomlfile import TomlLines, tomllib
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _TOPIC = re.compile(r"[A-Za-z0-9_.-]+")
@@ -98,31 +93,6 @@ class SystemSpec:
         return [s for c in self.components for s in c.statements]
 
 
-class _Lines:
-    """Finds the line of a key or a value in a TOML file (tomllib gives no positions)."""
-
-    def __init__(self, text: str):
-        self.lines = text.splitlines()
-
-    def header(self, table: str) -> int | None:
-        pat = re.compile(r"^\s*\[\s*" + re.escape(table).replace(r"\.", r"\s*\.\s*") + r"\s*\]")
-        for n, line in enumerate(self.lines, 1):
-            if pat.match(line):
-                return n
-        return None
-
-    def find(self, needle: str, start: int | None) -> int | None:
-        """The first line at or after *start* (within its table) containing *needle*."""
-        begin = (start or 1) - 1
-        for n in range(begin, len(self.lines)):
-            line = self.lines[n]
-            if n > begin and re.match(r"^\s*\[", line):
-                break
-            if needle in line:
-                return n + 1
-        return start
-
-
 def _err(path: str, line: int | None, message: str) -> CampaignError:
     return CampaignError(message, path, line)
 
@@ -157,7 +127,7 @@ def load_system(path: str | Path) -> SystemSpec:
 
 def parse_system(data: dict, text: str, path: str) -> SystemSpec:
     """Check a parsed system file (see the module docstring)."""
-    lines = _Lines(text)
+    lines = TomlLines(text)
     sys_line = lines.header("system")
     for key in data:
         if key not in ("system", "components"):
@@ -260,7 +230,7 @@ def parse_system(data: dict, text: str, path: str) -> SystemSpec:
     return SystemSpec(name, path, components, keep, str(system.get("description", "")))
 
 
-def _check_order(components: list[Component], keep: list[str], path: str, lines: _Lines) -> None:
+def _check_order(components: list[Component], keep: list[str], path: str, lines: TomlLines) -> None:
     """Def. 5.4: a variable hidden by the composition up to C_m must not be needed later."""
     ins: set[str] = set(components[0].inputs)
     outs: set[str] = set(components[0].outputs)

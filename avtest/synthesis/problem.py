@@ -20,11 +20,7 @@ from avtest.synthesis.flow import MODES, solve_flow
 from avtest.synthesis.product import ProductGraphs, build_product_graphs
 from avtest.synthesis.strategy import REALIZATIONS, Strategy, strategy_from_result
 from avtest.synthesis.transition_system import TransitionSystem, from_grid, parse_cell
-
-try:  # Python ≥ 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
+from avtest.tomlfile import TomlLines, tomllib
 
 ALL_MODES = (*MODES, "agent")
 MAX_EXCLUDED = 20  # re-solves for cuts that would trap the system (Remark 4.3)
@@ -54,19 +50,8 @@ class Problem:
 
 def _line_of(text: str, section: str, key: str | None = None) -> int | None:
     """1-based line of ``key =`` inside ``[section]`` (or of the section header)."""
-    lines = text.splitlines()
-    current = None
-    header = None
-    for i, line in enumerate(lines, 1):
-        m = re.match(r"\s*\[\s*([A-Za-z0-9_.-]+)\s*\]", line)
-        if m:
-            current = m.group(1)
-            if current == section:
-                header = i
-            continue
-        if current == section and key is not None and re.match(rf"\s*{re.escape(key)}\s*=", line):
-            return i
-    return header
+    lines = TomlLines(text)
+    return lines.of(section, key) if key is not None else lines.of(section)
 
 
 def load_problem(path: str | Path) -> Problem:
