@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
-from avtest.synthesis.product import ProductGraphs
+from avtest.synthesis.product import ProductGraphs, coreachable
 
 
 @dataclass
@@ -136,19 +136,8 @@ def reachable(
 def sys_can_reach_goal(pg: ProductGraphs, blocked: set[tuple[str, str]]) -> set[int]:
     """G_sys nodes with a path to T_sys avoiding the transitions in ``blocked``."""
     Gs = pg.G_sys
-    pred: list[list[int]] = [[] for _ in Gs.nodes]
-    for u, v in Gs.edges:
-        if (Gs.nodes[u][0], Gs.nodes[v][0]) not in blocked:
-            pred[v].append(u)
-    seen = set(pg.T_sys)
-    stack = list(seen)
-    while stack:
-        v = stack.pop()
-        for u in pred[v]:
-            if u not in seen:
-                seen.add(u)
-                stack.append(u)
-    return seen
+    open_edges = [(u, v) for u, v in Gs.edges if (Gs.nodes[u][0], Gs.nodes[v][0]) not in blocked]
+    return coreachable(len(Gs.nodes), open_edges, set(pg.T_sys))
 
 
 def certify(

@@ -154,7 +154,8 @@ def _bfs_product(
     return nodes, edges, 0
 
 
-def _coreach(n: int, edges: list[tuple[int, int]], targets: set[int]) -> set[int]:
+def coreachable(n: int, edges: list[tuple[int, int]], targets: set[int]) -> set[int]:
+    """Nodes 0..n-1 with a path to one of the targets along the edges (backward search)."""
     pred: list[list[int]] = [[] for _ in range(n)]
     for u, v in edges:
         pred[v].append(u)
@@ -204,8 +205,8 @@ def build_product_graphs(ts: TransitionSystem, phi_sys: str, phi_test: str) -> P
     is_I = [components[q][1] in acc_test and not is_T[i] for i, (_, q) in enumerate(nodes)]
     # edges a flow can use: no stay moves, nothing out of T or into S (2.4)
     flow_edges = [(u, v) for u, v in edges if u != v and not is_T[u] and v != src]
-    reach = _coreach(len(nodes), [(v, u) for u, v in flow_edges], {src})
-    live = _coreach(len(nodes), flow_edges, {i for i in reach if is_T[i]}) & reach
+    reach = coreachable(len(nodes), [(v, u) for u, v in flow_edges], {src})
+    live = coreachable(len(nodes), flow_edges, {i for i in reach if is_T[i]}) & reach
     live.add(src)
     keep = sorted(live)
     renum = {old: new for new, old in enumerate(keep)}
@@ -227,7 +228,7 @@ def build_product_graphs(ts: TransitionSystem, phi_sys: str, phi_test: str) -> P
     s_loops = sum(1 for u, v in s_edges_all if u == v and s_nodes[u][0] not in goals)
     G_sys = Graph(s_nodes, s_edges)
     T_sys = frozenset(i for i in range(len(s_nodes)) if is_Ts[i])
-    sys_live = frozenset(_coreach(len(s_nodes), s_edges, set(T_sys)))
+    sys_live = frozenset(coreachable(len(s_nodes), s_edges, set(T_sys)))
 
     # S_G(q) (4.10): first observations of q — entered from another history, or the source.
     # (Read literally, (4.10) asks that *no* incoming edge has the same q, which the stay move of
