@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from pathlib import Path
 
+from avtest.atomic import temporary_path
 from avtest.errors import SynthesisError
 from avtest.synthesis.product import ProductGraphs
 from avtest.synthesis.transition_system import parse_cell
@@ -125,8 +125,7 @@ def plot_result(pg: ProductGraphs, result, path: str | Path, title: str = "") ->
     if not directory.is_dir():
         plt.close(fig)
         raise SynthesisError(f"--plot: directory {str(directory)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    os.close(fd)
+    tmp = temporary_path(path)
     try:
         fig.savefig(tmp, format=fmt, dpi=120)
         os.replace(tmp, path)
@@ -134,5 +133,6 @@ def plot_result(pg: ProductGraphs, result, path: str | Path, title: str = "") ->
         raise SynthesisError(f"--plot: cannot write {fmt!r} images ({e})") from None
     finally:
         plt.close(fig)
+        tmp.unlink(missing_ok=True)
         if os.path.exists(tmp):
             os.unlink(tmp)
