@@ -11,11 +11,11 @@ from __future__ import annotations
 import html
 import io
 import os
-import secrets
 from pathlib import Path
 
 import networkx as nx
 
+from avtest.atomic import temporary_path
 from avtest.diagnostics.diagnose import Diagnosis
 from avtest.diagnostics.graph import DiagnosticsGraph
 from avtest.errors import AvtestError
@@ -176,14 +176,19 @@ def write_report(dg: DiagnosticsGraph, d: Diagnosis, out: dict, path: str | Path
     if p.is_dir():
         raise AvtestError(f"{p}: is a directory")
     text = render_html(dg, d, out)
-    tmp = p.with_name(f".{p.name}.{os.getpid()}.{secrets.token_hex(4)}.part")
     try:
+        tmp = temporary_path(p)
         tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, p)
     except OSError as e:
-        tmp.unlink(missing_ok=True)
+        _discard(locals().get("tmp"))
         raise AvtestError(f"{p}: cannot write ({e.strerror})") from None
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        _discard(locals().get("tmp"))
         raise
     return p
+
+
+def _discard(tmp: Path | None) -> None:
+    if tmp is not None:
+        tmp.unlink(missing_ok=True)

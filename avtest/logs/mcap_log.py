@@ -15,10 +15,10 @@ import json
 import math
 import os
 import re
-import secrets
 from pathlib import Path
 from typing import Any
 
+from avtest.atomic import temporary_path
 from avtest.errors import LogError
 from avtest.logs.schemas import (
     COMPONENT_PREFIX,
@@ -83,17 +83,11 @@ class RunLogWriter:
             raise LogError(f"{self.path}: the folder {self.path.parent} does not exist")
         if self.path.is_dir():
             raise LogError(f"{self.path}: is a directory")
-        while True:  # a new file (mode 0666 minus the umask, unlike mkstemp's 0600)
-            tmp = self.path.with_name(
-                f".{self.path.name}.{os.getpid()}.{secrets.token_hex(4)}.part"
-            )
-            try:
-                fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-                break
-            except FileExistsError:
-                continue
-            except OSError as e:
-                raise LogError(f"{self.path}: cannot write ({e.strerror})") from None
+        try:
+            tmp = temporary_path(self.path)
+            fd = os.open(tmp, os.O_WRONLY | os.O_TRUNC)
+        except OSError as e:
+            raise LogError(f"{self.path}: cannot write ({e.strerror})") from None
         self._tmp = tmp
         try:
             self._file = os.fdopen(fd, "wb")
