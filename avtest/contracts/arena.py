@@ -300,9 +300,7 @@ class Arena:
             letters = self._arena_states()
         pa = self._automaton(positive, names, letters, True)
         na = self._automaton(negative, names, letters, False)
-        lasso = _lasso_search(
-            pa, na, letters, self._arena_graph(letters) if self.transitions else None
-        )
+        lasso = _lasso_search(pa, na, letters, self._arena_graph() if self.transitions else None)
         if lasso is None or self.transitions is not None:
             return lasso
         # the clause does not read the other variables: give them their first value
@@ -342,7 +340,8 @@ class Arena:
             )
         return self._states
 
-    def _arena_graph(self, letters: list[dict]) -> tuple[list[list[int]], list[int]]:
+    def _arena_graph(self) -> tuple[list[list[int]], list[int]]:
+        """Successor lists of the reachable arena states, and the initial states' indices."""
         self._arena_states()
         return self._succ, self._initial_ids
 
