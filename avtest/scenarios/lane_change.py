@@ -14,6 +14,7 @@ from collections.abc import Iterator, Mapping
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, IntRange
 from avtest.contracts.structure import TestStructure
+from avtest.synthesis.game import TurnGame
 
 LENGTH = 10
 
@@ -74,3 +75,77 @@ def unit_tests() -> dict[str, TestStructure]:
         "merge_front": TestStructure(Contract("true", "F in_front_of_t1"), system, "merge_front"),
         "merge_behind": TestStructure(Contract("true", "F behind_t2"), system, "merge_behind"),
     }
+
+
+# --- the game of Section 3.6 (Example 3.3, continued) -------------------------------------------
+
+
+def lane_change_game(track: int = 10, system_start: int = -1) -> TurnGame:
+    """The lane-change game graph (Defs. 3.14, 3.15): testers start at cells 0 and 1 of the lower
+    lane, the system at ``system_start`` of the top lane; cells run to ``track``.
+
+    Turns alternate, the system first. The system merges diagonally when that cell is free,
+    otherwise moves forward or stays; once in the lower lane the test is over. The testers move
+    0 or +1 each without overtaking or running into the system. The objective: the system merges
+    between them (one cell in front of tester 1 and one behind tester 2). The testers must never
+    leave the system stuck at the end of the top lane, nor let it merge anywhere else.
+
+    The system starts one cell behind tester 1: level with it (``system_start = 0``), a system
+    that moves forward every turn keeps tester 1 from ever getting ahead, and the objective cannot
+    be forced (Lemma 3.4 then rejects the test).
+    """
+    systems = [(x, y) for x in range(system_start, track + 1) for y in (1, 2)]
+    testers = [(a, b) for a in range(track + 1) for b in range(track + 1) if a < b]
+
+    def system_moves(s, t):
+        x, y = s
+        if y == 2 or x == track:
+            return [s]
+        if x + 1 not in t:
+            return [(x + 1, 2)]  # merges as soon as the diagonal cell is free
+        return [(x, 1), (x + 1, 1)]
+
+    def tester_moves(s, t):
+        occupied = s[0] if s[1] == 2 else None
+        out = []
+        for d1 in (0, 1):
+            for d2 in (0, 1):
+                a, b = min(t[0] + d1, track), min(t[1] + d2, track)
+                if a < b and occupied not in (a, b):
+                    out.append((a, b))
+        return out
+
+    def goal(s, t):
+        return s[1] == 2 and s[0] == t[0] + 1 == t[1] - 1
+
+    def avoid(s, t):
+        return (s[1] == 1 and s[0] == track) or (s[1] == 2 and not goal(s, t))
+
+    return TurnGame(
+        systems,
+        testers,
+        ((system_start, 1), (0, 1)),
+        system_moves,
+        tester_moves,
+        goal,
+        avoid,
+        progress=lambda s, t: s[1] == 2,
+    )
+
+
+def random_system(s, t, rng):
+    """The system of Example 3.3: merges when free, otherwise moves forward or stays at random."""
+    x, y = s
+    if y == 2:
+        return s
+    if x + 1 not in t:
+        return (x + 1, 2)
+    return rng.choice([(x, 1), (x + 1, 1)])
+
+
+def merge_cell(execution) -> int:
+    """Difficulty (Def. 3.18): the x-cell where the system merged (0 if it did not)."""
+    for s, _ in execution:
+        if s[1] == 2:
+            return s[0]
+    return 0
