@@ -113,6 +113,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             seed=args.seed,
             as_json=args.json,
         )
+    if args.suite == "strategy":
+        from avtest.bench.strategy import run_strategy_bench
+
+        return run_strategy_bench(repeats=args.repeats, as_json=args.json)
     if args.suite == "sim":
         from avtest.bench.sim import run_sim_bench
 
@@ -207,6 +211,14 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_strategy(args: argparse.Namespace) -> int:
+    from avtest.campaign.strategy_cmd import find_strategy, render
+
+    out = find_strategy(args.case, args.rollouts, args.seed, args.track)
+    print(json.dumps(out, indent=2) if args.json else render(out))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``avtest`` command."""
     parser = _Parser(
@@ -279,6 +291,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser(
+        "strategy",
+        help="the testers' strategy for a case's combined test (winning set + Monte Carlo)",
+        description=(
+            "Build the case's game graph (Defs. 3.14, 3.15), the testers' exact winning set "
+            "(a test they cannot force is rejected, Lemma 3.4), and play the Monte Carlo "
+            "strategy over winning moves against the case's system model; print the execution "
+            "and its difficulty (Def. 3.18). Cases: lane_change."
+        ),
+    )
+    p.add_argument("case", help="library case, e.g. lane_change")
+    p.add_argument("--rollouts", type=int, default=200, help="rollouts per decision (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the search and the system model")
+    p.add_argument("--track", type=int, default=10, help="lane change: last cell of the road")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_strategy)
+
+    p = sub.add_parser(
         "structure",
         help="show, compose, split and compare test structures of a campaign file",
         description=(
@@ -314,9 +343,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "suite",
-        choices=["logic", "flow", "sim"],
+        choices=["logic", "flow", "sim", "strategy"],
         help="logic: LTL translation of Table 4.1 patterns; flow: random grids of Sec. 4.10; "
-        "sim: a pedestrian run in SUMO against bare libsumo stepping",
+        "sim: a pedestrian run in SUMO against bare libsumo stepping; "
+        "strategy: the lane-change test strategy for track lengths 5-13",
     )
     p.add_argument("--repeats", type=int, default=5, help="repeats per row (median reported)")
     p.add_argument("--max-props", type=int, default=6, help="largest number of propositions")
