@@ -10,7 +10,6 @@ import json
 import os
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
 from avtest import __version__
 from avtest.errors import AvtestError, TraceError
@@ -44,15 +43,9 @@ def _cmd_automaton(args: argparse.Namespace) -> int:
 
 def _load_trace(path: str) -> tuple[list, list | None]:
     """A trace file: a JSON list of steps, or {"trace": [...]}, or {"prefix": [...], "loop": [...]}."""
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text())
-    except FileNotFoundError:
-        raise TraceError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise TraceError(f"{path}: is a directory, not a trace file") from None
-    except json.JSONDecodeError as e:
-        raise TraceError(f"{path}:{e.lineno}: not valid JSON ({e.msg})") from None
+    from avtest.jsonfile import read_json
+
+    data = read_json(path, "trace file", TraceError)
     if isinstance(data, dict) and "loop" in data:
         prefix, loop = data.get("prefix", []), data["loop"]
         if not isinstance(prefix, list) or not isinstance(loop, list):

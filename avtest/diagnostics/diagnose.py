@@ -7,7 +7,6 @@ component-level terms (Proposition 5.1).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -16,6 +15,7 @@ from pathlib import Path
 from avtest.diagnostics.graph import DiagnosticsGraph, build_graph
 from avtest.diagnostics.system_file import Statement, SystemSpec, load_system
 from avtest.errors import LogError, SpecError
+from avtest.jsonfile import read_json
 
 
 @dataclass
@@ -176,15 +176,7 @@ def diagnose(dg: DiagnosticsGraph, values: Assignment) -> Diagnosis:
 
 def assignment_from_values(spec: SystemSpec, path: str | Path) -> Assignment:
     """A trace given as one assignment (JSON object variable → number), as in Examples 5.4–5.5."""
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise SpecError(f"{path}: is a directory, not a values file") from None
-    except json.JSONDecodeError as e:
-        raise SpecError(f"{path}:{e.lineno}: not valid JSON ({e.msg})") from None
+    data = read_json(path, "values file", SpecError)
     if isinstance(data, dict) and isinstance(data.get("values"), dict):
         data = data["values"]
     if not isinstance(data, dict):
