@@ -1,8 +1,11 @@
-"""``avtest bench strategy``: the lane-change test strategy for track lengths 5–13.
+"""``avtest bench strategy``: the test strategies of Section 3.6, lane change and left turn.
 
-Per track length: the time to compute the testers' exact winning set (the filter), the time of
-the Monte Carlo search for one execution, and the difficulty reached (the merge cell; the most
-difficult possible is track - 1).
+Lane change, per track length 5–13: the time to compute the testers' exact winning set (the
+filter) and the receding-horizon filter (Eqs. 3.13–3.15), each including the build of the game
+graph, the time of the Monte Carlo search for one execution, and the difficulty reached (the
+merge cell; the most difficult possible is track - 1). Left turn (the auxiliary game graph of
+Fig. 3.5), per number of rounds a tester may stay in the system's path: the same columns, the
+difficulty being the rounds the system waits (the most difficult possible is twice that number).
 """
 
 from __future__ import annotations
@@ -11,12 +14,45 @@ import json
 import random
 import statistics
 import time
+from collections.abc import Callable
 
 from avtest.bench.table import format_table, progress_bar
-from avtest.scenarios.lane_change import lane_change_game, merge_cell, random_system
+from avtest.scenarios import lane_change as lc
+from avtest.scenarios import left_turn as lt
+from avtest.synthesis.game import TurnGame
 from avtest.synthesis.mcts import MCTSStrategy, run_execution
+from avtest.synthesis.receding_horizon import receding_horizon_filter
 
 TARGET_SECONDS = 1.0  # winning set at track 13 (the thesis's reference needs TuLiP)
+
+
+def _row(
+    make_game: Callable[[], TurnGame], system, difficulty, repeats: int, rollouts: int
+) -> dict:
+    exact_times, rh_times, search_times, scores = [], [], [], []
+    for r in range(repeats):
+        t0 = time.perf_counter()
+        game = make_game()
+        game.solve()
+        t1 = time.perf_counter()
+        rh = receding_horizon_filter(make_game())
+        t2 = time.perf_counter()
+        strategy = MCTSStrategy(game, system, difficulty, rollouts=rollouts, seed=r)
+        execution = run_execution(game, strategy, system, random.Random(r))
+        t3 = time.perf_counter()
+        exact_times.append(t1 - t0)
+        rh_times.append(t2 - t1)
+        search_times.append(t3 - t2)
+        scores.append(difficulty(execution))
+    return {
+        "states": game.graph().n_states,
+        "winning": int(game.winning_region().sum()),
+        "rh_winning": int(rh.winning.sum()),
+        "filter_s": statistics.median(exact_times),
+        "rh_filter_s": statistics.median(rh_times),
+        "search_s": statistics.median(search_times),
+        "difficulty": statistics.median(scores),
+    }
 
 
 def run_strategy_bench(
@@ -24,62 +60,85 @@ def run_strategy_bench(
     repeats: int = 3,
     rollouts: int = 100,
     as_json: bool = False,
+    conflict_rounds: tuple[int, ...] = (2, 3, 4),
 ) -> int:
-    """Print the table; the exit code is 1 if the winning set at the longest track misses 1 s."""
-    rows = []
-    with progress_bar("bench strategy", len(tracks)) as advance:
+    """Print the tables; the exit code is 1 if a filter at the longest track misses 1 s."""
+    rows, turns = [], []
+    with progress_bar("bench strategy", len(tracks) + len(conflict_rounds)) as advance:
         for track in tracks:
-            filter_times, search_times, cells = [], [], []
-            for r in range(repeats):
-                t0 = time.perf_counter()
-                game = lane_change_game(track)
-                game.solve()
-                t1 = time.perf_counter()
-                strategy = MCTSStrategy(game, random_system, merge_cell, rollouts=rollouts, seed=r)
-                execution = run_execution(game, strategy, random_system, random.Random(r))
-                t2 = time.perf_counter()
-                filter_times.append(t1 - t0)
-                search_times.append(t2 - t1)
-                cells.append(merge_cell(execution))
-            rows.append(
-                {
-                    "track": track,
-                    "states": game.solve().game.n_states,
-                    "winning": int(game.solve().winning.sum()),
-                    "filter_s": statistics.median(filter_times),
-                    "search_s": statistics.median(search_times),
-                    "merge_cell": statistics.median(cells),
-                    "best_possible": track - 1,
-                }
+            row = _row(
+                lambda track=track: lc.lane_change_game(track),
+                lc.random_system,
+                lc.merge_cell,
+                repeats,
+                rollouts,
             )
+            row["merge_cell"] = row.pop("difficulty")
+            rows.append({"track": track, **row, "best_possible": track - 1})
             advance()
-    ok = rows[-1]["filter_s"] < TARGET_SECONDS
-    if as_json:
-        print(
-            json.dumps({"rows": rows, "rollouts": rollouts, "repeats": repeats, "ok": ok}, indent=2)
-        )
-    else:
-        print(
-            f"lane change: winning set (filter) and Monte Carlo search, median of {repeats}, {rollouts} rollouts per decision"
-        )
-        print(
-            format_table(
-                ["track", "states", "winning", "filter s", "search s", "merge cell", "best"],
-                [
-                    [
-                        r["track"],
-                        r["states"],
-                        r["winning"],
-                        r["filter_s"],
-                        r["search_s"],
-                        r["merge_cell"],
-                        r["best_possible"],
-                    ]
-                    for r in rows
-                ],
+        for k in conflict_rounds:
+            row = _row(
+                lambda k=k: lt.left_turn_game(conflict_rounds=k),
+                lt.random_system,
+                lt.waiting_rounds,
+                repeats,
+                rollouts,
             )
+            turns.append({"conflict_rounds": k, **row, "best_possible": 2 * k})
+            advance()
+    last = rows[-1]
+    ok = max(last["filter_s"], last["rh_filter_s"]) < TARGET_SECONDS
+    if as_json:
+        out = {"rows": rows, "left_turn": turns, "rollouts": rollouts, "repeats": repeats, "ok": ok}
+        print(json.dumps(out, indent=2))
+        return 0 if ok else 1
+    print(
+        f"lane change: exact and receding-horizon filters (Eqs. 3.13-3.15) and Monte Carlo "
+        f"search, median of {repeats}, {rollouts} rollouts per decision"
+    )
+    print(
+        format_table(
+            ["track", "states", "winning", "exact s", "RH s", "search s", "merge cell", "best"],
+            [
+                [
+                    r["track"],
+                    r["states"],
+                    r["winning"],
+                    r["filter_s"],
+                    r["rh_filter_s"],
+                    r["search_s"],
+                    r["merge_cell"],
+                    r["best_possible"],
+                ]
+                for r in rows
+            ],
         )
-        print(
-            f"\nwinning set at track {rows[-1]['track']}: {rows[-1]['filter_s']:.3f} s (goal < {TARGET_SECONDS:.0f} s: {'ok' if ok else 'TOO SLOW'})"
+    )
+    print(
+        "\nleft turn (auxiliary game graph, 4 copies): rounds a tester may block; difficulty = "
+        "rounds the system waits"
+    )
+    print(
+        format_table(
+            ["case", "states", "winning", "exact s", "RH s", "search s", "waiting", "best"],
+            [
+                [
+                    f"left_turn K={r['conflict_rounds']}",
+                    r["states"],
+                    r["winning"],
+                    r["filter_s"],
+                    r["rh_filter_s"],
+                    r["search_s"],
+                    r["difficulty"],
+                    r["best_possible"],
+                ]
+                for r in turns
+            ],
         )
+    )
+    print(
+        f"\nfilters at track {last['track']}: exact {last['filter_s']:.3f} s, receding horizon "
+        f"{last['rh_filter_s']:.3f} s (goal < {TARGET_SECONDS:.0f} s: "
+        f"{'ok' if ok else 'TOO SLOW'})"
+    )
     return 0 if ok else 1

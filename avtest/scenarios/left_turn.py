@@ -7,13 +7,26 @@ testers start moving once the system has reached the stop line, and both eventua
 turn (G_sys). On every such execution the system waits for the car and waits for the
 pedestrian, so the two unit objectives hold on the same executions: composing them triggers the
 temporal-constraint refinement of Proposition 3.3, which asks to see each wait on its own.
+
+The game of Section 3.6 (``left_turn_game``) plays this on the auxiliary game graph of Fig. 3.5
+with the two progress propositions of the refined objective, wait for the car alone and wait for
+the pedestrian alone; its goal is the completed turn in the copy where both have been seen. A
+tester stays in the system's path for at most ``conflict_rounds`` rounds, so the testers cannot
+block forever. The difficulty (Def. 3.18) is the number of rounds the system waits.
 """
 
 from __future__ import annotations
 
+import random
+from functools import cache
+
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Enum
 from avtest.contracts.structure import TestStructure
+from avtest.errors import SpecError
+from avtest.logic.monitor import evaluate
+from avtest.synthesis.auxiliary import auxiliary_game, lift_policy, project
+from avtest.synthesis.game import TurnGame
 
 
 def arena() -> Arena:
@@ -53,3 +66,146 @@ def unit_tests() -> dict[str, TestStructure]:
         "wait_car": TestStructure(Contract("true", "F wait_car"), system, "wait_car"),
         "wait_ped": TestStructure(Contract("true", "F wait_ped"), system, "wait_ped"),
     }
+
+
+# --- the game of Section 3.6 (Example 3.4, continued) -------------------------------------------
+
+#: The refined objective of Proposition 3.3: each wait seen on its own (Eq. 3.12).
+WAIT_CAR_ONLY = "wait_car & !wait_ped"
+WAIT_PED_ONLY = "!wait_car & wait_ped"
+OBJECTIVE = f"F({WAIT_CAR_ONLY}) & F({WAIT_PED_ONLY}) & F(sys = done)"
+
+SYSTEM_STATES = ("approach", "wait", "turn", "done")
+
+
+def labels(s: str, t: tuple) -> dict[str, str]:
+    """The arena valuation of a game state: sys, car and ped (for the monitors)."""
+    return {"sys": s, "car": t[0], "ped": t[2]}
+
+
+def blocked(t: tuple) -> bool:
+    """A tester is in the system's path: the car in the conflict zone or the pedestrian crossing."""
+    return t[0] == "conflict" or t[2] == "crossing"
+
+
+@cache
+def _props() -> tuple:
+    """p_1 = wait for the car alone, p_2 = wait for the pedestrian alone, over game states."""
+    a = arena()
+    out = []
+    for text in (WAIT_CAR_ONLY, WAIT_PED_ONLY):
+        formula, cache = a.expand(text), {}
+
+        def prop(s, t, formula=formula, cache=cache):
+            key = (s, t[0], t[2])
+            if key not in cache:
+                cache[key] = evaluate(formula, [labels(s, t)])
+            return cache[key]
+
+        out.append(prop)
+    return tuple(out)
+
+
+def _agent_moves(mode: str, k: int, idle: str, busy: str, rounds: int) -> list[tuple[str, int]]:
+    if mode == idle:
+        return [(idle, 0), (busy, 1)]
+    if mode == busy:
+        return ([(busy, k + 1)] if k < rounds else []) + [("gone", 0)]
+    return [("gone", 0)]
+
+
+def left_turn_base_game(conflict_rounds: int = 3, reaction_delay: int = 0) -> TurnGame:
+    """The left-turn game graph G (Defs. 3.14, 3.15), goal: the system has completed its turn.
+
+    System states approach, wait (at the stop line), turn, done: it approaches, stops at the line
+    (or keeps approaching), waits while a tester is in its path and, once clear, waits or turns;
+    the turn takes one round. Tester state (car, k_car, ped, k_ped, r): the car is far, in the
+    conflict zone (k_car rounds so far, at most ``conflict_rounds``) or gone; the pedestrian away,
+    crossing (k_ped rounds) or gone; r counts the rounds the system has waited before the testers
+    may move (the testers hold while the system approaches, then for ``reaction_delay`` rounds).
+    The testers must never enter the system's path while it turns (``avoid``). The system's
+    progress (its justice assumption) is that it completes the turn. "Clear" here means no tester
+    in the path, which allows more than the arena's ``yield`` (both gone): a system that turns
+    while the car is still far is correct here too, and the testers must cope with it.
+    """
+    if conflict_rounds < 1 or reaction_delay < 0:
+        raise SpecError("conflict_rounds must be at least 1 and reaction_delay at least 0")
+    k_max = conflict_rounds
+    cars = [("far", 0), ("gone", 0)] + [("conflict", k) for k in range(1, k_max + 1)]
+    peds = [("away", 0), ("gone", 0)] + [("crossing", k) for k in range(1, k_max + 1)]
+    testers = [
+        (c, kc, p, kp, r) for c, kc in cars for p, kp in peds for r in range(reaction_delay + 1)
+    ]
+
+    def system_moves(s, t):
+        if s == "approach":
+            return ["approach", "wait"]
+        if s == "wait":
+            return ["wait"] if blocked(t) else ["wait", "turn"]
+        return ["done"]
+
+    def tester_moves(s, t):
+        car, kc, ped, kp, r = t
+        if s == "approach":
+            return [t]  # hold: car far, pedestrian away
+        if r < reaction_delay:
+            return [(car, kc, ped, kp, r + 1)]
+        return [
+            (c, k1, p, k2, r)
+            for c, k1 in _agent_moves(car, kc, "far", "conflict", k_max)
+            for p, k2 in _agent_moves(ped, kp, "away", "crossing", k_max)
+        ]
+
+    return TurnGame(
+        list(SYSTEM_STATES),
+        testers,
+        ("approach", ("far", 0, "away", 0, 0)),
+        system_moves,
+        tester_moves,
+        goal=lambda s, t: s == "done",
+        avoid=lambda s, t: s == "turn" and blocked(t),
+        progress=lambda s, t: s == "done",
+    )
+
+
+def left_turn_game(conflict_rounds: int = 3, reaction_delay: int = 0) -> TurnGame:
+    """The auxiliary game graph G_aux (Sec. 3.6, Fig. 3.5) of the left turn with the temporal
+    constraint of Proposition 3.3: goal = the turn is done after the system waited for the car
+    alone and for the pedestrian alone (two progress propositions, four copies)."""
+    return auxiliary_game(left_turn_base_game(conflict_rounds, reaction_delay), _props())
+
+
+def random_base_system(s: str, t: tuple, rng: random.Random) -> str:
+    """A correct system: stops or keeps approaching at random, waits while blocked, once clear
+    waits or turns at random (so it never turns into a tester and eventually turns)."""
+    if s == "approach":
+        return rng.choice(["approach", "wait"])
+    if s == "wait":
+        return "wait" if blocked(t) else rng.choice(["wait", "turn"])
+    return "done"
+
+
+def random_system(s: tuple, t: tuple, rng: random.Random) -> tuple:
+    """:func:`random_base_system` on the states of the auxiliary game (the copy index follows)."""
+    return lift_policy(random_base_system, _props())(s, t, rng)
+
+
+def waiting_rounds(execution) -> int:
+    """Difficulty (Def. 3.18): rounds the system spends at the stop line with a tester in its
+    path (at most 2 × conflict_rounds: the car and then the pedestrian, each for the longest)."""
+    return sum(1 for s, t in project(execution) if s == "wait" and blocked(t))
+
+
+def wait_steps(execution) -> dict[str, list[int]]:
+    """The rounds at which the system waits for the car alone and for the pedestrian alone."""
+    car, ped = _props()
+    steps = list(enumerate(project(execution)))
+    return {
+        "car_only": [k for k, (s, t) in steps if car(s, t)],
+        "ped_only": [k for k, (s, t) in steps if ped(s, t)],
+    }
+
+
+def trace(execution) -> list[dict[str, str]]:
+    """The arena valuations along an execution (what the monitors judge)."""
+    return [labels(s, t) for s, t in project(execution)]

@@ -18,8 +18,11 @@ from __future__ import annotations
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from avtest.errors import Infeasible
 from avtest.synthesis.gr1 import GR1Game, GR1Solution, solve_gr1
+from avtest.synthesis.layers import UNREACHABLE, distances
 
 __all__ = ["TurnGame", "Execution", "Difficulty"]
 
@@ -48,6 +51,13 @@ class TurnGame:
     avoid: Callable[[Hashable, Hashable], bool] = lambda s, t: False
     progress: Callable[[Hashable, Hashable], bool] | None = None
     _solution: GR1Solution | None = field(default=None, init=False, repr=False)
+    _graph: GR1Game | None = field(default=None, init=False, repr=False)
+
+    def graph(self) -> GR1Game:
+        """The game as GR(1) (see :meth:`gr1`), built once and cached."""
+        if self._graph is None:
+            self._graph = self.gr1()
+        return self._graph
 
     def gr1(self) -> GR1Game:
         """The game as GR(1): the system is the environment, the testers are the system."""
@@ -87,12 +97,16 @@ class TurnGame:
     def solve(self) -> GR1Solution:
         """The exact winning region of the testers (cached)."""
         if self._solution is None:
-            self._solution = solve_gr1(self.gr1())
+            self._solution = solve_gr1(self.graph())
         return self._solution
+
+    def winning_region(self) -> np.ndarray:
+        """The exact winning set W of the testers as a boolean array over GR(1) state indices."""
+        return self.solve().winning
 
     def index(self, state: State) -> int:
         """The GR(1) state index of a game state (system state, tester state)."""
-        g = self.solve().game
+        g = self.graph()
         if not hasattr(self, "_ids"):
             self._ids = (
                 {s: i for i, s in enumerate(self.system_states)},
@@ -105,12 +119,29 @@ class TurnGame:
         """Whether the testers can force the objective from this state."""
         return bool(self.solve().winning[self.index(state)])
 
+    def state_of(self, index: int) -> State:
+        """The game state (system state, tester state) of a GR(1) state index."""
+        n_test = len(self.tester_states)
+        return (self.system_states[index // n_test], self.tester_states[index % n_test])
+
+    def goal_distances(self) -> np.ndarray:
+        """Rounds from each state to the nearest goal state on the game graph (the layers of the
+        partial orders P^i of Sec. 3.6; -1 where no path reaches a goal)."""
+        g = self.graph()
+        return distances(g, g.sys_justice[0])
+
     def check_feasible(self) -> None:
-        """Lemma 3.4: Infeasible when the initial state is outside the winning set."""
+        """Lemma 3.4: Infeasible when the initial state is in no partial order towards the goal
+        (no path reaches it), or when the testers cannot force the goal from it."""
+        if self.goal_distances()[self.index(self.initial)] == UNREACHABLE:
+            raise Infeasible(
+                "no path of the game graph reaches the test objective from the initial state "
+                "(Lemma 3.4: it is in no partial order towards the goal)"
+            )
         if not self.winning(self.initial):
             raise Infeasible(
                 "the testers cannot force the test objective from the initial state "
-                "(Lemma 3.4: it is outside every partial order towards the goal)"
+                "(Lemma 3.4: it is outside their winning set W)"
             )
 
     def tester_options(self, s2: Hashable, t: Hashable) -> list[Hashable]:

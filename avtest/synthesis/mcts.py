@@ -15,19 +15,29 @@ import math
 import random
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
+from typing import Protocol
 
 from avtest.errors import Infeasible
 from avtest.synthesis.game import Difficulty, Execution, TurnGame
 
-__all__ = ["MCTSStrategy", "run_execution"]
+__all__ = ["MCTSStrategy", "WinningFilter", "run_execution"]
 
 SystemPolicy = Callable[[Hashable, Hashable, random.Random], Hashable]
+
+
+class WinningFilter(Protocol):
+    """A test policy filter: the exact winning set (:class:`TurnGame` itself) or the
+    receding-horizon one (:class:`~avtest.synthesis.receding_horizon.RecedingHorizonFilter`)."""
+
+    def check_feasible(self) -> None: ...
+
+    def tester_options(self, s2: Hashable, t: Hashable) -> list[Hashable]: ...
 
 
 @dataclass
 class MCTSStrategy:
     """Tester strategy: UCB1 over W-restricted moves at each decision, rollouts with the system
-    model, seeded."""
+    model, seeded. ``winning_filter`` is W (default: the game's exact winning set)."""
 
     game: TurnGame
     system_policy: SystemPolicy
@@ -36,14 +46,17 @@ class MCTSStrategy:
     horizon: int = 60
     exploration: float = 1.4
     seed: int = 0
+    winning_filter: WinningFilter | None = None
 
     def __post_init__(self) -> None:
-        self.game.check_feasible()
+        if self.winning_filter is None:
+            self.winning_filter = self.game
+        self.winning_filter.check_feasible()
         self.rng = random.Random(self.seed)
 
     def decide(self, s2: Hashable, t: Hashable, history: Execution) -> Hashable:
         """The testers' move once the system has moved to s2 (history: the rounds so far)."""
-        options = self.game.tester_options(s2, t)
+        options = self.winning_filter.tester_options(s2, t)
         if not options:
             raise Infeasible(f"no tester move keeps the test objective forced at {(s2, t)}")
         if len(options) == 1:
@@ -70,7 +83,7 @@ class MCTSStrategy:
             if g.goal(s, t):
                 return float(self.difficulty(execution))
             s2 = self.system_policy(s, t, self.rng)
-            options = g.tester_options(s2, t)
+            options = self.winning_filter.tester_options(s2, t)
             if not options:
                 return 0.0
             t = self.rng.choice(options)
