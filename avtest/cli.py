@@ -110,6 +110,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from avtest.bench.strategy import run_strategy_bench
 
         return run_strategy_bench(repeats=args.repeats, as_json=args.json)
+    if args.suite == "agent":
+        from avtest.bench.agent import run_agent_bench
+
+        return run_agent_bench(repeats=args.repeats, as_json=args.json)
     if args.suite == "sim":
         from avtest.bench.sim import run_sim_bench
 
@@ -207,7 +211,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
 def _cmd_strategy(args: argparse.Namespace) -> int:
     from avtest.campaign.strategy_cmd import find_strategy, render
 
-    out = find_strategy(args.case, args.rollouts, args.seed, args.track)
+    out = find_strategy(args.case, args.rollouts, args.seed, args.track, plot=args.plot)
     print(json.dumps(out, indent=2) if args.json else render(out))
     return 0
 
@@ -290,14 +294,17 @@ def build_parser() -> argparse.ArgumentParser:
             "Build the case's game graph (Defs. 3.14, 3.15), the testers' exact winning set "
             "(a test they cannot force is rejected, Lemma 3.4), and play the Monte Carlo "
             "strategy over winning moves against the case's system model; print the execution "
-            "and its difficulty (Def. 3.18). Cases: lane_change."
+            "and its difficulty (Def. 3.18). Cases: lane_change, left_turn (with the temporal "
+            "constraint of Example 3.4: the system must wait for the car alone and for the "
+            "pedestrian alone)."
         ),
     )
-    p.add_argument("case", help="library case, e.g. lane_change")
+    p.add_argument("case", help="library case: lane_change or left_turn")
     p.add_argument("--rollouts", type=int, default=200, help="rollouts per decision (default 200)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search and the system model")
     p.add_argument("--track", type=int, default=10, help="lane change: last cell of the road")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="PNG", help="draw the execution to this PNG file")
     p.set_defaults(func=_cmd_strategy)
 
     p = sub.add_parser(
@@ -336,10 +343,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "suite",
-        choices=["logic", "flow", "sim", "strategy"],
+        choices=["logic", "flow", "sim", "strategy", "agent"],
         help="logic: LTL translation of Table 4.1 patterns; flow: random grids of Sec. 4.10; "
         "sim: a pedestrian run in SUMO against bare libsumo stepping; "
-        "strategy: the lane-change test strategy for track lengths 5-13",
+        "strategy: the lane-change (track lengths 5-13) and left-turn test strategies; "
+        "agent: the test-agent problems of Exp. 4.9-4.11 beside Table A.5",
     )
     p.add_argument("--repeats", type=int, default=5, help="repeats per row (median reported)")
     p.add_argument("--max-props", type=int, default=6, help="largest number of propositions")
@@ -370,12 +378,16 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Build the product graphs of a problem file, solve MILP-STATIC, -REACTIVE or -MIXED, "
             "check the answer with an independent certificate and print the cuts, obstacles "
-            "and reactive map."
+            "and reactive map. Mode agent (Algorithm 4.2) solves MILP-AGENT, synthesizes the "
+            "[tester] agent's strategy with GR(1) and excludes cut sets it cannot realize until "
+            "one is realizable."
         ),
     )
     p.add_argument("problem", help="problem file (TOML, see DESIGN.md)")
     p.add_argument(
-        "--mode", choices=["static", "reactive", "mixed"], help="override [problem] mode"
+        "--mode",
+        choices=["static", "reactive", "mixed", "agent"],
+        help="override [problem] mode (agent: MILP-AGENT + GR(1) test agent, needs [tester])",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="PNG", help="draw grid, obstacles and cuts per history")

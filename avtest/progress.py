@@ -15,7 +15,7 @@ __all__ = ["progress_bar"]
 
 
 @contextmanager
-def progress_bar(description: str, total: int):
+def progress_bar(description: str, total: int | None):
     """A progress bar on stderr (hidden when stderr is not a terminal); yields advance()."""
     console = Console(file=sys.stderr)
     with Progress(

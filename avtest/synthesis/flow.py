@@ -286,6 +286,7 @@ def solve_flow(
     threads: int | None = None,
     exclude: list[list[int]] | None = None,
     strengthen: bool = True,
+    state_penalty: bool = False,
 ) -> FlowResult:
     """Solve MILP-STATIC (4.14), MILP-REACTIVE (4.13) or MILP-MIXED (4.15) on the product graphs.
 
@@ -293,6 +294,8 @@ def solve_flow(
     best solution found is returned with status ``feasible`` and its gap (Appendix A).
     ``exclude``: cut sets (edge ids) to exclude as in (c15). ``strengthen``: add the valid
     inequalities of the module docstring (they never change the answer, only the solve time).
+    ``state_penalty``: MILP-AGENT's (c10) and objective (4.21) — among the cut sets with the
+    most flow and fewest cuts, prefer those whose cut edges enter the fewest nodes of G.
     Raises Inconsistent (Sec. 4.5) and Infeasible (no cut vector satisfies the constraints, or
     none was found in time; then ``timed_out`` is set on the error).
     """
@@ -322,7 +325,20 @@ def solve_flow(
     n_cons = 0
     src, Tn, In = pg.source, pg.T, pg.I
     F = pulp.lpSum(f[k] for k in G.out[src] if k in f)
-    prob += F - weight * pulp.lpSum(len(g) * d[gi] for gi, g in enumerate(groups))
+    penalty = weight * pulp.lpSum(len(g) * d[gi] for gi, g in enumerate(groups))
+    d_state: dict[int, object] = {}
+    if state_penalty:
+        # (c10): d^(u,v) <= d_state^v; (4.21): the third term stays below one cut's weight
+        for gi, g in enumerate(groups):
+            for k in g:
+                v = G.edges[k][1]
+                if v not in d_state:
+                    d_state[v] = _var(prob, f"ds{v}", 0, 1)
+                    n_cont += 1
+                prob += d[gi] <= d_state[v]
+                n_cons += 1
+        penalty = penalty + weight / len(G.nodes) * pulp.lpSum(d_state.values())
+    prob += F - penalty
     # (c2) conservation (no flow into S or out of T: such edges are not in G's flow network)
     for v in range(len(G.nodes)):
         if v == src or v in Tn:
@@ -410,7 +426,9 @@ def solve_flow(
             n_cons += 1
     build = time.perf_counter() - t0
 
-    solver_name, solver_obj = _make_solver(solver, time_limit, weight / 4, threads)
+    # an absolute gap below the smallest objective difference between two cut sets
+    gap_abs = weight / (4 * len(G.nodes)) if state_penalty else weight / 4
+    solver_name, solver_obj = _make_solver(solver, time_limit, gap_abs, threads)
     t1 = time.perf_counter()
     try:
         with _quiet_stdout():
@@ -444,7 +462,7 @@ def solve_flow(
         # cuts and let the solver maximize the flow for them
         for v, x in zip(d, values):
             v.lowBound = v.upBound = 1 if x > 0.5 else 0
-        _, polish = _make_solver(solver_name, time_limit, weight / 4, threads)
+        _, polish = _make_solver(solver_name, time_limit, gap_abs, threads)
         with _quiet_stdout():
             prob.solve(polish)
         values = [v.value() or 0.0 for v in d]
@@ -460,6 +478,8 @@ def solve_flow(
     else:
         obstacles = []
     objective = flow - weight * len(cuts)
+    if state_penalty:
+        objective -= weight / len(G.nodes) * len({G.edges[k][1] for k in cuts})
     return FlowResult(
         mode=mode,
         status=status,

@@ -17,40 +17,67 @@ from avtest.synthesis.product import ProductGraphs
 from avtest.synthesis.transition_system import parse_cell
 
 
-def _draw_grid(ax, pg: ProductGraphs) -> None:
+def _draw_grid(ax, pg: ProductGraphs, agent=None) -> None:
     from matplotlib.patches import Rectangle
 
     ts = pg.ts
     rows = ts.grid or ()
-    goals = set(ts.goals)
+    goals = {ts.position(g) for g in ts.goals}
+    start = ts.position(ts.initial)
+    labels: dict[str, set[str]] = {}
+    for s in ts.states:
+        labels.setdefault(ts.position(s), set()).update(ts.label(s))
+    places = set(agent.places) if agent is not None else set()
     for r, row in enumerate(rows):
         for c, ch in enumerate(row):
             name = f"{r},{c}"
             color = "#ffffff"
             if ch == "#":
                 color = "#555555"
-            elif name == ts.initial:
+            elif name == start:
                 color = "#f4c2f4"
             elif name in goals:
                 color = "#fff2a8"
-            elif ts.label(name):
+            elif labels.get(name, set()) - {"goal"}:
                 color = "#cfe3ff"
-            ax.add_patch(Rectangle((c, -r - 1), 1, 1, facecolor=color, edgecolor="#999999"))
+            hatch = "//" if name in places else None
+            ax.add_patch(
+                Rectangle((c, -r - 1), 1, 1, facecolor=color, edgecolor="#999999", hatch=hatch)
+            )
             if ch == "#":
                 continue
             text = []
-            if name == ts.initial:
+            if name == start:
                 text.append("S")
-            props = sorted(ts.label(name) - {"goal"})
+            props = sorted(labels.get(name, set()) - {"goal"})
             if name in goals:
                 text.append("T")
             text += props
             if text:
                 ax.text(c + 0.5, -r - 0.5, "\n".join(text), ha="center", va="center", fontsize=8)
-    ax.set_xlim(-0.1, max(len(r) for r in rows) + 0.1)
-    ax.set_ylim(-len(rows) - 0.1, 0.1)
+    xs, ys = [0, max(len(r) for r in rows)], [-len(rows), 0]
+    if agent is not None:
+        for p in agent.park:
+            r, c = parse_cell(p)
+            ax.add_patch(
+                Rectangle((c, -r - 1), 1, 1, facecolor="#ffe0b0", edgecolor="#999999", ls="--")
+            )
+            ax.text(c + 0.5, -r - 0.5, "park", ha="center", va="center", fontsize=6)
+            xs += [c, c + 1]
+            ys += [-r - 1, -r]
+    ax.set_xlim(min(xs) - 0.1, max(xs) + 0.1)
+    ax.set_ylim(min(ys) - 0.1, max(ys) + 0.1)
     ax.set_aspect("equal")
     ax.axis("off")
+
+
+def _draw_path(ax, cells: list[str], color: str, offset: float, label: str) -> None:
+    pts = [parse_cell(c) for c in cells]
+    xs = [c + 0.5 + offset for _, c in pts]
+    ys = [-r - 0.5 + offset for r, _ in pts]
+    ax.plot(xs, ys, color=color, linewidth=1.6, alpha=0.85, label=label)
+    ax.plot(xs[:1], ys[:1], "o", color=color, markersize=5)
+    ax.plot(xs[-1:], ys[-1:], "s", color=color, markersize=5)
 
 
 def _draw_cut(ax, a: str, b: str, color: str) -> None:
@@ -73,8 +100,16 @@ def _draw_cut(ax, a: str, b: str, color: str) -> None:
     )
 
 
-def plot_result(pg: ProductGraphs, result, path: str | Path, title: str = "") -> None:
-    """Draw the test of a FlowResult on its grid; written atomically (temp file, then rename)."""
+def plot_result(
+    pg: ProductGraphs, result, path: str | Path, title: str = "", run=None, agent=None
+) -> None:
+    """Draw the test of a FlowResult on its grid; written atomically (temp file, then rename).
+
+    With a test ``agent`` its places are hatched, its park cells drawn outside the grid and the
+    panels show the agent's part of the cuts, R(q) (4.22), as in Figs. 4.24 and 4.29; with a
+    ``run`` (an :class:`~avtest.synthesis.agent_runner.AgentRun`) a last panel draws the trace of
+    the system and of the agent.
+    """
     if pg.ts.grid is None:
         raise SynthesisError("--plot needs a grid-world problem (the system has no grid layout)")
     import matplotlib
@@ -84,11 +119,17 @@ def plot_result(pg: ProductGraphs, result, path: str | Path, title: str = "") ->
 
     path = Path(path)
     fmt = path.suffix.lstrip(".").lower() or "png"
-    static = set(result.static_obstacles)
-    panels = [(q, [t for t in ts if t not in static]) for q, ts in result.reactive_map.items()]
+    pos = pg.ts.position
+    static = {(pos(a), pos(b)) for a, b in result.static_obstacles}
+    panels = [
+        (q, sorted({(pos(a), pos(b)) for a, b in ts} - static))
+        for q, ts in result.reactive_map.items()
+    ]
     panels = [(q, ts) for q, ts in panels if ts]
     if not panels:
         panels = [(None, [])]
+    if run is not None:
+        panels.append(("run", []))
     n = len(panels)
     cols = min(n, 4)
     nrows = math.ceil(n / cols)
@@ -102,12 +143,17 @@ def plot_result(pg: ProductGraphs, result, path: str | Path, title: str = "") ->
     )
     for i, (q, cuts) in enumerate(panels):
         ax = axes[i // cols][i % cols]
-        _draw_grid(ax, pg)
+        _draw_grid(ax, pg, agent)
         for a, b in sorted(static):
             _draw_cut(ax, a, b, "#e0b000")
         for a, b in cuts:
             _draw_cut(ax, a, b, "#d62728")
-        if q is None:
+        if q == "run":
+            _draw_path(ax, [pos(s) for s in run.trace], "#1f77b4", -0.1, "system")
+            _draw_path(ax, run.testers, "#ff7f0e", 0.1, "test agent")
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), fontsize=7, ncol=2)
+            ax.set_title(f"a run: {run.steps} steps", fontsize=8)
+        elif q is None:
             ax.set_title("static obstacles" if static else "no restrictions", fontsize=9)
         else:
             qs, qt = pg.components[q]
@@ -119,7 +165,8 @@ def plot_result(pg: ProductGraphs, result, path: str | Path, title: str = "") ->
     for j in range(n, nrows * cols):
         axes[j // cols][j % cols].axis("off")
     head = f"{title}: " if title else ""
-    fig.suptitle(f"{head}{result.mode}, flow {result.flow}, {result.n_cuts} cuts", fontsize=10)
+    mode = "agent" if agent is not None else result.mode
+    fig.suptitle(f"{head}{mode}, flow {result.flow}, {result.n_cuts} cuts", fontsize=10)
     fig.tight_layout()
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():

@@ -14,22 +14,31 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from avtest.errors import AvtestError, CampaignError, SpecError, SynthesisError
-from avtest.logic.ltl import parse
+from avtest.logic.ltl import Compare, atoms, parse
+from avtest.synthesis.agent import TesterAgent, solve_agent, tester_on_grid
 from avtest.synthesis.certificate import certify
 from avtest.synthesis.flow import MODES, solve_flow
 from avtest.synthesis.product import ProductGraphs, build_product_graphs
 from avtest.synthesis.strategy import REALIZATIONS, Strategy, strategy_from_result
-from avtest.synthesis.transition_system import TransitionSystem, from_grid, parse_cell
+from avtest.synthesis.transition_system import (
+    TransitionSystem,
+    from_grid,
+    grid_values,
+    parse_cell,
+    with_fuel,
+    with_values,
+)
 from avtest.tomlfile import TomlLines, tomllib
 
 ALL_MODES = (*MODES, "agent")
 MAX_EXCLUDED = 20  # re-solves for cuts that would trap the system (Remark 4.3)
 KEYS = {
     "problem": {"name", "mode", "bidirectional", "static", "realization"},
-    "system": {"grid", "labels", "cells", "objective", "moves", "harness", "exclude"},
+    "system": {"grid", "labels", "cells", "objective", "moves", "harness", "exclude", "fuel"},
     "test": {"objective"},
-    "tester": {"cells", "park"},
+    "tester": {"cells", "park", "start", "moves", "block", "block_budget"},
 }
+FUEL_KEYS = {"capacity", "refuel", "start"}
 
 
 @dataclass
@@ -46,6 +55,7 @@ class Problem:
     static: frozenset[tuple[str, str]] = frozenset()
     realization: str = "instantaneous"
     tester: dict = field(default_factory=dict)
+    agent: TesterAgent | None = None
 
 
 def _line_of(text: str, section: str, key: str | None = None) -> int | None:
@@ -149,13 +159,31 @@ def load_problem(path: str | Path) -> Problem:
         fail(e.one_line(), "system", key if key in system else "grid", offset)
 
     def transitions(section: str, key: str, value) -> set[tuple[str, str]]:
+        """Moves ["r,c", "r,c"], or a cell "r,c" for every move into it."""
         if not isinstance(value, list) or not all(
-            isinstance(x, list) and len(x) == 2 and all(isinstance(c, str) for c in x)
+            isinstance(x, str)
+            or (isinstance(x, list) and len(x) == 2 and all(isinstance(c, str) for c in x))
             for x in value
         ):
-            fail(f'[{section}] {key} is a list of ["r,c", "r,c"] moves', section, key)
+            fail(
+                f'[{section}] {key} is a list of ["r,c", "r,c"] moves or "r,c" cells (every '
+                "move into the cell)",
+                section,
+                key,
+            )
         out = set()
-        for a, b in value:
+        for x in value:
+            if isinstance(x, str):
+                try:
+                    parse_cell(x)
+                except SpecError as e:
+                    fail(e.one_line(), section, key)
+                into = {(a, b) for a, b in ts.transitions if b == x and a != b}
+                if x not in ts.states:
+                    fail(f"[{section}] {key}: {x!r} is a wall or outside the grid", section, key)
+                out |= into
+                continue
+            a, b = x
             try:
                 parse_cell(a), parse_cell(b)
             except SpecError as e:
@@ -171,6 +199,14 @@ def load_problem(path: str | Path) -> Problem:
     if "exclude" in system:
         harness -= transitions("system", "exclude", system["exclude"])
     ts = ts.with_harness(harness)
+    fuel = system.get("fuel")
+    if fuel is not None:
+        if "static" in prob:
+            fail("[problem] static is not supported with fuel", "problem", "static")
+        ts = _fuel_system(ts, fuel, grid, fail)
+    compared = {a for f in (phi_sys, phi_test) for a in atoms(parse(f)) if isinstance(a, Compare)}
+    if compared and not ts.values:
+        ts = with_values(ts, grid_values(ts))
     static: set[tuple[str, str]] = set()
     if "static" in prob:
         static = transitions("problem", "static", prob["static"])
@@ -181,6 +217,9 @@ def load_problem(path: str | Path) -> Problem:
         raise CampaignError(
             'mode = "agent" needs a [tester] section', p, _line_of(text, "problem", "mode")
         )
+    agent = None
+    if tester:
+        agent = _tester(ts, tester, fail)
     return Problem(
         path=str(p),
         name=name,
@@ -192,7 +231,82 @@ def load_problem(path: str | Path) -> Problem:
         static=frozenset(static),
         realization=realization,
         tester=tester,
+        agent=agent,
     )
+
+
+def _cell_list(value, section: str, key: str, fail) -> list[str]:
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+        fail(f'[{section}] {key} is a list of "r,c" cells', section, key)
+    for x in value:
+        try:
+            parse_cell(x)
+        except SpecError as e:
+            fail(f"[{section}] {key}: {e.one_line()}", section, key)
+    return list(value)
+
+
+def _fuel_system(ts: TransitionSystem, fuel, grid: str, fail) -> TransitionSystem:
+    """[system] fuel = { capacity = N, refuel = "r" or ["r,c", …], start = N } (Exp. 4.10).
+
+    The harness of the grid (moves between cells) carries over to every fuel level."""
+    if not isinstance(fuel, dict):
+        fail("[system] fuel is a table { capacity = …, refuel = … }", "system", "fuel")
+    for key in fuel:
+        if key not in FUEL_KEYS:
+            fail(
+                f"[system] fuel: unknown key {key!r} (expected {', '.join(sorted(FUEL_KEYS))})",
+                "system",
+                "fuel",
+            )
+    capacity = fuel.get("capacity")
+    if not isinstance(capacity, int) or isinstance(capacity, bool):
+        fail("[system] fuel needs an integer capacity", "system", "fuel")
+    start = fuel.get("start", capacity)
+    if not isinstance(start, int) or isinstance(start, bool):
+        fail("[system] fuel start must be an integer", "system", "fuel")
+    refuel = fuel.get("refuel", [])
+    if isinstance(refuel, str) and len(refuel) == 1 and refuel.islower():
+        rows = [r.strip() for r in grid.strip("\n").splitlines() if r.strip()]
+        cells = [
+            f"{r},{c}" for r, row in enumerate(rows) for c, ch in enumerate(row) if ch == refuel
+        ]
+        if not cells:
+            fail(f"[system] fuel: no grid cell has the letter {refuel!r}", "system", "fuel")
+    else:
+        cells = _cell_list(refuel, "system", "fuel", fail)
+    try:
+        return with_fuel(ts, capacity, cells, start)
+    except SpecError as e:
+        fail(f"[system] {e.one_line()}", "system", "fuel")
+    raise AssertionError  # unreachable: fail raises
+
+
+def _tester(ts: TransitionSystem, tester: dict, fail) -> TesterAgent:
+    """The [tester] section: cells, park cells, start, moves, block, block_budget (Sec. 4.7)."""
+    if "cells" not in tester:
+        fail("[tester] needs cells (the places it shares with the system)", "tester")
+    if "park" not in tester:
+        fail("[tester] needs park (places outside the system's cells)", "tester")
+    cells = _cell_list(tester["cells"], "tester", "cells", fail)
+    park = _cell_list(tester["park"], "tester", "park", fail)
+    start = _cell_list(tester["start"], "tester", "start", fail) if "start" in tester else None
+    block = _cell_list(tester["block"], "tester", "block", fail) if "block" in tester else None
+    budget = tester.get("block_budget", 1)
+    if not isinstance(budget, int) or isinstance(budget, bool) or budget < 1:
+        fail("[tester] block_budget must be a positive integer", "tester", "block_budget")
+    moves = str(tester.get("moves", "4"))
+    try:
+        return tester_on_grid(ts, cells, park, start, moves, block, budget)
+    except SpecError as e:
+        msg = e.one_line()
+        key = next((k for k in ("cells", "park", "start", "moves") if f"{k} " in msg), None)
+        if "park cell" in msg:
+            key = "park"
+        fail(f"[tester] {msg.removeprefix('tester: ')}", "tester", key)
+    raise AssertionError  # unreachable: fail raises
 
 
 def _names(pg: ProductGraphs) -> list[str]:
@@ -258,15 +372,12 @@ def synthesize(
     (Remark 4.3), up to MAX_EXCLUDED times.
     """
     mode = mode or problem.mode
-    if mode == "agent":
-        raise SynthesisError(
-            "mode agent (MILP-AGENT with a GR(1) test agent, Sec. 4.7) is not available in this "
-            "version: use static, reactive or mixed"
-        )
     static = problem.static if mode == "mixed" else frozenset()
     t0 = time.perf_counter()
     pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
     t_graph = time.perf_counter() - t0
+    if mode == "agent":
+        return synthesize_agent(problem, pg, t_graph, solver, time_limit, plot)
     excluded: list[list[int]] = []
     opt_seconds = 0.0
     t_cert = 0.0
@@ -319,6 +430,71 @@ def synthesize(
     return out
 
 
+def synthesize_agent(
+    problem: Problem,
+    pg: ProductGraphs,
+    t_graph: float,
+    solver: str = "auto",
+    time_limit: float | None = None,
+    plot: str | Path | None = None,
+    progress=None,
+) -> dict:
+    """Algorithm 4.2 on a problem with a [tester]: MILP-AGENT, GR(1), counterexamples (c15)."""
+    if problem.agent is None:
+        raise SynthesisError("mode agent needs a [tester] section in the problem file")
+    from avtest.progress import progress_bar
+
+    with progress_bar("MILP-AGENT: unrealizable cut sets excluded", None) as advance:
+        result = solve_agent(
+            pg,
+            problem.agent,
+            solver=solver,
+            time_limit=time_limit,
+            bidirectional=problem.bidirectional,
+            progress=progress or (lambda n: advance()),
+        )
+    res = result.flow
+    strategy = strategy_from_result(pg, res, problem.realization)
+    times = {
+        "graph": t_graph,
+        "opt": result.times["opt"],
+        "model_build": res.extra.get("build_seconds", 0.0),
+        "controller": result.times["controller"],
+        "certificate": result.times["certificate"],
+    }
+    out = result_json(pg, res, result.certificate, strategy, times, problem.name)
+    out["mode"] = "agent"
+    names = _names(pg)
+    game = result.game
+    out["n_excluded"] = result.n_excluded
+    out["tester"] = {
+        "places": list(problem.agent.places),
+        "park": list(problem.agent.park),
+        "start": list(problem.agent.start),
+        "blocking_places": sorted(game.block),
+        "block_budget": problem.agent.block_budget,
+        "static_area": len(problem.ts.harness & frozenset(res.static_transitions)),
+    }
+    out["agent_reactive_map"] = {
+        names[q]: sorted([list(t) for t in ts]) for q, ts in sorted(game.reactive.items())
+    }
+    table = result.controller_table()
+    out["tester_strategy"] = {
+        "start": result.strategy.initial({"node": pg.source})[0]["tester"],
+        "game_states": game.game.n_states,
+        "states": len(table),
+        "table": table,
+    }
+    if plot is not None:
+        from avtest.synthesis.agent_runner import run_agent_test
+        from avtest.synthesis.plot import plot_result
+
+        run = run_agent_test(result, "gr1", 0)
+        plot_result(pg, res, plot, title=problem.name, run=run, agent=problem.agent)
+        out["plot"] = str(plot)
+    return out
+
+
 def synthesize_file(
     path: str | Path,
     mode: str | None = None,
@@ -349,8 +525,18 @@ def format_text(out: dict) -> str:
     ]
     for q, ts in out["reactive_map"].items():
         lines.append(f"  C({q}) = " + ", ".join(f"{a}->{b}" for a, b in ts))
+    if out["mode"] == "agent":
+        tester = out["tester_strategy"]
+        lines.append(
+            f"test agent: realizable after excluding {out['n_excluded']} cut sets (|C_ex|); "
+            f"starts at {tester['start']}, {tester['states']} strategy states "
+            f"({tester['game_states']} game states)"
+        )
+        for q, ts in out["agent_reactive_map"].items():
+            lines.append(f"  R({q}) = " + ", ".join(f"{a}->{b}" for a, b in ts))
     s = out["sizes"]
     lines.append("sizes: " + ", ".join(f"{k} {v[0]}/{v[1]}" for k, v in s.items()))
     t = out["times"]
-    lines.append(f"times: graph {t['graph']:.4f} s, opt {t['opt']:.4f} s")
+    extra = f", controller {t['controller']:.4f} s" if out["mode"] == "agent" else ""
+    lines.append(f"times: graph {t['graph']:.4f} s, opt {t['opt']:.4f} s{extra}")
     return "\n".join(lines)

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 from avtest.errors import SpecError
 from avtest.logic.automata import Automaton, product, translate
-from avtest.logic.ltl import atoms, parse
+from avtest.logic.ltl import Compare, atoms, parse
 from avtest.synthesis.transition_system import TransitionSystem
 
 Node = tuple[str, int]  # (state of T, state of the automaton)
@@ -171,7 +171,7 @@ def coreachable(n: int, edges: list[tuple[int, int]], targets: set[int]) -> set[
 
 
 def _columns(ts: TransitionSystem, auto: Automaton) -> dict[str, int]:
-    return {s: auto.column(ts.label(s)) for s in ts.states}
+    return {s: auto.column(ts.letter(s)) for s in ts.states}
 
 
 def build_product_graphs(ts: TransitionSystem, phi_sys: str, phi_test: str) -> ProductGraphs:
@@ -184,9 +184,18 @@ def build_product_graphs(ts: TransitionSystem, phi_sys: str, phi_test: str) -> P
     t0 = time.perf_counter()
     f_sys, f_test = parse(phi_sys), parse(phi_test)
     known = ts.propositions
+    variables = ts.variables
     for name, f in (("system", f_sys), ("test", f_test)):
         for a in atoms(f):
-            if str(a) not in known:
+            if isinstance(a, Compare):
+                for term in (a.left, a.right):
+                    if isinstance(term, str) and term not in variables:
+                        raise SpecError(
+                            f"{name} objective: {str(a)!r} compares {term!r}, which is not a "
+                            "variable of the system's states (variables: "
+                            f"{', '.join(sorted(variables)) or 'none'})"
+                        )
+            elif str(a) not in known:
                 raise SpecError(
                     f"{name} objective: proposition {str(a)!r} labels no state of the system "
                     f"(labels: {', '.join(sorted(known)) or 'none'})"

@@ -118,7 +118,7 @@ def run_test(
     patience = 4 * len(ts.states)
     test = strategy.start()
     s = ts.initial
-    qs = b_sys.step(b_sys.initial, ts.label(s))
+    qs = b_sys.step(b_sys.initial, ts.letter(s))
     test.observe(s)
     trace, hist, obs_log = [s], [test.q], [sorted(test.active())]
     stuck = False
@@ -133,7 +133,7 @@ def run_test(
         for t in ts.successors(s):
             if (s, t) in blocked:
                 continue
-            nxt = Gs.index.get((t, b_sys.step(qs, ts.label(t))))
+            nxt = Gs.index.get((t, b_sys.step(qs, ts.letter(t))))
             if nxt is not None and nxt in dist:
                 moves.append((dist[nxt], t, nxt))
         if not moves:
@@ -161,13 +161,13 @@ def run_test(
         if choice is None:
             choice = rng.choice(shortest) if system != "shortest" else shortest[0]
         _, s, _ = choice
-        qs = b_sys.step(qs, ts.label(s))
+        qs = b_sys.step(qs, ts.letter(s))
         test.observe(s)
         trace.append(s)
         hist.append(test.q)
         obs_log.append(sorted(test.active()))
         steps += 1
-    labels = [sorted(ts.label(x)) for x in trace]
+    labels = [ts.letter(x) for x in trace]
     at_goal = Gs.index[(s, qs)] in pg.T_sys
     return RunResult(
         trace=trace,

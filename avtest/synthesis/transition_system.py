@@ -9,7 +9,7 @@ sinks (their only transition is the stay move); stay moves are never in the harn
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from avtest.errors import SpecError
 
@@ -25,6 +25,10 @@ class TransitionSystem:
     ``transitions`` always contains the stay move (s, s) of every state. ``harness`` is the set of
     transitions the test may restrict (never a stay move). ``grid`` keeps the cell layout of
     grid-built systems (rows of text) for plotting; states of a grid are named ``"r,c"``.
+    ``positions`` maps a state to the place it occupies (a grid cell; default: the state itself),
+    which is what a test agent blocks (Sec. 4.7). ``values`` gives states integer variables (row,
+    column, fuel, distance …) that objectives may compare (``f = 0``, ``d < f``).
+    ``goal_states``: the goals, when not every sink is one (a state out of fuel is a sink too).
     """
 
     states: tuple[str, ...]
@@ -33,6 +37,9 @@ class TransitionSystem:
     initial: str
     harness: frozenset[Transition]
     grid: tuple[str, ...] | None = None
+    positions: Mapping[str, str] | None = None
+    values: Mapping[str, Mapping[str, int]] | None = None
+    goal_states: frozenset[str] | None = None
     _succ: dict[str, tuple[str, ...]] = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -71,9 +78,28 @@ class TransitionSystem:
         """Propositions true in state s (L(s), Def. 2.3)."""
         return self.labels.get(s, frozenset())
 
+    def letter(self, s: str) -> frozenset[str] | dict[str, int | bool]:
+        """What automata and monitors read in state s: its label, with its integer variables."""
+        if not self.values:
+            return self.label(s)
+        return {**{p: True for p in self.label(s)}, **self.values[s]}
+
+    def position(self, s: str) -> str:
+        """The place state s occupies (what a test agent standing there blocks)."""
+        return self.positions[s] if self.positions else s
+
+    @property
+    def variables(self) -> frozenset[str]:
+        """Names of the integer state variables objectives may compare."""
+        if not self.values:
+            return frozenset()
+        return frozenset(k for v in self.values.values() for k in v)
+
     @property
     def goals(self) -> tuple[str, ...]:
-        """Terminal states: the stay move is their only transition (Def. 4.1)."""
+        """Goal states: terminal (the stay move is their only transition, Def. 4.1)."""
+        if self.goal_states is not None:
+            return tuple(s for s in self.states if s in self.goal_states)
         return tuple(s for s in self.states if self._succ[s] == (s,))
 
     @property
@@ -84,12 +110,14 @@ class TransitionSystem:
             out |= v
         return frozenset(out)
 
-    def letters(self) -> list[frozenset[str]]:
-        """The distinct label sets that occur (the alphabet the automata are built over)."""
-        seen: dict[frozenset[str], None] = {}
+    def letters(self) -> list:
+        """The distinct letters that occur (the alphabet the automata are built over)."""
+        seen: dict = {}
         for s in self.states:
-            seen.setdefault(self.label(s), None)
-        return list(seen)
+            letter = self.letter(s)
+            key = letter if isinstance(letter, frozenset) else tuple(sorted(letter.items()))
+            seen.setdefault(key, letter)
+        return list(seen.values())
 
     @property
     def size(self) -> tuple[int, int]:
@@ -103,9 +131,7 @@ class TransitionSystem:
 
     def with_harness(self, harness: Iterable[Transition]) -> TransitionSystem:
         """The same system with another test harness."""
-        return TransitionSystem(
-            self.states, self.transitions, self.labels, self.initial, frozenset(harness), self.grid
-        )
+        return replace(self, harness=frozenset(harness), _succ={})
 
 
 def _finish(
@@ -258,3 +284,88 @@ def from_grid(
                 trans.append((name, other))
     states = [free[k] for k in sorted(free)]
     return _finish(states, trans, labels, starts[0], goals, harness, tuple(rows))
+
+
+def grid_values(ts: TransitionSystem) -> dict[str, dict[str, int]]:
+    """Integer variables of grid states: row ``r``/``y``, column ``c``/``x``, and ``d``, the
+    Manhattan distance |(x, y) − x_goal| to the nearest goal cell (Exp. 4.10)."""
+    goals = [parse_cell(ts.position(g)) for g in ts.goals]
+    out: dict[str, dict[str, int]] = {}
+    for s in ts.states:
+        r, c = parse_cell(ts.position(s))
+        d = min((abs(r - gr) + abs(c - gc) for gr, gc in goals), default=0)
+        out[s] = {"r": r, "c": c, "x": c, "y": r, "d": d}
+        if ts.values and s in ts.values:
+            out[s] = {**out[s], **ts.values[s]}
+    return out
+
+
+def with_values(ts: TransitionSystem, values: Mapping[str, Mapping[str, int]]) -> TransitionSystem:
+    """The same system with integer state variables that objectives may compare."""
+    return replace(ts, values={s: dict(v) for s, v in values.items()}, _succ={})
+
+
+def fuel_state(name: str, fuel: int) -> str:
+    """The state name of grid cell ``name`` with ``fuel`` units left: ``"r,c,f"``."""
+    return f"{name},{fuel}"
+
+
+def with_fuel(
+    grid_ts: TransitionSystem,
+    capacity: int,
+    refuel: Iterable[str],
+    start_fuel: int | None = None,
+    harness: Iterable[Transition] | None = None,
+) -> TransitionSystem:
+    """A grid system with a fuel level (Exp. 4.10): states ``"r,c,f"``, f = 0 … capacity.
+
+    Every move to another cell uses one unit; entering a refuel cell fills the tank; staying uses
+    nothing; with f = 0 only the stay move is left (a sink that is not a goal). Goal cells stay
+    goals at every fuel level. ``harness`` (moves between cells) defaults to all of them; a cell
+    move is restricted at every fuel level at once. The variable ``f`` is the fuel level.
+    """
+    if capacity < 1:
+        raise SpecError(f"fuel: capacity must be at least 1, not {capacity}")
+    start_fuel = capacity if start_fuel is None else start_fuel
+    if not 0 <= start_fuel <= capacity:
+        raise SpecError(f"fuel: start level {start_fuel} is outside 0 … {capacity}")
+    refuel = set(refuel)
+    unknown = refuel - set(grid_ts.states)
+    if unknown:
+        raise SpecError(f"fuel: refuel cell {sorted(unknown)[0]!r} is a wall or outside the grid")
+    cell_goals = set(grid_ts.goals)
+    cell_harness = set(grid_ts.harness if harness is None else harness)
+    states, trans, labels, values, positions = [], [], {}, {}, {}
+    goals, h = set(), set()
+    for s in grid_ts.states:
+        for f in range(capacity + 1):
+            name = fuel_state(s, f)
+            states.append(name)
+            labels[name] = grid_ts.label(s)
+            values[name] = {"f": f}
+            positions[name] = s
+            if s in cell_goals:
+                goals.add(name)
+                continue
+            if f == 0:
+                continue
+            for t in grid_ts.successors(s):
+                if t == s:
+                    continue
+                nxt = fuel_state(t, capacity if t in refuel else f - 1)
+                trans.append((name, nxt))
+                if (s, t) in cell_harness:
+                    h.add((name, nxt))
+    trans += [(x, x) for x in states]
+    ts = TransitionSystem(
+        tuple(states),
+        frozenset(trans),
+        {k: frozenset(v) for k, v in labels.items()},
+        fuel_state(grid_ts.initial, start_fuel),
+        frozenset(h),
+        grid_ts.grid,
+        positions=positions,
+        values=values,
+        goal_states=frozenset(goals),
+    )
+    return with_values(ts, grid_values(ts))
