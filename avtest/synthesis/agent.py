@@ -279,7 +279,7 @@ def agent_game(
             if not allowed(v, p):
                 continue
             if p in block:
-                held = st["held"] + 1
+                held = st["held"] + 1 if st["tester"] in block else 1
                 if held > budget:
                     continue
             else:

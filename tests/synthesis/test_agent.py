@@ -187,3 +187,30 @@ def test_agent_mode_needs_a_tester(tmp_path):
     )
     with pytest.raises(CampaignError, match=r"needs a \[tester\] section"):
         load_problem(path)
+
+
+@pytest.mark.parametrize("budget", [1, 2])
+def test_g8_bounds_the_turns_on_a_blocking_place(budget):
+    """(g8): from a state with ``held = budget`` on a blocking place, every agent move leaves."""
+    import dataclasses
+
+    problem = load_problem(PROBLEMS / "exp-4-11-agent-cross.toml")
+    pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
+    result = solve_agent(pg, problem.agent)
+    agent = dataclasses.replace(
+        problem.agent, block=frozenset({"2,2"}), block_budget=budget, _succ={}
+    )
+    game = agents.agent_game(pg, agent, result.game.reactive, result.static_obstacles).game
+    longest = 0
+    for s in range(game.n_states):
+        st = game.state(s)
+        for h in range(game.half_start[s], game.half_start[s + 1]):
+            for t in game.succ[game.succ_start[h] : game.succ_start[h + 1]]:
+                nxt = game.state(int(t))
+                if nxt["tester"] == "2,2":
+                    assert nxt["held"] == (st["held"] + 1 if st["tester"] == "2,2" else 1)
+                    assert nxt["held"] <= budget
+                    longest = max(longest, nxt["held"])
+                else:
+                    assert nxt["held"] == 0
+    assert longest == budget
