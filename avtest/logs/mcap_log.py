@@ -15,11 +15,15 @@ import json
 import math
 import os
 import re
+from collections.abc import Callable
+from json.encoder import c_make_encoder, encode_basestring
 from pathlib import Path
 from typing import Any
 
 from avtest.atomic import temporary_path
 from avtest.errors import LogError
+from avtest.logs.mcap_writer import MAGIC as _MAGIC
+from avtest.logs.mcap_writer import McapWriter
 from avtest.logs.schemas import (
     COMPONENT_PREFIX,
     META_TOPIC,
@@ -33,7 +37,6 @@ from avtest.logs.schemas import (
 LOG_FORMAT = "avtest-runlog/1"
 VERDICTS = ("pass", "fail", "inconclusive", "error")
 
-_MAGIC = b"\x89MCAP0\r\n"
 _COMPONENT_NAME = re.compile(r"[A-Za-z0-9_.-]+")
 
 
@@ -50,16 +53,52 @@ def _default(obj: Any) -> Any:
     raise TypeError(f"a {type(obj).__name__} is not JSON")
 
 
+def _make_encoder() -> Callable[[Any], Any]:
+    """The C encoder of ``json.dumps(sort_keys=True, separators=(",", ":"), ensure_ascii=False,
+    allow_nan=False, default=_default)``, built once instead of at every call."""
+    if c_make_encoder is None:  # pragma: no cover - CPython always has it
+        encoder = json.JSONEncoder(
+            sort_keys=True,
+            separators=(",", ":"),
+            ensure_ascii=False,
+            allow_nan=False,
+            default=_default,
+        )
+        return lambda data: (encoder.encode(data),)
+    markers: dict = {}
+    c_encoder = c_make_encoder(
+        markers, _default, encode_basestring, None, ":", ",", True, False, False
+    )
+
+    def run(data: Any) -> Any:
+        try:
+            return c_encoder(data, 0)
+        except BaseException:
+            markers.clear()  # a failed call leaves its containers in the cycle check
+            raise
+
+    return run
+
+
+_encode_chunks = _make_encoder()
+
+
 def encode(data: dict) -> bytes:
-    """A message as canonical JSON bytes (sorted keys, no spaces, UTF-8)."""
-    return json.dumps(
-        data,
-        sort_keys=True,
-        separators=(",", ":"),
-        ensure_ascii=False,
-        allow_nan=False,
-        default=_default,
-    ).encode("utf-8")
+    """A message as canonical JSON bytes (sorted keys, no spaces, UTF-8): the bytes of
+    ``json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=False,
+    allow_nan=False, default=_default).encode()``."""
+    return "".join(_encode_chunks(data)).encode("utf-8")
+
+
+_SCHEMA_DATA: dict[str, bytes] = {}
+
+
+def _schema_data(name: str, schema: dict) -> bytes:
+    """A topic schema's bytes, made once per process (the schemas are constants)."""
+    data = _SCHEMA_DATA.get(name)
+    if data is None:
+        data = _SCHEMA_DATA[name] = schema_bytes(schema)
+    return data
 
 
 def _ns(seconds: float) -> int:
@@ -76,7 +115,7 @@ class RunLogWriter:
     """
 
     def __init__(self, path: str | Path):
-        from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+        from mcap.writer import LIBRARY_IDENTIFIER
 
         self.path = Path(path)
         if not self.path.parent.is_dir():
@@ -91,14 +130,14 @@ class RunLogWriter:
         self._tmp = tmp
         try:
             self._file = os.fdopen(fd, "wb")
-            self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+            self._writer = McapWriter(self._file)
             self._writer.start(profile="", library=f"{LOG_FORMAT}; {LIBRARY_IDENTIFIER}")
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
         self._schemas: dict[str, int] = {}
-        self._channels: dict[str, int] = {}
-        self._sequence: dict[str, int] = {}
+        self._channels: dict[str, list[int]] = {}  # topic -> [channel id, next sequence]
+        self._component_topics: dict[str, str] = {}  # checked component name -> topic
         self._last_ns = 0
         self._state = "new"  # new -> running -> judged -> closed | aborted
 
@@ -113,15 +152,23 @@ class RunLogWriter:
 
     def step(self, data: dict) -> None:
         """One discrete step: ``k`` (int), ``time`` (sim seconds), sut, testers, labels, ..."""
-        self._expect(("running",), STEP_TOPIC, "comes after /avtest/meta and before the verdict")
+        if self._state != "running":
+            self._expect(
+                ("running",), STEP_TOPIC, "comes after /avtest/meta and before the verdict"
+            )
         self._add(STEP_TOPIC, data, self._time_ns(STEP_TOPIC, data))
 
     def component(self, name: str, data: dict) -> None:
         """Inputs and outputs of component *name* at one step (``k``, ``time``, inputs, outputs)."""
-        if not isinstance(name, str) or not _COMPONENT_NAME.fullmatch(name):
-            raise LogError(f"component name {name!r}: use letters, digits, '_', '.' and '-' only")
-        topic = COMPONENT_PREFIX + name
-        self._expect(("running",), topic, "comes after /avtest/meta and before the verdict")
+        topic = self._component_topics.get(name) if isinstance(name, str) else None
+        if topic is None:
+            if not isinstance(name, str) or not _COMPONENT_NAME.fullmatch(name):
+                raise LogError(
+                    f"component name {name!r}: use letters, digits, '_', '.' and '-' only"
+                )
+            topic = self._component_topics[name] = COMPONENT_PREFIX + name
+        if self._state != "running":
+            self._expect(("running",), topic, "comes after /avtest/meta and before the verdict")
         self._add(topic, data, self._time_ns(topic, data))
 
     def verdict(self, data: dict) -> None:
@@ -202,7 +249,8 @@ class RunLogWriter:
             raise LogError(f"{topic}: the message has no {', '.join(map(repr, missing))}")
 
     def _time_ns(self, topic: str, data: Any) -> int:
-        self._require(topic, data, ("k", "time"))
+        if not isinstance(data, dict) or "k" not in data or "time" not in data:
+            self._require(topic, data, ("k", "time"))
         k, t = data["k"], data["time"]
         if not isinstance(k, int) or isinstance(k, bool) or k < 0:
             raise LogError(f"{topic}: 'k' must be a non-negative int, not {k!r}")
@@ -227,22 +275,15 @@ class RunLogWriter:
             schema_id = self._schemas.get(name)
             if schema_id is None:
                 schema_id = self._writer.register_schema(
-                    name=name, encoding="jsonschema", data=schema_bytes(schema)
+                    name=name, encoding="jsonschema", data=_schema_data(name, schema)
                 )
                 self._schemas[name] = schema_id
-            channel = self._writer.register_channel(
+            channel_id = self._writer.register_channel(
                 topic=topic, message_encoding="json", schema_id=schema_id
             )
-            self._channels[topic] = channel
-            self._sequence[topic] = 0
-        self._writer.add_message(
-            channel_id=channel,
-            log_time=log_ns,
-            publish_time=log_ns,
-            data=payload,
-            sequence=self._sequence[topic],
-        )
-        self._sequence[topic] += 1
+            channel = self._channels[topic] = [channel_id, 0]
+        self._writer.add_message(channel[0], log_ns, payload, log_ns, channel[1])
+        channel[1] += 1
         self._last_ns = log_ns
 
 

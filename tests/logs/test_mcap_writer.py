@@ -1,0 +1,75 @@
+"""avtest's MCAP writer writes the bytes of the mcap library's Writer (ZSTD chunks)."""
+
+from __future__ import annotations
+
+import io
+import random
+
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from avtest.logs.mcap_writer import McapWriter
+
+
+def _script(seed: int) -> list[tuple]:
+    """Calls to a writer: schemas and channels registered as messages come, times that jump."""
+    rng = random.Random(seed)
+    calls: list[tuple] = [("start", "", f"lib {seed}")]
+    channels: list[int] = []
+    schemas = 0
+    t = 0
+    for _ in range(rng.randint(0, 400)):
+        r = rng.random()
+        if r < 0.03 or not channels:
+            if schemas == 0 or rng.random() < 0.5:
+                schemas += 1
+                calls.append(("schema", f"s{schemas}", "jsonschema", b"{}" * rng.randint(0, 9)))
+            calls.append(("channel", f"/t/{len(channels)}", "json", rng.randint(1, schemas)))
+            channels.append(len(channels) + 1)
+        else:
+            t += rng.choice([0, 1, 50_000_000, 10**9]) - (rng.random() < 0.05)
+            data = bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 300)))
+            calls.append(("message", rng.choice(channels), max(t, 0), data, rng.randint(0, 99)))
+    return calls
+
+
+def _play(writer, calls: list[tuple]) -> None:
+    for call in calls:
+        if call[0] == "start":
+            writer.start(profile=call[1], library=call[2])
+        elif call[0] == "schema":
+            writer.register_schema(name=call[1], encoding=call[2], data=call[3])
+        elif call[0] == "channel":
+            writer.register_channel(topic=call[1], message_encoding=call[2], schema_id=call[3])
+        else:
+            _, channel, t, data, seq = call
+            writer.add_message(
+                channel_id=channel, log_time=t, data=data, publish_time=t, sequence=seq
+            )
+    writer.finish()
+
+
+@pytest.mark.parametrize("chunk_size", [1024 * 1024, 700, 1])
+@pytest.mark.parametrize("seed", range(12))
+def test_same_bytes_as_the_mcap_library(seed, chunk_size):
+    calls = _script(seed)
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    _play(McapWriter(ours, chunk_size=chunk_size), calls)
+    _play(Writer(theirs, chunk_size=chunk_size, compression=CompressionType.ZSTD), calls)
+    assert ours.getvalue() == theirs.getvalue()
+    ours.seek(0)
+    messages = [m.data for _, _, m in make_reader(ours).iter_messages(log_time_order=False)]
+    assert messages == [c[3] for c in calls if c[0] == "message"]
+
+
+def test_a_file_without_messages_is_the_same_too():
+    calls = [
+        ("start", "", "lib"),
+        ("schema", "s", "jsonschema", b"{}"),
+        ("channel", "/t", "json", 1),
+    ]
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    _play(McapWriter(ours), calls)
+    _play(Writer(theirs, compression=CompressionType.ZSTD), calls)
+    assert ours.getvalue() == theirs.getvalue()
