@@ -4,6 +4,11 @@ Both are measured in this process, one after the other, on the same network with
 vehicle and pedestrian and the same number of SUMO steps, from starting SUMO to closing it: the
 avtest run (tester strategy, component-av, grounding, MCAP logging) and bare ``simulationStep``
 calls with no queries.
+
+Two scenes: the pedestrian run alone (two actors: SUMO does almost nothing per step, so the
+ratio mostly shows avtest's fixed cost per step), and the same run on a busy street, with cars
+and pedestrians on both sidewalks added to both the avtest and the bare run (avtest neither
+observes nor logs them; SUMO simulates them).
 """
 
 from __future__ import annotations
@@ -12,17 +17,29 @@ import json
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from avtest.bench.table import format_table, progress_bar
 from avtest.errors import SimulationError
 from avtest.logs.mcap_log import RunLogWriter
 from avtest.sim.networks import networks_dir
-from avtest.sim.pedestrian import DT, SIM_STEP, load_meta, run_pedestrian
+from avtest.sim.pedestrian import (
+    DETERMINISTIC_PEDESTRIANS,
+    DT,
+    PEDESTRIAN_TYPE,
+    SIM_STEP,
+    load_meta,
+    run_pedestrian,
+)
 from avtest.sim.sumo import SumoSession
 from avtest.sim.sut import make_sut
 
 TARGET_OVERHEAD = 0.25
+CAR_EVERY = 1.5  # seconds between the busy street's cars (2400 cars/h, a full lane)
+WALKERS = 20  # pedestrians walking along each sidewalk of the busy street
+
+Setup = Callable[[SumoSession], None]
 
 
 class _Writer:
@@ -41,29 +58,89 @@ class _Writer:
         self.w.component(name, data)
 
 
-def _avtest_run(net_dir: Path, seed: int) -> tuple[float, int]:
+def busy_street(meta: dict, horizon: float = 40.0) -> Setup:
+    """Background actors on the crosswalk, all west of the crossing and moving away from it: a
+    car every CAR_EVERY seconds up to *horizon* entering the westbound lane behind the crossing,
+    and WALKERS pedestrians walking along each sidewalk. None of them meets the car under test
+    or the tester (cars approaching the crossing would make the tester wait at the kerb)."""
+
+    westbound = meta["oncoming"]["route"][-1:]  # the edge after the crossing
+
+    def setup(sim: SumoSession) -> None:
+        for i in range(int(horizon / CAR_EVERY)):
+            sim.add_vehicle(f"bg_car{i}", westbound, depart=i * CAR_EVERY)
+        for i in range(WALKERS):  # both sidewalks west of the crossing, walking away from it
+            sim.add_person(f"bg_s{i}", "east_1", 1.5 + 3.5 * i, ["east_1"], 0.5, 0.0)
+            sim.add_person(f"bg_n{i}", "west_2", 1.0 + 3.5 * i, ["west_2"], 77.0, 0.0)
+
+    return setup
+
+
+def _avtest_run(net_dir: Path, seed: int, setup: Setup | None = None) -> tuple[float, int]:
     with tempfile.TemporaryDirectory() as tmp:
         writer = RunLogWriter(Path(tmp) / "bench.mcap")
         t0 = time.perf_counter()
-        trace, _ = run_pedestrian(net_dir, make_sut("component-av", {}, []), seed, _Writer(writer))
+        sut = make_sut("component-av", {}, [])
+        trace, _ = run_pedestrian(net_dir, sut, seed, _Writer(writer), setup=setup)
         writer.verdict({"verdict": "pass"})
         writer.close()
         return time.perf_counter() - t0, len(trace)
 
 
-def _bare_run(net_dir: Path, seed: int, steps: int) -> float:
+def _bare_run(net_dir: Path, seed: int, steps: int, setup: Setup | None = None) -> float:
     meta = load_meta(net_dir)
     substeps = int(round(DT / SIM_STEP))
     t0 = time.perf_counter()
-    with SumoSession(net_dir / f"{net_dir.name}.net.xml", step_length=SIM_STEP, seed=seed) as sim:
+    net_file = net_dir / f"{net_dir.name}.net.xml"
+    with SumoSession(net_file, SIM_STEP, seed, extra=DETERMINISTIC_PEDESTRIANS) as sim:
         sim.vehicle_type("sut", accel=2.5, decel=5.0, max_speed=10.0, sigma=0.0)
         sim.add_vehicle("ego", meta["car"]["route"], "sut", depart_pos=5.0)
+        sim.vehicle_type(
+            PEDESTRIAN_TYPE, base="DEFAULT_PEDTYPE", speed_factor=1.0, speed_deviation=0.0
+        )
         ped = meta["pedestrian"]
-        sim.add_person("ped", ped["start_edge"], ped["start_pos"], ped["walk"], 5.0)
+        sim.add_person(
+            "ped", ped["start_edge"], ped["start_pos"], ped["walk"], 5.0, ptype=PEDESTRIAN_TYPE
+        )
+        if setup is not None:
+            setup(sim)
         step = sim.ts.simulationStep
         for _ in range(1 + steps * substeps):
             step()
     return time.perf_counter() - t0
+
+
+def _scene(net_dir: Path, name: str, setup: Setup | None, repeats: int, advance) -> dict:
+    """Medians of the avtest and the bare run of one scene, interleaved over seeds 1, 2, …."""
+    avtest_times, bare_times, steps = [], [], 0
+    for seed in range(1, repeats + 1):
+        seconds, steps = _avtest_run(net_dir, seed, setup)
+        avtest_times.append(seconds)
+        advance()
+        bare_times.append(_bare_run(net_dir, seed, steps, setup))
+        advance()
+    a, b = statistics.median(avtest_times), statistics.median(bare_times)
+    return {
+        "scene": name,
+        "discrete_steps": steps,
+        "rows": [
+            {
+                "what": "avtest pedestrian run (tester, component-av, logging)",
+                "seconds": a,
+                "steps_per_s": steps / a,
+                "us_per_step": 1e6 * a / steps,
+            },
+            {
+                "what": "bare libsumo stepping, same network and actors",
+                "seconds": b,
+                "steps_per_s": steps / b,
+                "us_per_step": 1e6 * b / steps,
+            },
+        ],
+        "ratio": a / b,
+        "overhead": a / b - 1,
+        "overhead_us_per_step": 1e6 * (a - b) / steps,
+    }
 
 
 def run_sim_bench(repeats: int = 5, as_json: bool = False) -> int:
@@ -71,53 +148,51 @@ def run_sim_bench(repeats: int = 5, as_json: bool = False) -> int:
     net_dir = networks_dir() / "crosswalk"
     if not net_dir.is_dir():
         raise SimulationError(f"network crosswalk not found in {net_dir.parent}")
-    avtest_times, bare_times, steps = [], [], 0
-    with progress_bar("bench sim", 2 * repeats) as advance:
-        for r in range(repeats):
-            seconds, steps = _avtest_run(net_dir, 1 + r)
-            avtest_times.append(seconds)
-            advance()
-            bare_times.append(_bare_run(net_dir, 1 + r, steps))
-            advance()
-    a, b = statistics.median(avtest_times), statistics.median(bare_times)
-    rows = [
-        {
-            "what": "avtest pedestrian run (tester, component-av, logging)",
-            "seconds": a,
-            "steps_per_s": steps / a,
-        },
-        {
-            "what": "bare libsumo stepping, same network and actors",
-            "seconds": b,
-            "steps_per_s": steps / b,
-        },
-    ]
-    overhead = a / b - 1
+    busy = busy_street(load_meta(net_dir))
+    with progress_bar("bench sim", 4 * repeats) as advance:
+        scenes = [
+            _scene(net_dir, "pedestrian", None, repeats, advance),
+            _scene(net_dir, "busy street", busy, repeats, advance),
+        ]
+    substeps = int(round(DT / SIM_STEP))
     if as_json:
+        first = scenes[0]
         print(
             json.dumps(
                 {
-                    "rows": rows,
-                    "discrete_steps": steps,
-                    "sumo_steps_per_discrete": int(round(DT / SIM_STEP)),
-                    "overhead": overhead,
+                    "rows": first["rows"],
+                    "discrete_steps": first["discrete_steps"],
+                    "sumo_steps_per_discrete": substeps,
+                    "overhead": first["overhead"],
                     "repeats": repeats,
+                    "scenes": scenes,
+                    "busy_street": {"car_every_s": CAR_EVERY, "walkers_per_sidewalk": WALKERS},
                 },
                 indent=2,
             )
         )
         return 0
     print(
-        f"pedestrian run on crosswalk: {steps} discrete steps of {DT} s ({int(round(DT / SIM_STEP))} SUMO steps each), median of {repeats}"
+        f"pedestrian run on crosswalk: {scenes[0]['discrete_steps']} discrete steps of {DT} s "
+        f"({substeps} SUMO steps each), median of {repeats}; busy street: the same run with a "
+        f"car leaving the crossing every {CAR_EVERY:g} s and {WALKERS} pedestrians on each sidewalk"
     )
     print(
         format_table(
-            ["what", "seconds", "discrete steps/s"],
-            [[r["what"], r["seconds"], r["steps_per_s"]] for r in rows],
+            ["scene", "what", "ms", "discrete steps/s", "µs/step"],
+            [
+                [s["scene"], r["what"], 1e3 * r["seconds"], r["steps_per_s"], r["us_per_step"]]
+                for s in scenes
+                for r in s["rows"]
+            ],
         )
     )
-    verdict = "within" if overhead <= TARGET_OVERHEAD else "above"
-    print(
-        f"\navtest / bare = {a / b:.2f} (overhead {100 * overhead:.0f} %, {verdict} the {100 * TARGET_OVERHEAD:.0f} % goal)"
-    )
+    print()
+    for s in scenes:
+        verdict = "within" if s["overhead"] <= TARGET_OVERHEAD else "above"
+        print(
+            f"{s['scene']}: avtest / bare = {s['ratio']:.2f} (overhead {100 * s['overhead']:.0f} %, "
+            f"{s['overhead_us_per_step']:.0f} µs per discrete step; {verdict} the "
+            f"{100 * TARGET_OVERHEAD:.0f} % goal)"
+        )
     return 0

@@ -5,6 +5,14 @@ Grounding: cells of CELL metres along the car's route counted from its start, sp
 SPEED_UNIT m/s, one discrete step = DT seconds = DT / SIM_STEP simulation steps. The pedestrian
 walks to the kerb and waits there (speed 0) until the strategy sends it onto the crossing;
 ``ped = cw`` holds while it is on the crossing edge.
+
+The tester must be on the crossing at exactly the discrete step after the strategy commands it
+(the test depends on it stepping on when the car is at full speed and the braking distance
+away), so its motion is made deterministic: a pedestrian type without speed deviation (SUMO's
+default pedestrian draws a random speed factor) and the striping model without dawdling (random
+slow-downs every simulation step). It then walks exactly WALK_SPEED, slows down to arrive
+exactly at HOLD_AT on the kerb's walking area at a discrete step, and one discrete step at
+WALK_SPEED from there takes it onto the crossing, whatever the seed.
 """
 
 from __future__ import annotations
@@ -12,6 +20,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,7 +37,17 @@ SPEED_UNIT = 2.5  # m/s per speed level: level 4 = 10 m/s
 DT = 0.25  # seconds per discrete step
 SIM_STEP = 0.05  # seconds per SUMO step
 CAR_START = 5.0  # front bumper's start, metres along the route (the car is 5 m long)
-HOLD_AT = 2.2  # metres into the kerb's walking area where the pedestrian waits
+HOLD_AT = 2.45  # metres into the kerb's walking area where the pedestrian waits (see WALK_SPEED)
+WALK_SPEED = 1.5  # m/s: one discrete step from HOLD_AT reaches the crossing (~2.63 m in)
+PEDESTRIAN_TYPE = "tester_ped"
+# the striping pedestrian model without random slow-downs (its default dawdling is 0.2)
+DETERMINISTIC_PEDESTRIANS = (
+    "--pedestrian.model",
+    "striping",
+    "--pedestrian.striping.dawdling",
+    "0",
+)
+_ARRIVED = 1e-6  # metres: a pedestrian this close to its target has arrived
 ACCEL = 2.5  # m/s², the car's strongest acceleration: one speed level per discrete step
 EMERGENCY_DECEL = 9.0  # m/s², its strongest braking
 STAND_AT = 4.8  # position on the crossing lane (from its north end) in the middle of the car's lane
@@ -44,7 +63,7 @@ class PedestrianGrounding:
     speed_unit: float = SPEED_UNIT
     start: float = CAR_START
 
-    @property
+    @functools.cached_property
     def geometry(self) -> Geometry:
         return Geometry(
             road_end=int((self.road_length - self.start) // self.cell) - 1,
@@ -52,8 +71,8 @@ class PedestrianGrounding:
         )
 
     def cell_of(self, position: float) -> int:
-        g = self.geometry
-        return min(max(int(math.floor((position - self.start) / self.cell)), 0), g.road_end)
+        road_end = self.geometry.road_end
+        return min(max(int(math.floor((position - self.start) / self.cell)), 0), road_end)
 
     def level_of(self, speed: float) -> int:
         return min(max(int(round(speed / self.speed_unit)), 0), V_MAX + 1)
@@ -74,17 +93,26 @@ def run_pedestrian(
     writer: Any,
     visibility: str = "high",
     max_steps: int = 160,
+    setup: Callable[[SumoSession], None] | None = None,
 ) -> tuple[list[dict], Geometry]:
-    """One run: the discrete trace (the labels logged at every step) and the cells it was on."""
+    """One run: the discrete trace (the labels logged at every step) and the cells it was on.
+
+    ``setup`` may add actors after the car and the pedestrian, before the first step (the
+    background traffic of ``avtest bench sim``); the run neither observes nor logs them.
+    """
     meta = load_meta(net_dir)
     net_file = net_dir / f"{net_dir.name}.net.xml"
     crossing = meta["crossing"]
-    grounding = PedestrianGrounding(crossing["route_pos"][0], _route_length(net_file, meta))
+    cross_start, cross_end = crossing["route_pos"]
+    cross_edge, kerb = crossing["edge"], meta["walkingareas"]["south"]
+    walk_line = (cross_start + cross_end) / 2  # the pedestrian's line across the car's lane
+    grounding = PedestrianGrounding(cross_start, _route_length(net_file, meta))
     g = grounding.geometry
     strategy = StepOnStrategy(g)
     substeps = int(round(DT / SIM_STEP))
     trace: list[dict] = []
-    with SumoSession(net_file, step_length=SIM_STEP, seed=seed) as sim:
+    session = SumoSession(net_file, SIM_STEP, seed, extra=DETERMINISTIC_PEDESTRIANS)
+    with session as sim:
         # SUMO's own driver (sumo-default) is configured for the test's speed limit
         top = V_MAX * SPEED_UNIT if sut.name == "sumo-default" else 12.5
         sim.vehicle_type(
@@ -98,10 +126,19 @@ def run_pedestrian(
             speed_deviation=0.0,
         )
         sim.add_vehicle("ego", meta["car"]["route"], "sut", depart_pos=CAR_START, depart_speed=0.0)
+        # the tester: SUMO's pedestrian without the random speed factor, walking WALK_SPEED
+        sim.vehicle_type(
+            PEDESTRIAN_TYPE, base="DEFAULT_PEDTYPE", speed_factor=1.0, speed_deviation=0.0
+        )
         ped = meta["pedestrian"]
-        sim.add_person("ped", ped["start_edge"], ped["start_pos"], ped["walk"], 5.0)
+        sim.add_person(
+            "ped", ped["start_edge"], ped["start_pos"], ped["walk"], 5.0, ptype=PEDESTRIAN_TYPE
+        )
+        sim.set_person_speed("ped", WALK_SPEED)
+        if setup is not None:
+            setup(sim)
         sim.step()
-        held = standing = False
+        phase = "approach"  # → "waiting" at the kerb → "crossing" → "standing" in the car's lane
         stopped_for = 0
         writer.meta(
             {
@@ -118,7 +155,7 @@ def run_pedestrian(
                     "crosswalk": g.crosswalk,
                 },
                 "strategy": strategy.summary(),
-                "crossing_position": crossing["route_pos"][0],
+                "crossing_position": cross_start,
                 "backend": sim.backend,
             }
         )
@@ -128,17 +165,15 @@ def run_pedestrian(
             car = sim.vehicle_state("ego")
             position = CAR_START + car["distance"]
             person = sim.person_state("ped") if "ped" in sim.persons() else None
-            on_crossing = person is not None and person["edge"] == crossing["edge"]
-            if person is not None and not held and not on_crossing:
-                if (
-                    person["edge"] == meta["walkingareas"]["south"]
-                    and person["lane_pos"] >= HOLD_AT
-                ):
-                    sim.set_person_speed("ped", 0.0)  # wait at the kerb
-                    held = True
-            if on_crossing and not standing and person["lane_pos"] <= STAND_AT:
-                sim.set_person_speed("ped", 0.0)  # stay on the crossing, in the car's lane
-                standing = True
+            now = sim.time
+            stamp = round(now, 6)  # the logged time
+            on_crossing = person is not None and person["edge"] == cross_edge
+            if phase == "approach" and person is not None and person["edge"] == kerb:
+                if _walk_towards(sim, HOLD_AT - person["lane_pos"]):
+                    phase = "waiting"  # at the kerb
+            elif phase == "crossing" and on_crossing:  # it walks towards the crossing's start
+                if _walk_towards(sim, person["lane_pos"] - STAND_AT):
+                    phase = "standing"  # on the crossing, in the car's lane
             labels = {
                 "x_car": grounding.cell_of(position),
                 "v": grounding.level_of(car["speed"]),
@@ -153,23 +188,16 @@ def run_pedestrian(
                 )
             obstacles = ()
             if person is not None:  # distance to the pedestrian's walking line
-                d = (crossing["route_pos"][0] + crossing["route_pos"][1]) / 2 - position
+                d = walk_line - position
                 obstacles = (Obstacle("ped", "pedestrian", d, d, on_crossing),)
             obs = Observation(
-                k,
-                sim.time,
-                car["speed"],
-                position,
-                crossing["route_pos"][0],
-                obstacles,
-                visibility,
-                DT,
+                k, now, car["speed"], position, cross_start, obstacles, visibility, DT
             )
             act = sut.act(obs)
             writer.step(
                 {
                     "k": k,
-                    "time": round(sim.time, 6),
+                    "time": stamp,
                     "sut": {
                         **car,
                         "position": position,
@@ -190,7 +218,7 @@ def run_pedestrian(
                 }
             )
             for name, io in sut.components().items():
-                writer.component(name, {"k": k, "time": round(sim.time, 6), **io})
+                writer.component(name, {"k": k, "time": stamp, **io})
             trace.append({**labels, "commanded": command["ped"]})
             # the end: stopped before the crossing for a while, or past it
             if labels["v"] == 0 and labels["ped"] == "cw":
@@ -198,11 +226,22 @@ def run_pedestrian(
             if stopped_for >= 8 or labels["x_car"] > g.crosswalk + 2:
                 break
             _apply(sim, act, car["speed"])
-            if command["ped"] == "cw" and held:
-                sim.set_person_speed("ped", 1.5)
-                held = False
+            if command["ped"] == "cw" and phase in ("approach", "waiting"):
+                sim.set_person_speed("ped", WALK_SPEED)
+                phase = "crossing"
             sim.step(substeps)
     return [{k: v for k, v in t.items() if k != "commanded"} for t in trace], g
+
+
+def _walk_towards(sim: SumoSession, gap: float) -> bool:
+    """Stop the tester if it is ``gap`` metres from its target, slow it down to arrive there at
+    the next discrete step if it is closer than one step's walk; True once it has arrived."""
+    if gap <= _ARRIVED:
+        sim.set_person_speed("ped", 0.0)
+        return True
+    if gap < WALK_SPEED * DT:
+        sim.set_person_speed("ped", gap / DT)
+    return False
 
 
 def _apply(sim: SumoSession, act: Command, speed: float) -> None:

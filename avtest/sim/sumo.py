@@ -67,6 +67,7 @@ class SumoSession:
         self.extra = list(extra)
         self.ts, self.backend = _load_backend()
         self._running = False
+        self._commanded: set[str] = set()  # vehicles whose speed mode is already 0
 
     def __enter__(self) -> SumoSession:
         if _OPEN:
@@ -122,14 +123,22 @@ class SumoSession:
         return float(self.ts.simulation.getTime())
 
     def step(self, n: int = 1) -> None:
-        """Advance n simulation steps."""
-        for _ in range(n):
-            try:
+        """Advance n simulation steps.
+
+        More than one step is one ``simulationStep(until)`` call: SUMO runs the same n steps in
+        its own loop (no binding call per step, subscriptions updated once). The target lies half
+        a step before the n-th step's time, so rounding to SUMO's milliseconds cannot add or drop
+        a step.
+        """
+        if n < 1:
+            return
+        try:
+            if n == 1:
                 self.ts.simulationStep()
-            except Exception as e:
-                raise SimulationError(
-                    f"SUMO stopped at t={self.time:.2f} s: {_message(e)}"
-                ) from None
+            else:
+                self.ts.simulationStep(self.ts.simulation.getTime() + (n - 0.5) * self.step_length)
+        except Exception as e:
+            raise SimulationError(f"SUMO stopped at t={self.time:.2f} s: {_message(e)}") from None
 
     # --- actors ---------------------------------------------------------------------------------
 
@@ -141,16 +150,18 @@ class SumoSession:
         depart_pos: float = 0.0,
         depart_speed: float = 0.0,
         depart_lane: str = "first",
+        depart: float | None = None,
     ) -> None:
-        """Insert a vehicle on a route given by its edges."""
+        """Insert a vehicle on a route given by its edges, now or at time ``depart`` (s)."""
         route = f"route_{vid}"
+        self._commanded.discard(vid)
         try:
             self.ts.route.add(route, list(edges))
             self.ts.vehicle.add(
                 vid,
                 route,
                 typeID=vtype,
-                depart="now",
+                depart="now" if depart is None else str(depart),
                 departPos=str(depart_pos),
                 departSpeed=str(depart_speed),
                 departLane=depart_lane,
@@ -160,10 +171,11 @@ class SumoSession:
                 f"cannot add vehicle {vid} on {list(edges)}: {_message(e)}"
             ) from None
 
-    def vehicle_type(self, name: str, **params: float) -> None:
-        """A vehicle type copied from SUMO's default with the given parameters (accel, decel, …)."""
+    def vehicle_type(self, name: str, base: str = "DEFAULT_VEHTYPE", **params: float) -> None:
+        """A vehicle type copied from SUMO's default (or ``base``, e.g. ``DEFAULT_PEDTYPE`` for a
+        pedestrian type) with the given parameters (accel, decel, …)."""
         v = self.ts.vehicletype
-        v.copy("DEFAULT_VEHTYPE", name)
+        v.copy(base, name)
         setters = {
             "accel": v.setAccel,
             "decel": v.setDecel,
@@ -180,11 +192,22 @@ class SumoSession:
             setters[key](name, value)
 
     def add_person(
-        self, pid: str, edge: str, pos: float, walk: Sequence[str], arrival: float
+        self,
+        pid: str,
+        edge: str,
+        pos: float,
+        walk: Sequence[str],
+        arrival: float,
+        depart: float | None = None,
+        ptype: str = "DEFAULT_PEDTYPE",
     ) -> None:
-        """Insert a pedestrian on an edge's sidewalk with one walking stage along ``walk``."""
+        """Insert a pedestrian of type ``ptype`` on an edge's sidewalk with one walking stage along
+        ``walk``, now or at time ``depart`` (s)."""
         try:
-            self.ts.person.add(pid, edge, pos)
+            if depart is None:
+                self.ts.person.add(pid, edge, pos, typeID=ptype)
+            else:
+                self.ts.person.add(pid, edge, pos, depart=depart, typeID=ptype)
             self.ts.person.appendWalkingStage(pid, list(walk), arrivalPos=arrival)
         except Exception as e:
             raise SimulationError(f"cannot add person {pid} on {edge}: {_message(e)}") from None
@@ -226,7 +249,9 @@ class SumoSession:
         With ``duration`` the change is spread over that many seconds (slowDown).
         """
         v = self.ts.vehicle
-        v.setSpeedMode(vid, 0)  # all checks off: the commanding agent is responsible
+        if vid not in self._commanded:  # set once: it stays 0 until release_speed
+            v.setSpeedMode(vid, 0)  # all checks off: the commanding agent is responsible
+            self._commanded.add(vid)
         if duration > 0:
             v.slowDown(vid, max(speed, 0.0), duration)
         else:
@@ -236,8 +261,10 @@ class SumoSession:
         """Give the vehicle back to SUMO's own driver model."""
         self.ts.vehicle.setSpeed(vid, -1)
         self.ts.vehicle.setSpeedMode(vid, 31)
+        self._commanded.discard(vid)
 
     def set_person_speed(self, pid: str, speed: float) -> None:
+        """The pedestrian's walking speed from the next step on (0: it stands still)."""
         self.ts.person.setSpeed(pid, speed)
 
     def collisions(self) -> list[tuple[str, str]]:

@@ -114,24 +114,25 @@ class ComponentAV:
         return self._last
 
     def act(self, obs: Observation) -> Command:
+        faults = self.faults
+        straight_ahead = "sensor_straight_ahead" in faults
         decelerating = self._previous_speed is not None and obs.speed < self._previous_speed - 1e-6
         self._previous_speed = obs.speed
         # perception: obstacles within the visibility's detection range (cells ahead)
         reach = self.ranges.get(obs.visibility, self.ranges["high"]) * self.cell
         detections = []
+        present = 0  # n_T: a pedestrian in the conflict zone within reach (ground truth)
         for o in obs.obstacles:
-            d = o.heading_distance if "sensor_straight_ahead" in self.faults else o.path_distance
-            if o.on_path and 0 <= d <= reach:
+            if not o.on_path:
+                continue
+            d = o.heading_distance if straight_ahead else o.path_distance
+            if 0 <= d <= reach:
                 detections.append({"id": o.id, "kind": o.kind, "distance": round(d, 3)})
-        if "perception_dropout" in self.faults and decelerating:
+            if o.kind == "pedestrian" and 0 <= o.path_distance <= reach:
+                present = 1
+        if decelerating and "perception_dropout" in faults:
             detections = []
-        # n_T: a pedestrian in the conflict zone within reach (ground truth); n_P: perceived
-        present = int(
-            any(
-                o.on_path and o.kind == "pedestrian" and 0 <= o.path_distance <= reach
-                for o in obs.obstacles
-            )
-        )
+        # n_P: a pedestrian perceived
         perceived = int(any(d["kind"] == "pedestrian" for d in detections))
         perception = {
             "inputs": {
@@ -143,11 +144,10 @@ class ComponentAV:
         }
         # planner: cruise at the visibility's limit, or stop before the conflict
         limit = self.limits.get(obs.visibility, self.limits["high"]) * self.speed_unit
-        relevant = [
-            d
-            for d in detections
-            if not (d["kind"] == "pedestrian" and "planner_ignores_pedestrians" in self.faults)
-        ]
+        if "planner_ignores_pedestrians" in faults:
+            relevant = [d for d in detections if d["kind"] != "pedestrian"]
+        else:
+            relevant = detections
         mode = "cruise"
         target = min(limit, obs.speed + self.accel * obs.dt)
         if relevant:
@@ -158,6 +158,8 @@ class ComponentAV:
             else:
                 needed = obs.speed**2 / (2 * gap)
                 target = max(0.0, obs.speed - min(max(needed, 0.0), self.emergency_decel) * obs.dt)
+        stop = int(mode == "stop")
+        target_r = round(target, 4)
         planner = {
             "inputs": {
                 "detections": detections,
@@ -165,38 +167,27 @@ class ComponentAV:
                 "position": obs.position,
                 "n_P": perceived,
             },
-            "outputs": {
-                "mode": mode,
-                "target_speed": round(target, 4),
-                "limit": limit,
-                "stop": int(mode == "stop"),
-            },
+            "outputs": {"mode": mode, "target_speed": target_r, "limit": limit, "stop": stop},
         }
         # safety layer: emergency stop when the next conflict cannot be cleared otherwise
         emergency = False
         reach_speed = target + self.accel * obs.dt  # the fastest the car can be next step
         stopping = reach_speed**2 / (2 * self.emergency_decel) + reach_speed * obs.dt
         for o in obs.obstacles:
-            d = o.heading_distance if "sensor_straight_ahead" in self.faults else o.path_distance
+            d = o.heading_distance if straight_ahead else o.path_distance
             if o.on_path and -self.min_gap <= d <= stopping + self.min_gap:
                 emergency = True
         command = 0.0 if emergency else target
-        safety = {"inputs": {"target_speed": round(target, 4)}, "outputs": {"emergency": emergency}}
+        safety = {"inputs": {"target_speed": target_r}, "outputs": {"emergency": emergency}}
         # tracker: follow the commanded speed (or overshoot it)
-        sent = (
-            command * 1.25 + 1.0 if "tracker_overshoot" in self.faults and command > 0 else command
-        )
+        sent = command * 1.25 + 1.0 if command > 0 and "tracker_overshoot" in faults else command
         # brake: the tracker keeps to the commanded speed when the planner asks for a stop
-        stop = int(mode == "stop")
+        brake = int(stop == 1 and sent <= command + 1e-9)
         tracker = {
             "inputs": {"command": round(command, 4), "stop": stop},
-            "outputs": {
-                "speed": round(sent, 4),
-                "brake": int(stop == 1 and sent <= command + 1e-9),
-            },
+            "outputs": {"speed": round(sent, 4), "brake": brake},
         }
         # the reaction to a pedestrian in range, as the system-level measure of Chapter 5
-        brake = tracker["outputs"]["brake"]
         reaction = {
             "inputs": {"n_T": present, "brake": brake},
             "outputs": {"ok": 1 - present + brake},

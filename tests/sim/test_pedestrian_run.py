@@ -1,0 +1,140 @@
+"""The pedestrian run on the real SUMO (libsumo): deterministic logs, batched steps, speed mode."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from avtest.campaign.files import load_campaign
+from avtest.campaign.runner import plan_campaign
+from avtest.campaign.verdict import judge
+from avtest.logs.mcap_log import RunLog, RunLogWriter
+from avtest.sim import networks
+from avtest.sim.cases import SUMO_CASES
+from avtest.sim.pedestrian import DT, SIM_STEP, load_meta, run_pedestrian
+from avtest.sim.sumo import SumoSession
+from avtest.sim.sut import make_sut
+
+NET_DIR = networks.network_path("crosswalk").parent
+
+
+class _Meta:
+    """Adds the keys a campaign adds to the meta message."""
+
+    def __init__(self, writer: RunLogWriter):
+        self.writer = writer
+
+    def meta(self, data: dict) -> None:
+        self.writer.meta({"campaign": "c", "test": "t", **data})
+
+    def step(self, data: dict) -> None:
+        self.writer.step(data)
+
+    def component(self, name: str, data: dict) -> None:
+        self.writer.component(name, data)
+
+
+def _log(path, seed: int, faults: list[str]) -> tuple[list[dict], bytes]:
+    with RunLogWriter(path) as writer:
+        trace, _ = run_pedestrian(
+            NET_DIR, make_sut("component-av", {}, faults), seed, _Meta(writer)
+        )
+        writer.verdict({"verdict": "pass"})
+    return trace, path.read_bytes()
+
+
+def test_same_seed_gives_identical_log_bytes(tmp_path):
+    for faults in ([], ["planner_ignores_pedestrians"]):
+        first_trace, first = _log(tmp_path / "a.mcap", 3, faults)
+        second_trace, second = _log(tmp_path / "b.mcap", 3, faults)
+        assert first == second and first_trace == second_trace
+        log = RunLog.open(tmp_path / "a.mcap")
+        assert [s["labels"] for s in log.steps] == first_trace
+        assert [s["k"] for s in log.components["planner"]] == list(range(len(first_trace)))
+
+
+def _session(seed: int) -> SumoSession:
+    return SumoSession(NET_DIR / "crosswalk.net.xml", step_length=SIM_STEP, seed=seed)
+
+
+def _states(batched: bool) -> list[tuple]:
+    """Time, car and pedestrian state after each discrete step, stepping in one call or singly."""
+    meta = load_meta(NET_DIR)
+    substeps = int(round(DT / SIM_STEP))
+    states = []
+    with _session(5) as sim:
+        sim.add_vehicle("ego", meta["car"]["route"], depart_pos=5.0)
+        ped = meta["pedestrian"]
+        sim.add_person("ped", ped["start_edge"], ped["start_pos"], ped["walk"], 5.0)
+        sim.step()
+        for k in range(40):
+            if k == 10:
+                sim.command_speed("ego", 3.0, DT)
+            if k == 20:
+                sim.release_speed("ego")
+            if batched:
+                sim.step(substeps)
+            else:
+                for _ in range(substeps):
+                    sim.step()
+            car = sim.vehicle_state("ego") if "ego" in sim.vehicles() else None
+            person = sim.person_state("ped") if "ped" in sim.persons() else None
+            states.append((sim.time, car, person))
+    return states
+
+
+def test_steps_in_one_call_are_the_single_steps():
+    batched, single = _states(True), _states(False)
+    assert batched == single
+    assert [round(t, 6) for t, _, _ in batched[:3]] == [0.3, 0.55, 0.8]
+
+
+def test_the_speed_mode_is_set_once_and_again_after_release():
+    meta = load_meta(NET_DIR)
+    with _session(1) as sim:
+        sim.add_vehicle("ego", meta["car"]["route"], depart_pos=5.0)
+        sim.step()
+        vehicle = sim.ts.vehicle
+        assert vehicle.getSpeedMode("ego") == 31
+        sim.command_speed("ego", 4.0, DT)
+        sim.command_speed("ego", 5.0, DT)
+        assert vehicle.getSpeedMode("ego") == 0
+        sim.release_speed("ego")
+        assert vehicle.getSpeedMode("ego") == 31
+        sim.command_speed("ego", 4.0)
+        assert vehicle.getSpeedMode("ego") == 0
+
+
+class _NoLog:
+    """A writer that keeps the logged steps and drops everything else."""
+
+    def __init__(self) -> None:
+        self.steps: list[dict] = []
+
+    def meta(self, data: dict) -> None:
+        pass
+
+    def step(self, data: dict) -> None:
+        self.steps.append(data)
+
+    def component(self, name: str, data: dict) -> None:
+        pass
+
+
+def test_the_tester_steps_on_when_commanded_for_every_seed():
+    """Regression: with SUMO's random pedestrian speeds and dawdling, some seeds (11, 13, 15, …)
+    left the tester on the kerb's walking area one step after it was commanded onto the
+    crossing, and the run ended in an error."""
+    cf = load_campaign(Path(__file__).resolve().parents[2] / "campaigns" / "demo.toml")
+    run = plan_campaign(cf)[0]  # t2 ‖ t3 with the correct component-av
+    assert (run.sut, run.faults) == ("component-av", [])
+    case = SUMO_CASES["pedestrian"]
+    for seed in range(1, 41):
+        writer = _NoLog()
+        sut = make_sut("component-av", run.params, [])
+        trace, geometry = run_pedestrian(NET_DIR, sut, seed, writer)
+        steps = writer.steps
+        for prev, now in zip(steps, steps[1:]):  # where the strategy commanded it, every step
+            assert now["testers"]["ped"]["state"] == prev["testers"]["ped"]["commanded"], seed
+        first_on = next(s for s in steps if s["labels"]["ped"] == "cw")
+        assert first_on["labels"]["v"] == 4, seed
+        assert judge(run.structure, case.arena(geometry), trace)["verdict"] == "pass", seed
