@@ -65,18 +65,15 @@ def plan_campaign(cf: CampaignFile, seed: int | None = None) -> list[PlannedRun]
     params = dict(cf.sut.get("params", {}))
     if not cf.runs:
         raise CampaignError("the campaign has no [[run]] entries: nothing to run", cf.path)
-    network = cf.settings.get("network")
-    if network is None:
-        raise CampaignError(
-            "[campaign] needs a network to run in SUMO", cf.path, cf.line("campaign")
-        )
-    net_dir = _network_dir(cf, network)
-    if not (net_dir / f"{network}.net.xml").is_file():
-        raise CampaignError(
-            f"network {network!r} not found (looked in {net_dir.parent})",
-            cf.path,
-            cf.line("campaign", "network"),
-        )
+    network = cf.settings.get("network")  # optional: each case has its own network
+    if network is not None:
+        net_dir = _network_dir(cf, network)
+        if not (net_dir / f"{network}.net.xml").is_file():
+            raise CampaignError(
+                f"network {network!r} not found (looked in {net_dir.parent})",
+                cf.path,
+                cf.line("campaign", "network"),
+            )
     try:
         check_sut_spec(sut_kind, list(cf.sut.get("faults", [])))
     except AvtestError as e:
@@ -100,9 +97,17 @@ def plan_campaign(cf: CampaignFile, seed: int | None = None) -> list[PlannedRun]
                 cf.path,
                 spec.line,
             )
-        if network != sumo_case.network:
+        if network is not None and network != sumo_case.network:
             raise CampaignError(
                 f"case {case} runs on network {sumo_case.network}, not {network}",
+                cf.path,
+                spec.line,
+            )
+        case_net = _network_dir(cf, sumo_case.network)
+        if not (case_net / f"{sumo_case.network}.net.xml").is_file():
+            raise CampaignError(
+                f"network {sumo_case.network!r} of case {case} not found "
+                f"(looked in {case_net.parent})",
                 cf.path,
                 spec.line,
             )
@@ -247,7 +252,9 @@ def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
     try:
         sut = make_sut(pr.sut, pr.params, pr.faults)
         visibility = str(pr.params.get("visibility", "high"))
-        trace, geometry = sumo_case.run(net_dir, sut, pr.seed, tagged, visibility)
+        trace, geometry = sumo_case.run(
+            net_dir, sut, pr.seed, tagged, visibility, strategy=pr.strategy
+        )
         result = judge(pr.structure, sumo_case.arena(geometry), trace)
     except Exception as e:  # a SUMO or SUT error inside one run: the campaign goes on
         reason = e.one_line() if isinstance(e, AvtestError) else f"{type(e).__name__}: {e}"

@@ -94,6 +94,7 @@ def run_pedestrian(
     visibility: str = "high",
     max_steps: int = 160,
     setup: Callable[[SumoSession], None] | None = None,
+    strategy: str = "rule",
 ) -> tuple[list[dict], Geometry]:
     """One run: the discrete trace (the labels logged at every step) and the cells it was on.
 
