@@ -175,3 +175,93 @@ class StepOnStrategy:
 
     def summary(self) -> dict:
         return {"name": self.name, "trigger_cell": self.trigger_cell, "speed_level": V_MAX}
+
+
+class GR1StepOnStrategy:
+    """The pedestrian tester of t2 ‖ t3 synthesized with the GR(1) solver (Sec. 4.7's solver).
+
+    The game is the case's discrete arena seen by the tester: the environment is the car (cell
+    x_car, speed level v) as the tester assumes it drives before it sees a pedestrian — it keeps
+    or raises its speed level and advances at most one cell a step (one cell per step is full
+    speed on the grounding's cells); the tester (the game's system) chooses ped. Its guarantees:
+    once on the crossing it stays (dyn_ped); it is first on the crossing only in a state where a
+    correct car, seeing it then, can still stop before the crossing within BRAKING cells (t2, t3):
+    x_car ≤ crosswalk − 1 − BRAKING; its goal (□◇ ok) is to be on the crossing with the car at
+    V_MAX (t3's objective). In the simulator the tester commands the next step before the car's
+    move is known, so the strategy plays the winning region W for the hardest test: it waits while
+    waiting keeps every car move in W, and steps on when only stepping on (valid for every car
+    move) stays winning.
+    """
+
+    def __init__(self, geometry: Geometry):
+        from avtest.synthesis.gr1 import GR1Game, solve_gr1
+
+        g = geometry
+        self.geometry = g
+        self.last_safe_cell = g.crosswalk - 1 - BRAKING  # the car's cell when it first sees it
+        self.name = "agent: GR(1) pedestrian tester, hardest winning step-on"
+
+        def env_next(st):
+            x, v = st["x_car"], st["v"]
+            for v2 in range(v, min(v + 1, V_MAX) + 1):
+                for x2 in (x, min(x + 1, g.road_end)) if v > 0 else (x,):
+                    yield {"x_car": x2, "v": v2}
+
+        def sys_next(st, env):
+            if st["ped"] == "cw":
+                yield {"ped": "cw", "ok": st["ok"]}
+                return
+            yield {"ped": "off", "ok": False}
+            if env["x_car"] <= self.last_safe_cell:
+                yield {"ped": "cw", "ok": env["v"] == V_MAX}
+
+        self.game = GR1Game(
+            {"x_car": list(range(g.road_end + 1)), "v": list(range(V_MAX + 1))},
+            {"ped": ["off", "cw"], "ok": [False, True]},
+            env_init=lambda x: x["x_car"] == 0 and x["v"] == 0,
+            sys_init=lambda x, y: y["ped"] == "off" and not y["ok"],
+            env_next=env_next,
+            sys_next=sys_next,
+            sys_justice=[lambda st: bool(st["ok"])],
+        )
+        self.solution = solve_gr1(self.game)
+        self.win = self.solution.winning
+        self.stepped = False
+        self.trigger: dict | None = None
+
+    def _winning(self, x: int, v: int, ped: str, ok: bool) -> bool:
+        return bool(self.win[self.game.index({"x_car": x, "v": v, "ped": ped, "ok": ok})])
+
+    def decide(self, state: dict) -> dict:
+        """Commanded tester state for the coming step: {"ped": "off" | "cw"}."""
+        if self.stepped:
+            return {"ped": "cw"}
+        x, v = min(int(state["x_car"]), self.geometry.road_end), min(int(state["v"]), V_MAX)
+        waiting = {"x_car": x, "v": v, "ped": "off", "ok": False}
+        wait_ok = all(
+            self._winning(e["x_car"], e["v"], "off", False) for e in self._env_moves(waiting)
+        )
+        moves = self._env_moves(waiting)
+        step_ok = all(e["x_car"] <= self.last_safe_cell and e["v"] == V_MAX for e in moves)
+        if step_ok and not wait_ok:
+            self.stepped = True
+            self.trigger = {"x_car": x, "v": v}
+        return {"ped": "cw" if self.stepped else "off"}
+
+    def _env_moves(self, st: dict) -> list[dict]:
+        s = self.game.index(st)
+        lo, hi = self.game.half_start[s], self.game.half_start[s + 1]
+        return [self.game.xs[int(i)] for i in self.game.half_x[lo:hi]]
+
+    def summary(self) -> dict:
+        """What /avtest/meta records about the strategy."""
+        return {
+            "name": self.name,
+            "kind": "agent",
+            "solver": "gr1",
+            "game_states": self.game.n_states,
+            "winning_states": int(self.win.sum()),
+            "winning_from_start": bool(self.solution.realizable),
+            "last_safe_cell": self.last_safe_cell,
+            "speed_level": V_MAX,
+        }

@@ -28,7 +28,7 @@ SUMO_CASES = {
     "pedestrian": SumoCase(
         "pedestrian",
         "crosswalk",
-        ("rule",),
+        ("agent", "rule"),
         run_pedestrian,
         lambda geometry: pedestrian.arena(geometry, enforce_dynamics=False),
     ),

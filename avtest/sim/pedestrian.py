@@ -26,12 +26,14 @@ from pathlib import Path
 from typing import Any
 
 from avtest.errors import SimulationError
-from avtest.scenarios.pedestrian import V_MAX, Geometry, StepOnStrategy
+from avtest.scenarios.pedestrian import V_MAX, Geometry, GR1StepOnStrategy, StepOnStrategy
 from avtest.sim.sumo import SumoSession
 from avtest.sim.sut import Command, Observation, Obstacle, SystemUnderTest
 
 __all__ = ["PedestrianGrounding", "run_pedestrian", "CELL", "SPEED_UNIT", "DT", "SIM_STEP"]
 
+# the tester's strategy: the rule of Section 3.4, or the GR(1)-synthesized one (they agree)
+STRATEGIES = {"rule": StepOnStrategy, "agent": GR1StepOnStrategy}
 CELL = 2.5  # metres per cell
 SPEED_UNIT = 2.5  # m/s per speed level: level 4 = 10 m/s
 DT = 0.25  # seconds per discrete step
@@ -94,7 +96,7 @@ def run_pedestrian(
     visibility: str = "high",
     max_steps: int = 160,
     setup: Callable[[SumoSession], None] | None = None,
-    strategy: str = "rule",
+    strategy: str = "agent",
 ) -> tuple[list[dict], Geometry]:
     """One run: the discrete trace (the labels logged at every step) and the cells it was on.
 
@@ -109,7 +111,11 @@ def run_pedestrian(
     walk_line = (cross_start + cross_end) / 2  # the pedestrian's line across the car's lane
     grounding = PedestrianGrounding(cross_start, _route_length(net_file, meta))
     g = grounding.geometry
-    strategy = StepOnStrategy(g)
+    if strategy not in STRATEGIES:
+        raise SimulationError(
+            f"unknown pedestrian strategy {strategy!r}: use {', '.join(STRATEGIES)}"
+        )
+    strategy = STRATEGIES[strategy](g)
     substeps = int(round(DT / SIM_STEP))
     trace: list[dict] = []
     session = SumoSession(net_file, SIM_STEP, seed, extra=DETERMINISTIC_PEDESTRIANS)

@@ -138,3 +138,22 @@ def test_the_tester_steps_on_when_commanded_for_every_seed():
         first_on = next(s for s in steps if s["labels"]["ped"] == "cw")
         assert first_on["labels"]["v"] == 4, seed
         assert judge(run.structure, case.arena(geometry), trace)["verdict"] == "pass", seed
+
+
+def test_gr1_tester_triggers_at_the_same_discrete_state_as_the_rule(tmp_path):
+    """Issue #8: the pedestrian tester synthesized with the GR(1) solver replaces the rule."""
+    triggers = {}
+    for strategy in ("rule", "agent"):
+        path = tmp_path / f"{strategy}.mcap"
+        with RunLogWriter(path) as writer:
+            run_pedestrian(
+                NET_DIR, make_sut("component-av", {}, []), 3, _Meta(writer), strategy=strategy
+            )
+            writer.verdict({"verdict": "pass"})
+        log = RunLog.open(path)
+        assert log.meta["strategy"]["name"].startswith(strategy)
+        steps = log.steps
+        k = next(i for i, s in enumerate(steps) if s["testers"]["ped"]["commanded"] == "cw")
+        triggers[strategy] = (k, steps[k]["labels"]["x_car"], steps[k]["labels"]["v"])
+    assert triggers["rule"] == triggers["agent"]
+    assert triggers["agent"][2] == 4
