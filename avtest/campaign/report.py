@@ -10,7 +10,7 @@ from pathlib import Path
 from avtest.errors import LogError
 from avtest.logs.mcap_log import RunLog
 
-__all__ = ["write_report", "run_plot_png"]
+__all__ = ["write_report", "run_plot_png", "run_map_png", "tester_decisions"]
 
 _COLOURS = {
     "pass": "#1a7f37",
@@ -59,6 +59,98 @@ def run_plot_png(log: RunLog) -> bytes:
     return buf.getvalue()
 
 
+def run_map_png(log: RunLog) -> bytes | None:
+    """The network drawing with the positions over time of the SUT and of every tester.
+
+    None when the log has no network or no x/y positions (e.g. a run that failed at once).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from avtest.sim.networks import draw_network
+
+    meta = log.meta or {}
+    network = meta.get("network")
+    steps = log.steps
+    tracks: dict[str, list[tuple[float, float, int]]] = {}
+    for s in steps:
+        sut = s.get("sut", {})
+        if "x" in sut and "y" in sut:
+            tracks.setdefault("SUT", []).append((sut["x"], sut["y"], s["k"]))
+        for name, t in s.get("testers", {}).items():
+            if isinstance(t, dict) and "x" in t and "y" in t:
+                tracks.setdefault(name, []).append((t["x"], t["y"], s["k"]))
+    if not network or not tracks:
+        return None
+    fig, ax = plt.subplots(figsize=(7, 5))
+    try:
+        draw_network(ax, network, labels=False)
+        colours = ["#0969da", "#cf222e", "#bf8700", "#8250df", "#1a7f37", "#e16f24"]
+        xs = [p[0] for t in tracks.values() for p in t]
+        ys = [p[1] for t in tracks.values() for p in t]
+        last = max(p[2] for t in tracks.values() for p in t) or 1
+        for i, (name, track) in enumerate(tracks.items()):
+            c = colours[i % len(colours)]
+            ax.plot([p[0] for p in track], [p[1] for p in track], color=c, lw=1, alpha=0.5)
+            ax.scatter(
+                [p[0] for p in track],
+                [p[1] for p in track],
+                c=[p[2] / last for p in track],
+                cmap="viridis",
+                s=9,
+                zorder=7,
+                edgecolors=c,
+                linewidths=0.6,
+            )
+            ax.annotate(name, track[-1][:2], color=c, fontsize=8, zorder=8)
+        margin = 12.0
+        ax.set_xlim(min(xs) - margin, max(xs) + margin)
+        ax.set_ylim(min(ys) - margin, max(ys) + margin)
+        ax.set_aspect("equal")
+        ax.set_title(f"{network}: positions over time (dark: early, light: late)", fontsize=9)
+        fig.tight_layout()
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=90)
+    finally:
+        plt.close(fig)
+    return buf.getvalue()
+
+
+def tester_decisions(log: RunLog) -> list[tuple[int, str, object, object]]:
+    """(step, tester, commanded, state) wherever a tester's commanded state changed."""
+    out = []
+    previous: dict[str, object] = {}
+    for s in log.steps:
+        for name, t in s.get("testers", {}).items():
+            if not isinstance(t, dict) or "commanded" not in t:
+                continue
+            cmd = t["commanded"]
+            if previous.get(name, object()) != cmd:
+                out.append((s["k"], name, cmd, t.get("state")))
+                previous[name] = cmd
+    return out
+
+
+def _decisions_html(log: RunLog) -> str:
+    rows = tester_decisions(log)
+    if not rows:
+        return ""
+    strategy = (log.meta or {}).get("strategy")
+    name = strategy.get("name") if isinstance(strategy, dict) else strategy
+    head = f"<p><b>Tester strategy</b>: {html.escape(str(name))}</p>" if name else ""
+    cells = "".join(
+        f"<tr><td>{k}</td><td>{html.escape(str(t))}</td><td>{html.escape(str(c))}</td>"
+        f"<td>{html.escape(str(st))}</td></tr>"
+        for k, t, c, st in rows[:60]
+    )
+    return (
+        f"{head}<table><tr><th>step</th><th>tester</th><th>commanded</th><th>state</th></tr>"
+        f"{cells}</table>"
+    )
+
+
 def _blamed(r: dict) -> str:
     d = r.get("diagnosis")
     if not d or "error" in d:
@@ -87,8 +179,13 @@ def write_report(summary: dict, folder: Path) -> Path:
         img = ""
         if r["log"]:
             try:
-                png = run_plot_png(RunLog.open(folder / r["log"]))
+                log = RunLog.open(folder / r["log"])
+                png = run_plot_png(log)
                 img = f"<img alt='positions and speeds' src='data:image/png;base64,{base64.b64encode(png).decode()}'>"
+                where = run_map_png(log)
+                if where is not None:
+                    img += f"<img alt='positions on the network' src='data:image/png;base64,{base64.b64encode(where).decode()}'>"
+                img += _decisions_html(log)
             except (LogError, KeyError, ValueError):
                 img = "<p>(no plot: the log has no steps)</p>"
         structure = ""

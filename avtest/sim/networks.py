@@ -304,72 +304,83 @@ def format_info(data: dict) -> str:
     return "\n".join(lines)
 
 
+def draw_network(ax, name: str, labels: bool = True) -> None:
+    """Draw a network's lanes, sidewalks, crossings and junctions on a matplotlib axis."""
+    from matplotlib.patches import Polygon
+
+    net = _read_net(name)
+    for node in net.getNodes():
+        shape = node.getShape()
+        if len(shape) >= 3:
+            ax.add_patch(
+                Polygon(shape, closed=True, facecolor="#bbbbbb", edgecolor="none", zorder=1)
+            )
+        x, y = node.getCoord()
+        ax.plot([x], [y], "o", color="black", markersize=3, zorder=5)
+        if not labels:
+            continue
+        ax.annotate(
+            f"{node.getID()} ({node.getType()})",
+            (x, y),
+            xytext=(4, 4),
+            textcoords="offset points",
+            fontsize=7,
+            color="dimgray",
+            zorder=6,
+        )
+    for e in net.getEdges(withInternal=True):
+        function = e.getFunction()
+        for lane in e.getLanes():
+            xs, ys = zip(*lane.getShape())
+            if function == "crossing":
+                ax.plot(xs, ys, color="tab:blue", linewidth=6, alpha=0.6, zorder=4)
+                ax.plot(xs, ys, color="white", linewidth=6, linestyle=(0, (0.4, 0.4)), zorder=4)
+            elif function == "walkingarea":
+                continue
+            elif not lane.allows("passenger"):
+                ax.plot(xs, ys, color="tab:green", linewidth=2, alpha=0.7, zorder=2)
+            else:
+                style = ":" if function == "internal" else "-"
+                ax.plot(xs, ys, color="#333333", linewidth=1.5, linestyle=style, zorder=3)
+        if not labels:
+            continue
+        if function == "crossing":
+            (x, y) = e.getLanes()[0].getShape()[0]
+            ax.annotate(e.getID(), (x, y), fontsize=7, color="tab:blue", zorder=6)
+        elif function == "":
+            # a third of the way along the edge, so the labels of opposite edges differ
+            (ax0, ay0), (ax1, ay1) = (
+                e.getLanes()[-1].getShape()[0],
+                e.getLanes()[-1].getShape()[-1],
+            )
+            angle = math.degrees(math.atan2(ay1 - ay0, ax1 - ax0))
+            if angle > 90 or angle <= -90:
+                angle -= 180 if angle > 0 else -180
+            ax.annotate(
+                e.getID(),
+                (ax0 + (ax1 - ax0) / 3, ay0 + (ay1 - ay0) / 3),
+                fontsize=8,
+                ha="center",
+                va="center",
+                rotation=angle,
+                zorder=6,
+            )
+
+
 def plot(name: str, out_png: str | Path) -> Path:
     """Draw a network (lanes, sidewalks, crossings, junctions, edge ids) to a PNG; its path."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Polygon
 
     out_png = Path(out_png)
     if not out_png.parent.is_dir():
         raise SimulationError(f"{out_png.parent}: no such directory")
-    net = _read_net(name)
+    _read_net(name)  # a missing network is an error before any figure exists
     fig, ax = plt.subplots(figsize=(10, 7))
     try:
-        for node in net.getNodes():
-            shape = node.getShape()
-            if len(shape) >= 3:
-                ax.add_patch(
-                    Polygon(shape, closed=True, facecolor="#bbbbbb", edgecolor="none", zorder=1)
-                )
-            x, y = node.getCoord()
-            ax.plot([x], [y], "o", color="black", markersize=3, zorder=5)
-            ax.annotate(
-                f"{node.getID()} ({node.getType()})",
-                (x, y),
-                xytext=(4, 4),
-                textcoords="offset points",
-                fontsize=7,
-                color="dimgray",
-                zorder=6,
-            )
-        for e in net.getEdges(withInternal=True):
-            function = e.getFunction()
-            for lane in e.getLanes():
-                xs, ys = zip(*lane.getShape())
-                if function == "crossing":
-                    ax.plot(xs, ys, color="tab:blue", linewidth=6, alpha=0.6, zorder=4)
-                    ax.plot(xs, ys, color="white", linewidth=6, linestyle=(0, (0.4, 0.4)), zorder=4)
-                elif function == "walkingarea":
-                    continue
-                elif not lane.allows("passenger"):
-                    ax.plot(xs, ys, color="tab:green", linewidth=2, alpha=0.7, zorder=2)
-                else:
-                    style = ":" if function == "internal" else "-"
-                    ax.plot(xs, ys, color="#333333", linewidth=1.5, linestyle=style, zorder=3)
-            if function == "crossing":
-                (x, y) = e.getLanes()[0].getShape()[0]
-                ax.annotate(e.getID(), (x, y), fontsize=7, color="tab:blue", zorder=6)
-            elif function == "":
-                # a third of the way along the edge, so the labels of opposite edges differ
-                (ax0, ay0), (ax1, ay1) = (
-                    e.getLanes()[-1].getShape()[0],
-                    e.getLanes()[-1].getShape()[-1],
-                )
-                angle = math.degrees(math.atan2(ay1 - ay0, ax1 - ax0))
-                if angle > 90 or angle <= -90:
-                    angle -= 180 if angle > 0 else -180
-                ax.annotate(
-                    e.getID(),
-                    (ax0 + (ax1 - ax0) / 3, ay0 + (ay1 - ay0) / 3),
-                    fontsize=8,
-                    ha="center",
-                    va="center",
-                    rotation=angle,
-                    zorder=6,
-                )
+        draw_network(ax, name)
         ax.set_aspect("equal")
         ax.set_title(
             f"{name}: lanes (black), sidewalks (green), crossings (blue), junctions (grey)"

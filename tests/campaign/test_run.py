@@ -56,7 +56,21 @@ def test_demo_verdicts(demo):
     summary = json.loads((out / "summary.json").read_text())
     assert [r["verdict"] for r in summary["runs"]] == [r["verdict"] for r in demo["runs"]]
     assert all(Path(r["log"]).is_file() for r in demo["runs"])
-    assert "<img" in (out / "report.html").read_text()
+    report = (out / "report.html").read_text()
+    assert "<img" in report and "alt='positions on the network'" in report
+    assert "<b>Tester strategy</b>" in report
+
+
+def test_report_tester_decisions_from_the_log(demo):
+    from avtest.campaign.report import run_map_png, tester_decisions
+
+    log = RunLog.open(demo["runs"][0]["log"])
+    decisions = tester_decisions(log)
+    assert [d[2] for d in decisions] == ["off", "cw"]  # waits at the kerb, then steps on
+    k = decisions[1][0]
+    assert log.steps[k]["testers"]["ped"]["commanded"] == "cw"
+    assert log.steps[k - 1]["testers"]["ped"]["commanded"] == "off"
+    assert run_map_png(log)[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_failed_run_is_diagnosed(demo):
