@@ -83,6 +83,11 @@ class Formula:
     def __delattr__(self, name: str) -> None:
         raise AttributeError(f"{type(self).__name__} is immutable")
 
+    def __reduce__(self):
+        # immutable objects cannot be unpickled attribute by attribute: rebuild from the text
+        # (printing round-trips), so formulas travel to worker processes
+        return (parse, (str(self),))
+
     def __eq__(self, other: object) -> bool:
         if self is other:
             return True

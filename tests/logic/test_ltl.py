@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -74,6 +76,7 @@ def test_round_trip_parse_of_str_is_identity(f):
     g = parse(text)
     assert g == f
     assert str(g) == text
+    assert pickle.loads(pickle.dumps(f)) == f  # formulas travel to worker processes
 
 
 # Names that are not plain identifiers: quotes, backslashes, spaces, keywords, F/G/X initials.

@@ -1,0 +1,193 @@
+"""Where a campaign's runs execute: in this process, a local process pool, or a Dask cluster.
+
+Every run is one task: the planned run (its test structure, seed, system under test) is sent to
+a worker, which executes it into the shared results folder (:func:`execute_run`). Results are gathered as
+they finish and put back in campaign order, so the same campaign and seeds give the same summary
+whatever the executor. A task that dies with its worker (a killed process, a lost Dask worker)
+or raises outside the run's own error handling is retried once, then recorded as ``error``.
+SUMO (libsumo) is one simulation per process, so parallel runs need processes, never threads.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import uuid
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+
+from avtest.errors import CampaignError
+
+__all__ = ["Executor", "CampaignRef", "execute_run", "run_all"]
+
+
+@dataclass(frozen=True)
+class Executor:
+    """``workers`` local processes (1: this process), or Dask: a scheduler address or a local
+    cluster of ``dask_local`` workers."""
+
+    workers: int = 1
+    scheduler: str | None = None
+    dask_local: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.workers < 1:
+            raise CampaignError(f"--workers must be at least 1, not {self.workers}")
+        if self.dask_local is not None and self.dask_local < 1:
+            raise CampaignError(f"--dask-local must be at least 1, not {self.dask_local}")
+        if self.scheduler is not None and self.dask_local is not None:
+            raise CampaignError("give --scheduler or --dask-local, not both")
+
+    @property
+    def kind(self) -> str:
+        """local, pool or dask."""
+        if self.scheduler is not None or self.dask_local is not None:
+            return "dask"
+        return "pool" if self.workers > 1 else "local"
+
+    def describe(self) -> dict:
+        """What the summary records about where the runs executed."""
+        out: dict = {"kind": self.kind}
+        if self.kind == "pool":
+            out["workers"] = self.workers
+        if self.scheduler is not None:
+            out["scheduler"] = self.scheduler
+        if self.dask_local is not None:
+            out["workers"] = self.dask_local
+        return out
+
+
+@dataclass(frozen=True)
+class CampaignRef:
+    """What a run needs of its campaign file: the name and where it is (picklable)."""
+
+    name: str
+    path: Path
+
+
+def execute_run(campaign: CampaignRef, planned_run, n: int, folder: str) -> dict:
+    """Execute one planned run into ``folder`` (a worker's task)."""
+    from avtest.campaign.runner import _execute
+
+    return _execute(campaign, planned_run, n, Path(folder))
+
+
+def _lost(n: int, planned_run, reason: str) -> dict:
+    from avtest.campaign.runner import run_record
+
+    return run_record(planned_run, "error", f"the run's worker failed twice: {reason}")
+
+
+def run_all(
+    executor: Executor,
+    campaign: CampaignRef,
+    planned: list,
+    folder: Path,
+    advance: Callable[[], None],
+    local: Callable[[int], dict],
+) -> list[dict]:
+    """Every planned run's result, in campaign order; ``local(n)`` runs n in this process."""
+    if executor.kind == "local":
+        out = []
+        for n in range(len(planned)):
+            out.append(local(n))
+            advance()
+        return out
+    if executor.kind == "pool":
+        return _run_pool(executor.workers, campaign, planned, folder, advance)
+    return _run_dask(executor, campaign, planned, folder, advance)
+
+
+def _run_pool(workers, campaign, planned, folder, advance) -> list[dict]:
+    results: dict[int, dict] = {}
+    attempts = dict.fromkeys(range(len(planned)), 0)
+    pending = list(range(len(planned)))
+    # fork: the workers start with the modules loaded; safe because this process never runs a
+    # simulation while a pool exists (the runs happen in the workers)
+    context = multiprocessing.get_context("fork")
+    while pending:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            futures = {
+                pool.submit(execute_run, campaign, planned[n], n, str(folder)): n for n in pending
+            }
+            pending = []
+            for fut in as_completed(futures):
+                n = futures[fut]
+                try:
+                    results[n] = fut.result()
+                    advance()
+                except Exception as e:  # the worker died or the task broke outside the run
+                    attempts[n] += 1
+                    if attempts[n] >= 2:
+                        results[n] = _lost(n, planned[n], _reason(e))
+                        advance()
+                    else:
+                        pending.append(n)
+                    if isinstance(e, BrokenProcessPool):
+                        continue  # every unfinished future of this pool fails the same way
+    return [results[n] for n in range(len(planned))]
+
+
+def _reason(e: BaseException) -> str:
+    text = str(e).strip().splitlines()
+    return f"{type(e).__name__}: {text[0]}" if text else type(e).__name__
+
+
+def _run_dask(executor, campaign, planned, folder, advance) -> list[dict]:
+    try:
+        from dask.distributed import Client, LocalCluster
+        from dask.distributed import as_completed as dask_completed
+    except ImportError:
+        raise CampaignError(
+            "Dask is not installed: pip install 'dask[distributed]' (or use --workers N)"
+        ) from None
+    cluster = None
+    try:
+        if executor.dask_local is not None:
+            cluster = LocalCluster(
+                n_workers=executor.dask_local,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+            )
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(executor.scheduler, timeout="10s")
+            except OSError as e:
+                raise CampaignError(
+                    f"cannot reach the Dask scheduler at {executor.scheduler}: {e}"
+                ) from None
+        with client:
+            return _gather_dask(client, dask_completed, campaign, planned, folder, advance)
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def _gather_dask(client, dask_completed, campaign, planned, folder, advance) -> list[dict]:
+    results: dict[int, dict] = {}
+    futures = {}
+    tag = f"avtest-run-{uuid.uuid4().hex[:8]}"  # several campaigns may share a scheduler
+    for n in range(len(planned)):
+        fut = client.submit(
+            execute_run,
+            campaign,
+            planned[n],
+            n,
+            str(folder),
+            pure=False,
+            retries=1,
+            key=f"{tag}-{n}",
+        )
+        futures[fut] = n
+    for fut in dask_completed(list(futures)):
+        n = futures[fut]
+        try:
+            results[n] = fut.result()
+        except Exception as e:  # lost with its worker (KilledWorker) or failed twice
+            results[n] = _lost(n, planned[n], _reason(e))
+        advance()
+    return [results[n] for n in range(len(planned))]
