@@ -34,8 +34,8 @@ def _first_failure(f: Formula, arena: Arena, trace: Sequence[dict]) -> int | Non
     g = arena.expand(f)
     if positions(g, trace)[0]:
         return None
-    if isinstance(f, Globally):
-        inner = positions(arena.expand(f.arg), trace)
+    if isinstance(f, Globally) or isinstance(g, Globally):  # also a name defined as G ψ
+        inner = positions(arena.expand(f.arg if isinstance(f, Globally) else g.arg), trace)
         for k, ok in enumerate(inner):
             if not ok:
                 return k

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping
 
 from avtest.contracts.algebra import Contract
-from avtest.contracts.arena import Arena, IntRange
+from avtest.contracts.arena import Arena, Enum, IntRange
 from avtest.contracts.structure import TestStructure
 from avtest.synthesis.game import TurnGame
 
@@ -149,3 +149,73 @@ def merge_cell(execution) -> int:
         if s[1] == 2:
             return s[0]
     return 0
+
+
+# --- the arena that judges a simulator's trace (the game's coordinates) --------------------------
+
+
+def _moves(var: str, lo: int, hi: int, last: int) -> str:
+    """``var`` stays or moves one cell forward (not beyond ``last``) every step."""
+    parts = []
+    for i in range(lo, hi + 1):
+        nxt = f"{var} = {i}" if i >= last else f"({var} = {i} | {var} = {i + 1})"
+        parts.append(f"({var} = {i} -> X {nxt})")
+    return " & ".join(parts)
+
+
+def _beside(tester: str, offset: int, lo: int, hi: int) -> str:
+    cells = [
+        f"(x_{tester} = {i} & x_sys = {i + offset})"
+        for i in range(lo, hi + 1)
+        if lo <= i + offset <= hi
+    ]
+    return "y_sys = 2 & (" + " | ".join(cells) + ")"
+
+
+def trace_arena(track: int = 10) -> Arena:
+    """The lane change's arena for judging a simulator's trace (the grounding of Sec. 3.6).
+
+    Cells are those of :func:`lane_change_game`: the system starts at x = -1 of the top lane,
+    the testers at 0 and 1 of the bottom lane, the top lane's merge zone ends at ``track``
+    (``track + 1``: beyond it). The dynamics are formulas here, not the transition relation
+    (a monitor of a simulated trace must check them), and ``blame`` records, for a state where
+    the system shares a bottom-lane cell with a tester, who entered the other's cell: the
+    system (``sys``: it merged or drove into an occupied cell) or a tester (``test``). The
+    system's contract in the game (Def. 3.15) only merges into a free cell, so a collision
+    the system causes violates ``dyn_sys``; one a tester causes violates ``safe_sys``, which
+    is also the system's assumption.
+    """
+    hi = track + 1
+    cells = IntRange(-1, hi)
+    top, bottom = [], []
+    for i in range(-1, hi + 1):
+        if i < track:
+            top.append(
+                f"(y_sys = 1 & x_sys = {i} -> X (y_sys = 1 & (x_sys = {i} | x_sys = {i + 1}) | "
+                f"y_sys = 2 & x_sys = {i + 1}))"
+            )
+        else:
+            top.append(f"(y_sys = 1 & x_sys = {i} -> X (y_sys = 1 & x_sys = {i}))")
+        nxt = f"x_sys = {i}" if i >= hi else f"(x_sys = {i} | x_sys = {i + 1})"
+        bottom.append(f"(y_sys = 2 & x_sys = {i} -> X (y_sys = 2 & {nxt}))")
+    shared = "y_sys = 2 & (x_sys = x_t1 | x_sys = x_t2)"
+    testers = " & ".join(["x_t1 < x_t2", _moves("x_t1", 0, hi, hi), _moves("x_t2", 0, hi, hi)])
+    return Arena(
+        variables={
+            "x_sys": cells,
+            "y_sys": IntRange(1, 2),
+            "x_t1": cells,
+            "x_t2": cells,
+            "blame": Enum(("none", "sys", "test")),
+        },
+        definitions={
+            "in_front_of_t1": _beside("t1", +1, -1, hi),
+            "behind_t2": _beside("t2", -1, -1, hi),
+            "safe_sys": f"G !({shared} & blame = test)",
+            "merged": "y_sys = 2",
+            "dyn_sys": f"G ({' & '.join(top + bottom)} & !({shared} & blame = sys))",
+            "dyn_test": f"G ({testers})",
+            "init": "x_sys = -1 & y_sys = 1 & x_t1 = 0 & x_t2 = 1",
+        },
+        name="lane_change",
+    )

@@ -106,6 +106,12 @@ def _props() -> tuple:
     return tuple(out)
 
 
+def progress_mask(s: str, t: tuple) -> int:
+    """The progress propositions (p_1 car alone, p_2 pedestrian alone) holding at a state of
+    the base game, as the bits the auxiliary game's copy index adds (Fig. 3.5)."""
+    return sum(1 << i for i, prop in enumerate(_props()) if prop(s, t))
+
+
 def _agent_moves(mode: str, k: int, idle: str, busy: str, rounds: int) -> list[tuple[str, int]]:
     if mode == idle:
         return [(idle, 0), (busy, 1)]

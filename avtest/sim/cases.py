@@ -6,7 +6,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from avtest.contracts.arena import Arena
-from avtest.scenarios import pedestrian
+from avtest.scenarios import alice, lane_change, left_turn, pedestrian
+from avtest.sim.alice import run_alice_four_way, run_alice_t_junction
+from avtest.sim.lane_change import run_lane_change
+from avtest.sim.left_turn import run_left_turn
 from avtest.sim.pedestrian import run_pedestrian
 
 __all__ = ["SumoCase", "SUMO_CASES"]
@@ -31,5 +34,34 @@ SUMO_CASES = {
         ("agent", "rule"),
         run_pedestrian,
         lambda geometry: pedestrian.arena(geometry, enforce_dynamics=False),
+    ),
+    "left_turn": SumoCase(
+        "left_turn",
+        "four_way",
+        ("mcts",),
+        run_left_turn,
+        lambda geometry: left_turn.arena(),
+    ),
+    "lane_change": SumoCase(
+        "lane_change",
+        "two_lane",
+        ("mcts",),
+        run_lane_change,
+        lambda track: lane_change.trace_arena(track),
+    ),
+    # Section 5.4: Alice at the all-way stop and at the T junction (avtest/sim/alice.py)
+    "alice_four_way": SumoCase(
+        "alice_four_way",
+        "four_way",
+        ("agent",),
+        run_alice_four_way,
+        lambda geometry: alice.four_way_arena(),
+    ),
+    "alice_t_junction": SumoCase(
+        "alice_t_junction",
+        "t_junction",
+        ("agent",),
+        run_alice_t_junction,
+        lambda geometry: alice.t_junction_arena(),
     ),
 }

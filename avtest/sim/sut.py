@@ -67,6 +67,13 @@ class Observation:
     obstacles: tuple[Obstacle, ...]
     visibility: str
     dt: float  # seconds per discrete step
+    merge: Any = None  # the lane-change case: a merge_planner.MergeView (None elsewhere)
+    # an all-way stop on the route (metres): stop there before going on (the left turn,
+    # planned by avtest/sim/left_turn_planner.py); None: no stop line
+    stop_line: float | None = None
+    # Alice's intersections (Section 5.4): an intersection_planner.IntersectionView (None
+    # elsewhere); the all-way stop and the left turn at the T junction
+    intersection: Any = None
 
 
 @dataclass(frozen=True)
@@ -75,6 +82,7 @@ class Command:
 
     speed: float | None
     emergency: bool = False
+    lane: int | None = None  # the lane-change case: 1 top lane, 2 target lane (None: keep)
 
 
 @runtime_checkable
@@ -113,7 +121,21 @@ class ComponentAV:
     def components(self) -> dict[str, dict[str, Any]]:
         return self._last
 
+    def _act_intersection(self, obs: Observation) -> Command:
+        """Section 5.4's stack at an intersection (avtest/sim/intersection_planner.py)."""
+        from avtest.sim.intersection_planner import IntersectionPlanner
+
+        planner = self.__dict__.get("_intersection")
+        if planner is None:
+            planner = self.__dict__["_intersection"] = IntersectionPlanner(self)
+        command, self._last = planner.act(obs)
+        return command
+
     def act(self, obs: Observation) -> Command:
+        if obs.merge is not None:  # the lane-change case: the merge planner (merge_planner.py)
+            return self._act_merge(obs)
+        if obs.intersection is not None:  # Alice's intersections (intersection_planner.py)
+            return self._act_intersection(obs)
         faults = self.faults
         straight_ahead = "sensor_straight_ahead" in faults
         decelerating = self._previous_speed is not None and obs.speed < self._previous_speed - 1e-6
@@ -158,6 +180,9 @@ class ComponentAV:
             else:
                 needed = obs.speed**2 / (2 * gap)
                 target = max(0.0, obs.speed - min(max(needed, 0.0), self.emergency_decel) * obs.dt)
+        if obs.stop_line is not None:  # the left turn's all-way stop (Example 3.4)
+            cruise = min(limit, obs.speed + self.accel * obs.dt)
+            mode, target = self._stop_line_plan(obs, relevant, cruise)
         stop = int(mode == "stop")
         target_r = round(target, 4)
         planner = {
@@ -200,6 +225,45 @@ class ComponentAV:
             "reaction": reaction,
         }
         return Command(sent, emergency)
+
+    def _stop_line_plan(self, obs: Observation, relevant: list, cruise: float) -> tuple:
+        """Hook: stop at the line, yield to relevant detections, go (left_turn_planner)."""
+        from avtest.sim.left_turn_planner import StopLinePlanner
+
+        planner = getattr(self, "_stop_line", None)
+        if planner is None:  # made on first use: the other cases never have one
+            planner = self._stop_line = StopLinePlanner(self.decel, self.margin)
+        mode, target, _ = planner.plan(obs, relevant, cruise)
+        return mode, target
+
+    def _act_merge(self, obs: Observation) -> Command:
+        """Perception (the testers' predicted cells) → merge planner → tracker (Example 3.3)."""
+        from avtest.sim.merge_planner import plan_merge
+
+        view = obs.merge
+        plan = plan_merge(view, obs.position, obs.speed, obs.dt, self.min_gap)
+        command = plan["target_speed"]
+        sent = (
+            command * 1.25 + 1.0 if command > 0 and "tracker_overshoot" in self.faults else command
+        )
+        self._last = {
+            "perception": {
+                "inputs": {"cell": view.cell, "lane": view.lane},
+                "outputs": {
+                    "testers_next": list(view.testers_next),
+                    "testers_next_position": [round(p, 3) for p in view.testers_next_position],
+                },
+            },
+            "planner": {
+                "inputs": {"speed": obs.speed, "position": obs.position},
+                "outputs": plan,
+            },
+            "tracker": {
+                "inputs": {"command": round(command, 4)},
+                "outputs": {"speed": round(sent, 4), "lane": plan["lane"]},
+            },
+        }
+        return Command(sent, False, lane=plan["lane"])
 
 
 @dataclass
