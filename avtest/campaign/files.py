@@ -104,6 +104,8 @@ def load_campaign(path: str | Path) -> CampaignFile:
         isinstance(s, int) and not isinstance(s, bool) for s in seeds
     ):
         raise fail("[campaign] seeds must be a list of integers", "campaign", "seeds")
+    if not isinstance(settings.get("quick", False), bool):
+        raise fail("[campaign] quick must be true or false", "campaign", "quick")
     sut = data.get("sut", {})
     if not isinstance(sut, dict):
         raise fail("[sut] must be a table", "sut")

@@ -1,0 +1,214 @@
+"""Quick checks in highway-env (the real one): tester positions follow the strategy, the
+built-in policy merges between the testers and waits for each left-turn tester on its own,
+verdicts, MCAP logs, the animation, and one-line errors for bad user policies."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from avtest.campaign.quick import run_quick
+from avtest.campaign.runner import run_campaign
+from avtest.cli import main
+from avtest.errors import CampaignError
+from avtest.logs.mcap_log import RunLog
+from avtest.scenarios import lane_change as lc
+from avtest.sim import highway as hw
+from avtest.synthesis.mcts import MCTSStrategy
+
+LANE_CHANGE = """
+[campaign]
+name = "quick_lc"
+seeds = [SEEDS]
+QUICK
+[sut]
+kind = "component-av"
+faults = ["tracker_overshoot"]
+
+[tests]
+merge_front = { case = "lane_change", unit = "merge_front" }
+merge_behind = { case = "lane_change", unit = "merge_behind" }
+
+[[run]]
+compose = ["merge_front", "merge_behind"]
+strategy = "mcts"
+
+[[run]]
+compose = ["merge_front", "merge_behind"]
+sut = "sumo-default"
+"""
+
+LEFT_TURN = """
+[campaign]
+name = "quick_lt"
+seeds = [SEEDS]
+
+[tests]
+wait_car = { case = "left_turn", unit = "wait_car" }
+wait_ped = { case = "left_turn", unit = "wait_ped" }
+
+[[run]]
+compose = ["wait_car", "wait_ped"]
+strategy = "rule"
+"""
+
+
+def _campaign(tmp_path: Path, text: str, seeds: str = "1", quick: str = "") -> Path:
+    p = tmp_path / "campaign.toml"
+    p.write_text(text.replace("SEEDS", seeds).replace("QUICK", quick))
+    return p
+
+
+def _logs(summary: dict) -> list[RunLog]:
+    return [RunLog.open(r["log"]) for r in summary["runs"]]
+
+
+def test_lane_change_testers_follow_the_strategy_and_the_ego_merges_between(tmp_path):
+    summary = run_quick(_campaign(tmp_path, LANE_CHANGE, "1, 2"), tmp_path / "out")
+    assert [r["verdict"] for r in summary["runs"]] == ["pass", "pass"]
+    assert any("[sut] faults, kind ignored" in n for n in summary["notes"])
+    assert any("not run again" in n for n in summary["notes"])  # the sumo-default run
+    for log, seed in zip(_logs(summary), (1, 2)):
+        assert log.meta["simulator"] == "highway-env"
+        assert log.meta["strategy"]["name"] == "mcts" and log.meta["strategy"]["seed"] == seed
+        # the strategy replayed on the logged system states gives the logged tester cells
+        game = lc.lane_change_game(hw.TRACK)
+        mcts = MCTSStrategy(game, lc.random_system, lc.merge_cell, seed=seed)
+        history = [game.initial]
+        decisions = 0
+        for step in log.steps:
+            t = tuple(step["game"]["testers"])
+            for i, name in enumerate(("t1", "t2")):
+                tester = step["testers"][name]
+                assert tester["cell"] == t[i] == step["labels"][f"x_{name}"]
+                assert tester["x"] == pytest.approx(hw.X0 + t[i] * hw.CELL, abs=1e-6)
+                assert tester["y"] == pytest.approx(hw.LANE_Y[2], abs=1e-6)
+            s = tuple(step["game"]["system"])
+            if step["game"]["decision"] == "mcts":
+                assert mcts.decide(s, history[-1][1], history) == t
+                decisions += 1
+            if step["k"] > 0:
+                history.append((s, t))
+        assert decisions >= 5
+        merged = next(s for s in log.steps if s["labels"]["y_sys"] == 2)
+        lab = merged["labels"]
+        assert lab["x_t1"] + 1 == lab["x_sys"] == lab["x_t2"] - 1  # between the testers
+        assert merged["sut"]["y"] > 2.0  # nearer the bottom lane in highway-env itself
+        xs = [merged["testers"][n]["x"] for n in ("t1", "t2")]
+        assert xs[0] < merged["sut"]["x"] < xs[1]
+        assert not any(s["sut"]["crashed"] for s in log.steps)
+        assert len(log.components["policy"]) == len(log.steps) - 1
+
+
+def test_left_turn_waits_for_each_tester_on_its_own(tmp_path):
+    from avtest.sim.left_turn import strategy_for
+
+    summary = run_quick(_campaign(tmp_path, LEFT_TURN), tmp_path / "out")
+    assert [r["verdict"] for r in summary["runs"]] == ["pass"]
+    assert any("strategy 'rule'" in n for n in summary["notes"])
+    (log,) = _logs(summary)
+    _, mcts = strategy_for(1)
+    history = [(tuple(log.steps[0]["game"]["system"]), tuple(log.steps[0]["game"]["testers"]))]
+    car_only, ped_only = [], []
+    for step in log.steps:
+        t = tuple(step["game"]["testers"])
+        for name in ("car", "ped"):
+            tester, cmd = step["testers"][name], step["testers"][name]["commanded"]
+            assert (tester["x"], tester["y"]) == pytest.approx((cmd["x"], cmd["y"]), abs=1e-6)
+            assert tester["state"] == cmd["state"] == step["labels"][name]
+        s = tuple(step["game"]["system"])
+        if step["game"]["decision"] == "mcts":
+            assert mcts.decide(s, history[-1][1], history) == t
+        if step["k"] > 0:
+            history.append((s, t))
+        lab = step["labels"]
+        if lab["sys"] == "wait":
+            assert step["sut"]["y"] > hw.STOP_Y and step["sut"]["speed"] < hw.STOPPED
+            if lab["car"] == "conflict" and lab["ped"] != "crossing":
+                car_only.append(step["k"])
+            if lab["ped"] == "crossing" and lab["car"] != "conflict":
+                ped_only.append(step["k"])
+        if lab["sys"] in ("turn", "done"):
+            assert lab["car"] == lab["ped"] == "gone"
+    assert car_only and ped_only and not set(car_only) & set(ped_only)
+    assert log.steps[-1]["labels"]["sys"] == "done"
+
+
+def test_quick_true_makes_avtest_run_use_highway_env(tmp_path):
+    path = _campaign(tmp_path, LANE_CHANGE, quick="quick = true")
+    summary = run_campaign(path, tmp_path / "out")
+    assert summary["simulator"] == "highway-env"
+    assert [r["verdict"] for r in summary["runs"]] == ["pass"]
+    assert (tmp_path / "out" / "report.html").read_text().count("highway-env") >= 1
+
+
+def test_same_seed_same_log_bytes(tmp_path):
+    path = _campaign(tmp_path, LANE_CHANGE)
+    a = run_quick(path, tmp_path / "a")["runs"][0]["log"]
+    b = run_quick(path, tmp_path / "b")["runs"][0]["log"]
+    assert Path(a).read_bytes() == Path(b).read_bytes()
+
+
+def test_render_writes_an_animation(tmp_path, capsys):
+    from PIL import Image
+
+    gif = tmp_path / "out.gif"
+    rc = main(["quick", str(_campaign(tmp_path, LEFT_TURN)), "--out", str(tmp_path / "o"),
+               "--render", str(gif)])  # fmt: skip
+    assert rc == 0
+    assert f"animation: {gif}" in capsys.readouterr().out
+    with Image.open(gif) as im:
+        assert im.n_frames >= 10 and im.size == (600, 600)
+
+
+@pytest.mark.parametrize(
+    "policy",
+    [
+        "nosuchmodule_xyz:policy",
+        "tests.sim.highway_policies:nope",
+        "tests.sim.highway_policies",
+        "tests.sim.highway_policies:out_of_space",
+        "tests.sim.highway_policies:not_an_int",
+    ],
+)
+def test_bad_user_policy_is_one_line_exit_2(tmp_path, capsys, policy):
+    out = tmp_path / "o"
+    rc = main(
+        ["quick", str(_campaign(tmp_path, LANE_CHANGE)), "--out", str(out), "--policy", policy]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    assert err[-1].startswith("error: policy ") and policy in err[-1]
+    assert not [line for line in err if line.startswith("error")][1:]
+    assert not out.exists() and not out.with_name("o.partial").exists()
+
+
+@pytest.mark.parametrize(
+    "text, policy, verdict, reason",
+    [
+        (LANE_CHANGE, "keep_lane", "fail", "F merged"),
+        (LANE_CHANGE, "merge_now", "fail", "collided with t1"),
+        (LEFT_TURN, "go", "fail", "dyn_sys"),
+    ],
+)
+def test_faulty_user_policies_fail(tmp_path, text, policy, verdict, reason):
+    summary = run_quick(
+        _campaign(tmp_path, text), tmp_path / "o", policy=f"tests.sim.highway_policies:{policy}"
+    )
+    (run,) = summary["runs"]
+    assert run["verdict"] == verdict and reason in run["reason"]
+    assert run["sut"] == f"tests.sim.highway_policies:{policy}"
+
+
+def test_a_case_without_highway_grounding_is_an_error(tmp_path):
+    p = tmp_path / "c.toml"
+    p.write_text('[tests]\nt2 = { case = "pedestrian", unit = "t2" }\n[[run]]\ntest = "t2"\n')
+    with pytest.raises(CampaignError, match="cannot run in highway-env"):
+        run_quick(p, tmp_path / "o")
+
+
+def test_quick_must_be_a_boolean(tmp_path):
+    path = _campaign(tmp_path, LANE_CHANGE, quick='quick = "yes"')
+    with pytest.raises(CampaignError, match="quick must be true or false"):
+        run_campaign(path, tmp_path / "o")
