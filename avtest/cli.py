@@ -110,6 +110,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from avtest.bench.strategy import run_strategy_bench
 
         return run_strategy_bench(repeats=args.repeats, as_json=args.json)
+    if args.suite == "campaign":
+        from avtest.bench.campaign import run_campaign_bench
+
+        return run_campaign_bench(as_json=args.json)
     if args.suite == "agent":
         from avtest.bench.agent import run_agent_bench
 
@@ -184,9 +188,11 @@ def _cmd_log(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from avtest.campaign.executors import Executor
     from avtest.campaign.runner import run_campaign
 
-    summary = run_campaign(args.campaign, args.out, args.seed)
+    executor = Executor(args.workers, args.scheduler, args.dask_local)
+    summary = run_campaign(args.campaign, args.out, args.seed, executor)
     if args.json:
         print(json.dumps(summary, indent=2, ensure_ascii=False))
         return 0
@@ -196,6 +202,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(
             f"{r['test']:<{width}}  seed {r['seed']:<3} {r['sut']:<13} {faults:<28} {r['verdict']:<12} {r['reason']}"
         )
+    print(f"results: {summary['out']} (summary.json, report.html, runs/)")
+    return 0
+
+
+def _cmd_quick(args: argparse.Namespace) -> int:
+    from avtest.campaign.quick import run_quick
+
+    summary = run_quick(args.campaign, args.out, args.seed, args.policy, args.render)
+    if args.json:
+        print(json.dumps(summary, indent=2, ensure_ascii=False))
+        return 0
+    width = max(len(r["test"]) for r in summary["runs"])
+    for r in summary["runs"]:
+        print(
+            f"{r['test']:<{width}}  seed {r['seed']:<3} {r['sut']:<13} {r['verdict']:<12} {r['reason']}"
+        )
+    animation = next((r["animation"] for r in summary["runs"] if r.get("animation")), None)
+    if animation:
+        print(f"animation: {animation}")
     print(f"results: {summary['out']} (summary.json, report.html, runs/)")
     return 0
 
@@ -285,7 +310,52 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, help="run this seed only, instead of the file's seeds")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="run N simulations at once in local processes (default 1: one after the other)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on this Dask scheduler (e.g. tcp://host:8786; the results folder must be "
+        "shared with its workers)",
+    )
+    p.add_argument(
+        "--dask-local",
+        type=int,
+        metavar="N",
+        help="start a local Dask cluster of N worker processes and run on it",
+    )
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser(
+        "quick",
+        help="run a campaign's tests in highway-env: a quick check of a test idea or a policy",
+        description=(
+            "The campaign's tests with the same test structures, tester strategies, verdicts, "
+            "MCAP logs and report as `avtest run`, simulated in highway-env (lane_change, "
+            "left_turn). The system under test is a policy obs -> action: the built-in "
+            "rule-based one, or --policy package.module:callable. SUMO system keys ([sut], "
+            "sut, faults) are ignored with a note. `quick = true` in [campaign] makes "
+            "`avtest run` do the same."
+        ),
+    )
+    p.add_argument("campaign", help="campaign file (TOML), e.g. campaigns/lane_change.toml")
+    p.add_argument(
+        "--out", metavar="DIR", help="results folder (default results/<campaign>/<time>)"
+    )
+    p.add_argument("--seed", type=int, help="run this seed only, instead of the file's seeds")
+    p.add_argument(
+        "--policy",
+        metavar="MODULE:CALLABLE",
+        help="the system under test: a callable obs -> action (default: the built-in rule)",
+    )
+    p.add_argument("--render", metavar="GIF", help="write an animation of the first run")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=_cmd_quick)
 
     p = sub.add_parser(
         "strategy",
@@ -343,11 +413,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "suite",
-        choices=["logic", "flow", "sim", "strategy", "agent"],
+        choices=["logic", "flow", "sim", "strategy", "agent", "campaign"],
         help="logic: LTL translation of Table 4.1 patterns; flow: random grids of Sec. 4.10; "
         "sim: a pedestrian run in SUMO against bare libsumo stepping; "
         "strategy: the lane-change (track lengths 5-13) and left-turn test strategies; "
-        "agent: the test-agent problems of Exp. 4.9-4.11 beside Table A.5",
+        "agent: the test-agent problems of Exp. 4.9-4.11 beside Table A.5; "
+        "campaign: runs per minute on 1 and 2 local processes and on Dask",
     )
     p.add_argument("--repeats", type=int, default=5, help="repeats per row (median reported)")
     p.add_argument("--max-props", type=int, default=6, help="largest number of propositions")

@@ -162,6 +162,14 @@ def _tester_state(step: dict) -> tuple:
     return tuple(sorted((k, v.get("state")) for k, v in step.get("testers", {}).items()))
 
 
+def _notes_html(summary: dict) -> str:
+    """The simulator (when not SUMO) and the notes of a run mode (``avtest quick``'s)."""
+    sim = summary.get("simulator")
+    head = f"<p>Simulated in <b>{html.escape(sim)}</b>.</p>" if sim else ""
+    notes = "".join(f"<li>{html.escape(n)}</li>" for n in summary.get("notes", []))
+    return head + (f"<p>Notes:</p><ul>{notes}</ul>" if notes else "")
+
+
 def write_report(summary: dict, folder: Path) -> Path:
     """Write report.html into the results folder (logs are read back from runs/)."""
     rows = []
@@ -226,6 +234,7 @@ def write_report(summary: dict, folder: Path) -> Path:
 td,th{{border:1px solid #d0d7de;padding:.3em .6em;vertical-align:top}} table.c td{{font-family:monospace;font-size:90%}}
 code{{font-size:90%}}</style></head><body>
 <h1>Campaign {html.escape(summary["campaign"])}</h1><p>{html.escape(counts)}</p>
+{_notes_html(summary)}
 <table><tr><th>#</th><th>test</th><th>seed</th><th>system under test</th><th>faults</th><th>verdict</th><th>reason</th><th>blamed</th><th>log</th></tr>
 {"".join(rows)}</table>
 {"".join(details)}

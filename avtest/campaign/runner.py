@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from avtest import __version__
+from avtest.campaign.executors import CampaignRef, Executor, run_all
 from avtest.campaign.files import CampaignFile, load_campaign
 from avtest.campaign.report import write_report
 from avtest.campaign.verdict import judge
@@ -187,10 +188,45 @@ def _bar(total: int):
     return progress_bar("running", total)
 
 
-def run_campaign(path: str | Path, out: str | Path | None = None, seed: int | None = None) -> dict:
-    """Run a campaign file; returns the summary (also written to the results folder)."""
+def run_campaign(
+    path: str | Path,
+    out: str | Path | None = None,
+    seed: int | None = None,
+    executor: Executor | None = None,
+) -> dict:
+    """Run a campaign file; returns the summary (also written to the results folder).
+
+    ``executor``: where the runs execute (default: one after the other in this process).
+    """
+    executor = executor or Executor()
     cf = load_campaign(path)
+    if cf.settings.get("quick", False):  # quick = true: the same tests in highway-env
+        from avtest.campaign.quick import run_quick
+
+        return run_quick(path, out, seed)
     planned = plan_campaign(cf, seed)
+    final, partial = results_folder(cf, out)
+    runs: list[dict] = []
+    try:
+        with _bar(len(planned)) as advance:
+            runs = run_all(
+                executor,
+                CampaignRef(cf.name, cf.path),
+                planned,
+                partial,
+                advance,
+                lambda n: _execute(cf, planned[n], n, partial),
+            )
+        summary = finish_results(cf, runs, partial, final)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    return summary
+
+
+def results_folder(cf: CampaignFile, out: str | Path | None) -> tuple[Path, Path]:
+    """The results folder (``--out`` or results/<campaign>/<timestamp>/, which must be empty) and
+    its ``.partial`` working copy, created with ``runs/``; the caller removes the copy on error."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
     final = Path(out) if out is not None else Path("results") / cf.name / stamp
     if final.exists() and any(final.iterdir()):
@@ -198,31 +234,31 @@ def run_campaign(path: str | Path, out: str | Path | None = None, seed: int | No
     partial = final.with_name(final.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
     (partial / "runs").mkdir(parents=True)
-    runs: list[dict] = []
-    try:
-        with _bar(len(planned)) as advance:
-            for n, pr in enumerate(planned):
-                runs.append(_execute(cf, pr, n, partial))
-                advance()
-        summary = {
-            "campaign": cf.name,
-            "file": str(cf.path),
-            "avtest": __version__,
-            "runs": runs,
-            "counts": {
-                v: sum(r["verdict"] == v for r in runs)
-                for v in ("pass", "fail", "inconclusive", "error", "invalid")
-            },
-        }
-        (partial / "summary.json").write_text(json.dumps(summary, indent=2, ensure_ascii=False))
-        write_report(summary, partial)
-        if final.exists():
-            final.rmdir()
-        final.parent.mkdir(parents=True, exist_ok=True)
-        partial.rename(final)
-    except BaseException:
-        shutil.rmtree(partial, ignore_errors=True)
-        raise
+    return final, partial
+
+
+def finish_results(
+    cf: CampaignFile, runs: list[dict], partial: Path, final: Path, extra: dict | None = None
+) -> dict:
+    """summary.json and report.html into the working copy, renamed to the results folder; the
+    summary returned has ``out`` and absolute log paths. ``extra``: more summary keys."""
+    summary = {
+        "campaign": cf.name,
+        "file": str(cf.path),
+        "avtest": __version__,
+        **(extra or {}),
+        "runs": runs,
+        "counts": {
+            v: sum(r["verdict"] == v for r in runs)
+            for v in ("pass", "fail", "inconclusive", "error", "invalid")
+        },
+    }
+    (partial / "summary.json").write_text(json.dumps(summary, indent=2, ensure_ascii=False))
+    write_report(summary, partial)
+    if final.exists():
+        final.rmdir()
+    final.parent.mkdir(parents=True, exist_ok=True)
+    partial.rename(final)
     summary["out"] = str(final)
     for r in runs:
         if r["log"]:
@@ -230,8 +266,8 @@ def run_campaign(path: str | Path, out: str | Path | None = None, seed: int | No
     return summary
 
 
-def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
-    base = {
+def _base(pr: PlannedRun) -> dict:
+    return {
         "run": pr.index,
         "test": pr.test,
         "seed": pr.seed,
@@ -241,6 +277,23 @@ def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
         "objective": None if pr.structure is None else pr.structure.objective.to_json(),
         "system": None if pr.structure is None else pr.structure.system.to_json(),
     }
+
+
+def run_record(pr: PlannedRun, verdict: str, reason: str) -> dict:
+    """A run's summary entry when it produced no log (an invalid test, a lost worker)."""
+    return {
+        **_base(pr),
+        "verdict": verdict,
+        "reason": reason,
+        "log": None,
+        "monitors": [],
+        "steps": 0,
+        "diagnosis": None,
+    }
+
+
+def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
+    base = _base(pr)
     if pr.invalid is not None:
         return {**base, "verdict": "invalid", "reason": pr.invalid, "log": None}
     safe = re.sub(r"[^A-Za-z0-9]+", "_", pr.test).strip("_")

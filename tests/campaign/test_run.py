@@ -41,8 +41,9 @@ def _write(tmp_path: Path, runs: str) -> Path:
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
+    """The pedestrian campaign (seed 1): correct, faulty planner, SUMO's driver, invalid."""
     out = tmp_path_factory.mktemp("demo") / "out"
-    return run_campaign(REPO / "campaigns" / "demo.toml", out)
+    return run_campaign(REPO / "campaigns" / "pedestrian.toml", out, seed=1)
 
 
 def test_demo_verdicts(demo):
@@ -55,10 +56,20 @@ def test_demo_verdicts(demo):
     assert (out / "summary.json").is_file() and (out / "report.html").is_file()
     summary = json.loads((out / "summary.json").read_text())
     assert [r["verdict"] for r in summary["runs"]] == [r["verdict"] for r in demo["runs"]]
-    assert all(Path(r["log"]).is_file() for r in demo["runs"])
+    assert all(Path(r["log"]).is_file() for r in demo["runs"][:3])
+    assert demo["runs"][3]["verdict"] == "invalid" and demo["runs"][3]["log"] is None
     report = (out / "report.html").read_text()
     assert "<img" in report and "alt='positions on the network'" in report
     assert "<b>Tester strategy</b>" in report
+
+
+def test_the_demo_runs_every_case_fault_free(tmp_path):
+    summary = run_campaign(REPO / "campaigns" / "demo.toml", tmp_path / "out")
+    cases = [RunLog.open(r["log"]).meta["case"] for r in summary["runs"]]
+    assert cases == ["pedestrian", "lane_change", "left_turn", "alice_four_way", "alice_t_junction"]
+    assert [r["verdict"] for r in summary["runs"]] == ["pass"] * 5
+    strategies = [RunLog.open(r["log"]).meta.get("strategy") for r in summary["runs"]]
+    assert all(s for s in strategies)  # every tester strategy is recorded in /avtest/meta
 
 
 def test_report_tester_decisions_from_the_log(demo):

@@ -124,7 +124,7 @@ def test_the_tester_steps_on_when_commanded_for_every_seed():
     """Regression: with SUMO's random pedestrian speeds and dawdling, some seeds (11, 13, 15, …)
     left the tester on the kerb's walking area one step after it was commanded onto the
     crossing, and the run ended in an error."""
-    cf = load_campaign(Path(__file__).resolve().parents[2] / "campaigns" / "demo.toml")
+    cf = load_campaign(Path(__file__).resolve().parents[2] / "campaigns" / "pedestrian.toml")
     run = plan_campaign(cf)[0]  # t2 ‖ t3 with the correct component-av
     assert (run.sut, run.faults) == ("component-av", [])
     case = SUMO_CASES["pedestrian"]
