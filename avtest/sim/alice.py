@@ -441,6 +441,7 @@ def run_alice_t_junction(
             }
         )
         finished = stranded = 0
+        last_halted = float(sim.ts.vehicle.getAccumulatedWaitingTime("ego"))
         for k in range(max_steps):
             if "ego" not in sim.vehicles():
                 break
@@ -450,7 +451,11 @@ def run_alice_t_junction(
             phase = _phase(car, to_line, ego_out)
             if phase == "approach" and to_line <= NEAR:
                 phase = "near"
-            v = int(car["speed"] >= V_STAND)
+            # standing at this sample, or in between (SUMO counts the time a car halted below
+            # 0.1 m/s: SUMO's driver stops at the stop sign and goes within one step)
+            halted = float(sim.ts.vehicle.getAccumulatedWaitingTime("ego"))
+            v = int(car["speed"] >= V_STAND and halted <= last_halted + 1e-9)
+            last_halted = halted
             states = {x: t.read(sim) for x, t in testers.items()}
             zones = {x: _zone(states[x], through[0], through[1]) for x in testers}
             if trace:

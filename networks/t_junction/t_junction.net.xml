@@ -78,7 +78,7 @@
         <lane id="west_out_0" index="0" speed="13.89" length="92.80" shape="-7.20,1.60 -100.00,1.60"/>
     </edge>
 
-    <junction id="c" type="priority" x="0.00" y="0.00" incLanes="east_in_0 south_in_0 west_in_0" intLanes=":c_0_0 :c_6_0 :c_2_0 :c_3_0 :c_4_0 :c_5_0" shape="7.20,3.20 7.20,-3.20 4.98,-3.64 4.20,-4.20 3.64,-4.98 3.31,-5.98 3.20,-7.20 -3.20,-7.20 -3.64,-4.98 -4.20,-4.20 -4.98,-3.64 -5.98,-3.31 -7.20,-3.20 -7.20,3.20">
+    <junction id="c" type="priority_stop" x="0.00" y="0.00" incLanes="east_in_0 south_in_0 west_in_0" intLanes=":c_0_0 :c_6_0 :c_2_0 :c_3_0 :c_4_0 :c_5_0" shape="7.20,3.20 7.20,-3.20 4.98,-3.64 4.20,-4.20 3.64,-4.98 3.31,-5.98 3.20,-7.20 -3.20,-7.20 -3.64,-4.98 -4.20,-4.20 -4.98,-3.64 -5.98,-3.31 -7.20,-3.20 -7.20,3.20">
         <request index="0" response="000000" foes="001000" cont="0"/>
         <request index="1" response="110000" foes="111000" cont="1"/>
         <request index="2" response="100000" foes="100000" cont="0"/>
@@ -94,8 +94,8 @@
 
     <connection from="east_in" to="west_out" fromLane="0" toLane="0" via=":c_0_0" dir="s" state="M"/>
     <connection from="east_in" to="south_out" fromLane="0" toLane="0" via=":c_1_0" dir="l" state="m"/>
-    <connection from="south_in" to="east_out" fromLane="0" toLane="0" via=":c_2_0" dir="r" state="m"/>
-    <connection from="south_in" to="west_out" fromLane="0" toLane="0" via=":c_3_0" dir="l" state="m"/>
+    <connection from="south_in" to="east_out" fromLane="0" toLane="0" via=":c_2_0" dir="r" state="s"/>
+    <connection from="south_in" to="west_out" fromLane="0" toLane="0" via=":c_3_0" dir="l" state="s"/>
     <connection from="west_in" to="south_out" fromLane="0" toLane="0" via=":c_4_0" dir="r" state="M"/>
     <connection from="west_in" to="east_out" fromLane="0" toLane="0" via=":c_5_0" dir="s" state="M"/>
 
