@@ -151,6 +151,35 @@ def _decisions_html(log: RunLog) -> str:
     )
 
 
+def _overview_html(summary: dict) -> str:
+    """Verdict counts per test, and the time spent per phase over the campaign."""
+    tests: dict[str, dict[str, int]] = {}
+    phases = {"synthesis": 0.0, "simulation": 0.0, "judging": 0.0, "diagnosis": 0.0}
+    for r in summary["runs"]:
+        row = tests.setdefault(r["test"], {})
+        row[r["verdict"]] = row.get(r["verdict"], 0) + 1
+        for p, v in (r.get("times") or {}).items():
+            phases[p] = phases.get(p, 0.0) + v
+    verdicts = ("pass", "fail", "inconclusive", "error", "invalid")
+    head = "".join(f"<th>{v}</th>" for v in verdicts)
+    body = "".join(
+        f"<tr><td>{html.escape(t)}</td>"
+        + "".join(f"<td>{c.get(v, 0) or ''}</td>" for v in verdicts)
+        + "</tr>"
+        for t, c in tests.items()
+    )
+    total = sum(phases.values()) or 1.0
+    times = "".join(
+        f"<tr><td>{p}</td><td>{v:.2f} s</td><td>{100 * v / total:.0f} %</td></tr>"
+        for p, v in phases.items()
+    )
+    return (
+        f"<h2>Overview</h2><table><tr><th>test</th>{head}</tr>{body}</table>"
+        f"<p>Time per phase (all runs; strategy synthesis as reported by the case, the online "
+        f"search is part of the simulation):</p><table>{times}</table>"
+    )
+
+
 def _blamed(r: dict) -> str:
     d = r.get("diagnosis")
     if not d or "error" in d:
@@ -228,12 +257,13 @@ def write_report(summary: dict, folder: Path) -> Path:
             f"<p>{html.escape(r['reason'])}</p>{diag}{img}{structure}<ul>{monitors}</ul>"
         )
     counts = ", ".join(f"{v}: {n}" for v, n in summary["counts"].items() if n)
+    overview = _overview_html(summary)
     page = f"""<!doctype html><html><head><meta charset="utf-8">
 <title>avtest: {html.escape(summary["campaign"])}</title>
 <style>body{{font-family:sans-serif;margin:2em;max-width:70em}} table{{border-collapse:collapse}}
 td,th{{border:1px solid #d0d7de;padding:.3em .6em;vertical-align:top}} table.c td{{font-family:monospace;font-size:90%}}
 code{{font-size:90%}}</style></head><body>
-<h1>Campaign {html.escape(summary["campaign"])}</h1><p>{html.escape(counts)}</p>
+<h1>Campaign {html.escape(summary["campaign"])}</h1><p>{html.escape(counts)}</p>{overview}
 {_notes_html(summary)}
 <table><tr><th>#</th><th>test</th><th>seed</th><th>system under test</th><th>faults</th><th>verdict</th><th>reason</th><th>blamed</th><th>log</th></tr>
 {"".join(rows)}</table>

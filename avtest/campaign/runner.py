@@ -237,6 +237,19 @@ def results_folder(cf: CampaignFile, out: str | Path | None) -> tuple[Path, Path
     return final, partial
 
 
+PHASES = ("synthesis", "simulation", "judging", "diagnosis")
+
+
+def phase_times(runs: list[dict]) -> dict:
+    """Seconds per phase (strategy synthesis, simulation, judging, diagnosis), per run and total."""
+    per_run = [
+        {"run": n, "test": r["test"], "seed": r["seed"], **r.get("times", {})}
+        for n, r in enumerate(runs)
+    ]
+    total = {p: sum(r.get("times", {}).get(p, 0.0) for r in runs) for p in PHASES}
+    return {"total": total, "runs": per_run}
+
+
 def finish_results(
     cf: CampaignFile, runs: list[dict], partial: Path, final: Path, extra: dict | None = None
 ) -> dict:
@@ -253,7 +266,11 @@ def finish_results(
             for v in ("pass", "fail", "inconclusive", "error", "invalid")
         },
     }
-    (partial / "summary.json").write_text(json.dumps(summary, indent=2, ensure_ascii=False))
+    # summary.json is the same for the same campaign and seeds (whatever the executor); the
+    # wall times of each run's phases go to times.json beside it
+    stable = {**summary, "runs": [{k: v for k, v in r.items() if k != "times"} for r in runs]}
+    (partial / "summary.json").write_text(json.dumps(stable, indent=2, ensure_ascii=False))
+    (partial / "times.json").write_text(json.dumps(phase_times(runs), indent=2))
     write_report(summary, partial)
     if final.exists():
         final.rmdir()
@@ -302,13 +319,21 @@ def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
     net_dir = _network_dir(cf, sumo_case.network)
     writer = RunLogWriter(folder / log_name)
     tagged = _Tagged(writer, cf.name, base)
+    times = {"synthesis": 0.0, "simulation": 0.0, "judging": 0.0, "diagnosis": 0.0}
+    t0 = time.perf_counter()
     try:
         sut = make_sut(pr.sut, pr.params, pr.faults)
         visibility = str(pr.params.get("visibility", "high"))
         trace, geometry = sumo_case.run(
             net_dir, sut, pr.seed, tagged, visibility, strategy=pr.strategy
         )
+        t1 = time.perf_counter()
+        # the strategy's offline synthesis, when its run function reports it (writer.timing);
+        # the rest (online search included) is simulation
+        times["synthesis"] = float(tagged.timings.get("synthesis", 0.0))
+        times["simulation"] = max(0.0, t1 - t0 - times["synthesis"])
         result = judge(pr.structure, sumo_case.arena(geometry), trace)
+        times["judging"] = time.perf_counter() - t1
     except Exception as e:  # a SUMO or SUT error inside one run: the campaign goes on
         reason = e.one_line() if isinstance(e, AvtestError) else f"{type(e).__name__}: {e}"
         result = {"verdict": "error", "reason": reason, "monitors": [], "steps": 0}
@@ -326,7 +351,9 @@ def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
         log = None
     diagnosis = None
     if result["verdict"] == "fail" and pr.system_file is not None and log is not None:
+        t2 = time.perf_counter()
         diagnosis = _diagnose(pr.system_file, folder, log)
+        times["diagnosis"] = time.perf_counter() - t2
     print_line = f"{pr.test} seed {pr.seed} [{pr.sut}{' ' + ','.join(pr.faults) if pr.faults else ''}]: {result['verdict']}"
     print(print_line, file=sys.stderr)
     return {
@@ -337,6 +364,7 @@ def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
         "monitors": result["monitors"],
         "steps": result["steps"],
         "diagnosis": diagnosis,
+        "times": times,
     }
 
 
@@ -366,6 +394,11 @@ class _Tagged:
     def __init__(self, writer: RunLogWriter, campaign: str, run: dict):
         self.writer, self.campaign, self.run = writer, campaign, run
         self.meta_written = False
+        self.timings: dict[str, float] = {}
+
+    def timing(self, phase: str, seconds: float) -> None:
+        """A run function reports the wall time of a phase (kept out of the log)."""
+        self.timings[phase] = self.timings.get(phase, 0.0) + seconds
 
     def meta(self, data: dict) -> None:
         self.meta_written = True

@@ -194,8 +194,11 @@ class GR1StepOnStrategy:
     """
 
     def __init__(self, geometry: Geometry):
+        import time
+
         from avtest.synthesis.gr1 import GR1Game, solve_gr1
 
+        t0 = time.perf_counter()
         g = geometry
         self.geometry = g
         self.last_safe_cell = g.crosswalk - 1 - BRAKING  # the car's cell when it first sees it
@@ -226,6 +229,7 @@ class GR1StepOnStrategy:
         )
         self.solution = solve_gr1(self.game)
         self.win = self.solution.winning
+        self.seconds = time.perf_counter() - t0
         self.stepped = False
         self.trigger: dict | None = None
 

@@ -116,6 +116,9 @@ def run_pedestrian(
             f"unknown pedestrian strategy {strategy!r}: use {', '.join(STRATEGIES)}"
         )
     strategy = STRATEGIES[strategy](g)
+    report_time = getattr(writer, "timing", None)  # wall times stay out of the log (determinism)
+    if report_time is not None:
+        report_time("synthesis", getattr(strategy, "seconds", 0.0))
     substeps = int(round(DT / SIM_STEP))
     trace: list[dict] = []
     session = SumoSession(net_file, SIM_STEP, seed, extra=DETERMINISTIC_PEDESTRIANS)

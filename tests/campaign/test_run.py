@@ -65,6 +65,13 @@ def test_demo_verdicts(demo):
 
 def test_the_demo_runs_every_case_fault_free(tmp_path):
     summary = run_campaign(REPO / "campaigns" / "demo.toml", tmp_path / "out")
+    times = json.loads((tmp_path / "out" / "times.json").read_text())
+    assert set(times["total"]) == {"synthesis", "simulation", "judging", "diagnosis"}
+    assert times["total"]["simulation"] > 0 and len(times["runs"]) == 5
+    assert times["runs"][0]["synthesis"] > 0  # the GR(1) pedestrian tester
+    stable = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert all("times" not in r for r in stable["runs"])  # summary.json stays deterministic
+    assert "<h2>Overview</h2>" in (tmp_path / "out" / "report.html").read_text()
     cases = [RunLog.open(r["log"]).meta["case"] for r in summary["runs"]]
     assert cases == ["pedestrian", "lane_change", "left_turn", "alice_four_way", "alice_t_junction"]
     assert [r["verdict"] for r in summary["runs"]] == ["pass"] * 5
