@@ -40,7 +40,7 @@ from typing import Any
 from avtest.errors import SimulationError
 from avtest.scenarios.alice import FourWayStrategy, GapStrategy
 from avtest.sim.intersection_planner import D_EMERGENCY, LINE_ZONE, Car, IntersectionView
-from avtest.sim.pedestrian import ACCEL, DT, EMERGENCY_DECEL, SIM_STEP, load_meta
+from avtest.sim.pedestrian import ACCEL, DT, EMERGENCY_DECEL, SIM_STEP, load_meta, sut_vehicle_type
 from avtest.sim.sumo import SumoSession
 from avtest.sim.sut import Command, Observation, SystemUnderTest
 
@@ -84,16 +84,7 @@ def _lanes(net_file: Path) -> dict[str, tuple[float, tuple]]:
 
 def _types(sim: SumoSession, sut: SystemUnderTest) -> None:
     top = 10.0 if sut.name == "sumo-default" else 12.5
-    sim.vehicle_type(
-        "sut",
-        accel=ACCEL,
-        decel=5.0,
-        emergency_decel=EMERGENCY_DECEL,
-        max_speed=top,
-        sigma=0.0,
-        speed_factor=1.0,
-        speed_deviation=0.0,
-    )
+    sut_vehicle_type(sim, top)
     sim.vehicle_type(TESTER_TYPE, sigma=0.0, speed_factor=1.0, speed_deviation=0.0)
 
 

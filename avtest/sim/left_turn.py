@@ -61,6 +61,7 @@ from avtest.sim.pedestrian import (
     EMERGENCY_DECEL,
     SIM_STEP,
     load_meta,
+    sut_vehicle_type,
 )
 from avtest.sim.sumo import SumoSession
 from avtest.sim.sut import Command, Observation, Obstacle, SystemUnderTest
@@ -312,16 +313,7 @@ def run_left_turn(
     net_file = Path(net_dir) / f"{Path(net_dir).name}.net.xml"
     with SumoSession(net_file, SIM_STEP, seed, extra=DETERMINISTIC_PEDESTRIANS) as sim:
         top = 10.0
-        sim.vehicle_type(
-            "sut",
-            accel=ACCEL,
-            decel=5.0,
-            emergency_decel=EMERGENCY_DECEL,
-            max_speed=top,
-            sigma=0.0,
-            speed_factor=1.0,
-            speed_deviation=0.0,
-        )
+        sut_vehicle_type(sim, top)
         start = g.stop_line - SUT_START
         sim.add_vehicle("ego", g.sut_route, "sut", depart_pos=start, depart_speed=0.0)
         sim.vehicle_type(TESTER_CAR_TYPE, sigma=0.0, speed_factor=1.0, speed_deviation=0.0)

@@ -80,6 +80,21 @@ class PedestrianGrounding:
         return min(max(int(round(speed / self.speed_unit)), 0), V_MAX + 1)
 
 
+def sut_vehicle_type(sim: SumoSession, max_speed: float) -> None:
+    """The vehicle type ``sut`` of every case: the grounding's acceleration and braking limits,
+    no driver imperfection (sigma 0) and no random speed factor."""
+    sim.vehicle_type(
+        "sut",
+        accel=ACCEL,
+        decel=5.0,
+        emergency_decel=EMERGENCY_DECEL,
+        max_speed=max_speed,
+        sigma=0.0,
+        speed_factor=1.0,
+        speed_deviation=0.0,
+    )
+
+
 def load_meta(net_dir: Path) -> dict:
     """The ids a simulator needs (networks/<name>/meta.json)."""
     try:
@@ -125,16 +140,7 @@ def run_pedestrian(
     with session as sim:
         # SUMO's own driver (sumo-default) is configured for the test's speed limit
         top = V_MAX * SPEED_UNIT if sut.name == "sumo-default" else 12.5
-        sim.vehicle_type(
-            "sut",
-            accel=ACCEL,
-            decel=5.0,
-            emergency_decel=EMERGENCY_DECEL,
-            max_speed=top,
-            sigma=0.0,
-            speed_factor=1.0,
-            speed_deviation=0.0,
-        )
+        sut_vehicle_type(sim, top)
         sim.add_vehicle("ego", meta["car"]["route"], "sut", depart_pos=CAR_START, depart_speed=0.0)
         # the tester: SUMO's pedestrian without the random speed factor, walking WALK_SPEED
         sim.vehicle_type(
