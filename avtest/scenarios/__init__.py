@@ -15,10 +15,27 @@ from avtest.contracts.arena import Arena
 from avtest.contracts.structure import TestStructure
 from avtest.errors import SpecError
 
-CASES = ("pedestrian", "aircraft", "lane_change", "left_turn", "alice_four_way", "alice_t_junction")
+CASES = (
+    "pedestrian",
+    "aircraft",
+    "lane_change",
+    "left_turn",
+    "alice_four_way",
+    "alice_t_junction",
+    "route_static",
+    "route_reactive",
+    "route_agent",
+)
 
 # cases defined inside a module with others: name -> "module:attribute" (Section 5.4's Alice)
-_WHERE = {"alice_four_way": "alice:four_way", "alice_t_junction": "alice:t_junction"}
+_WHERE = {
+    "alice_four_way": "alice:four_way",
+    "alice_t_junction": "alice:t_junction",
+    # Chapter 4 on roads: one arena, three test environments (avtest/sim/route.py)
+    "route_static": "route:static",
+    "route_reactive": "route:reactive",
+    "route_agent": "route:agent",
+}
 
 
 @dataclass(frozen=True)

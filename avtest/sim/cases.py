@@ -6,11 +6,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from avtest.contracts.arena import Arena
-from avtest.scenarios import alice, lane_change, left_turn, pedestrian
+from avtest.scenarios import alice, lane_change, left_turn, pedestrian, route
 from avtest.sim.alice import run_alice_four_way, run_alice_t_junction
 from avtest.sim.lane_change import run_lane_change
 from avtest.sim.left_turn import run_left_turn
 from avtest.sim.pedestrian import run_pedestrian
+from avtest.sim.route import run_route_agent, run_route_reactive, run_route_static
 
 __all__ = ["SumoCase", "SUMO_CASES"]
 
@@ -63,5 +64,27 @@ SUMO_CASES = {
         ("agent",),
         run_alice_t_junction,
         lambda geometry: alice.t_junction_arena(),
+    ),
+    # Chapter 4 on roads: closures and a tester vehicle on the grid (avtest/sim/route.py)
+    "route_static": SumoCase(
+        "route_static",
+        "grid",
+        ("flow",),
+        run_route_static,
+        lambda geometry: route.arena("route_static"),
+    ),
+    "route_reactive": SumoCase(
+        "route_reactive",
+        "grid",
+        ("flow",),
+        run_route_reactive,
+        lambda geometry: route.arena("route_reactive"),
+    ),
+    "route_agent": SumoCase(
+        "route_agent",
+        "grid",
+        ("agent",),
+        run_route_agent,
+        lambda geometry: route.arena("route_agent"),
     ),
 }

@@ -26,7 +26,7 @@ from avtest.atomic import temporary_path
 from avtest.errors import SimulationError
 
 #: The networks avtest ships (``build()`` without a name builds every folder with sources).
-NETWORKS = ("crosswalk", "two_lane", "four_way", "t_junction")
+NETWORKS = ("crosswalk", "two_lane", "four_way", "t_junction", "grid")
 
 #: Options of every netconvert run (besides the input and output files).
 NETCONVERT_OPTIONS = (

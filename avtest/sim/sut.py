@@ -74,6 +74,8 @@ class Observation:
     # Alice's intersections (Section 5.4): an intersection_planner.IntersectionView (None
     # elsewhere); the all-way stop and the left turn at the T junction
     intersection: Any = None
+    # the route tests (Chapter 4 on roads): a route_planner.RouteView (None elsewhere)
+    route: Any = None
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,7 @@ class Command:
     speed: float | None
     emergency: bool = False
     lane: int | None = None  # the lane-change case: 1 top lane, 2 target lane (None: keep)
+    route: tuple[str, ...] | None = None  # the route tests: the edges to drive (None: keep)
 
 
 @runtime_checkable
@@ -136,6 +139,8 @@ class ComponentAV:
             return self._act_merge(obs)
         if obs.intersection is not None:  # Alice's intersections (intersection_planner.py)
             return self._act_intersection(obs)
+        if obs.route is not None:  # the route tests: choose and re-plan a route (route_planner.py)
+            return self._act_route(obs)
         faults = self.faults
         straight_ahead = "sensor_straight_ahead" in faults
         decelerating = self._previous_speed is not None and obs.speed < self._previous_speed - 1e-6
@@ -235,6 +240,16 @@ class ComponentAV:
             planner = self._stop_line = StopLinePlanner(self.decel, self.margin)
         mode, target, _ = planner.plan(obs, relevant, cruise)
         return mode, target
+
+    def _act_route(self, obs: Observation) -> Command:
+        """Perception (closures, blocked edges ahead) → route planner; SUMO keeps the speed."""
+        from avtest.sim.route_planner import RoutePlanner
+
+        planner = self.__dict__.get("_route")
+        if planner is None:
+            planner = self.__dict__["_route"] = RoutePlanner()
+        route, self._last = planner.plan(obs.route)
+        return Command(None, False, route=route)
 
     def _act_merge(self, obs: Observation) -> Command:
         """Perception (the testers' predicted cells) → merge planner → tracker (Example 3.3)."""

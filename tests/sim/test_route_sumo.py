@@ -1,0 +1,153 @@
+"""The route campaigns in SUMO (real libsumo): closures and a tester vehicle route component-av
+through the school and work zones of the grid network; without them it misses them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from avtest.campaign.runner import run_campaign
+from avtest.campaign.verdict import judge
+from avtest.logs.mcap_log import RunLog, RunLogWriter
+from avtest.scenarios import route
+from avtest.sim import networks
+from avtest.sim.route import run_route
+from avtest.sim.sut import make_sut
+
+ROOT = Path(__file__).resolve().parents[2]
+NET_DIR = networks.network_path("grid").parent
+SCHOOL, WORK = "n11_n12", "n22_n32"
+
+
+class _Meta:
+    def __init__(self, writer: RunLogWriter):
+        self.writer = writer
+
+    def meta(self, data: dict) -> None:
+        self.writer.meta({"campaign": "c", "test": "t", **data})
+
+    def step(self, data: dict) -> None:
+        self.writer.step(data)
+
+    def component(self, name: str, data: dict) -> None:
+        self.writer.component(name, data)
+
+
+def _edges(log: RunLog) -> list[str]:
+    out: list[str] = []
+    for s in log.steps:
+        e = s["sut"]["edge"]
+        if not out or out[-1] != e:
+            out.append(e)
+    return out
+
+
+@pytest.fixture(scope="module", params=["static", "reactive", "agent"])
+def campaign(request, tmp_path_factory):
+    out = tmp_path_factory.mktemp(f"route_{request.param}") / "out"
+    summary = run_campaign(ROOT / "campaigns" / f"route_{request.param}.toml", out=out)
+    return request.param, summary
+
+
+def test_every_run_passes_through_both_zones_to_the_goal(campaign):
+    mode, summary = campaign
+    assert [r["verdict"] for r in summary["runs"]] == ["pass"] * 5
+    blocked_by_tester = 0
+    for r in summary["runs"]:
+        log = RunLog.open(r["log"])
+        assert log.meta["case"] == f"route_{mode}" and log.meta["network"] == "grid"
+        assert log.meta["strategy"]["kind"] == ("agent" if mode == "agent" else "flow")
+        assert log.meta["certificate"]["holds"]
+        edges = _edges(log)
+        assert edges[0] == "start" and edges[-1] == "goal"
+        assert edges.index(SCHOOL) < len(edges) - 1 - edges[::-1].index(WORK)
+        steps = log.steps
+        for a, b in zip(steps, steps[1:]):  # never through a connection closed at the time
+            move = [a["sut"]["edge"], b["sut"]["edge"]]
+            assert move[0] == move[1] or move not in a["closures"], (r["seed"], move)
+        if mode != "agent":
+            assert all(s["testers"] == {} for s in steps)
+            # the closures out of the SUT's edge are realized on the network (lane permissions)
+            first = steps[0]
+            assert first["closures"] and all(
+                f"{t}_0" in first["realized"] for s, t in first["closures"] if s == "start"
+            )
+            continue
+        # the tester vehicle stands where the GR(1) strategy commanded it one step before
+        t0 = steps[0]["testers"]["blocker"]
+        assert t0["state"] == t0["commanded"] == "park_east"
+        for a, b in zip(steps, steps[1:]):
+            assert b["testers"]["blocker"]["state"] == a["testers"]["blocker"]["commanded"]
+            assert b["testers"]["blocker"]["state"] != b["sut"]["edge"]
+        blocked_by_tester += any(
+            s["testers"]["blocker"]["state"] == "n23_n33"
+            and s["sut"]["edge"] in ("n13_n23", "n22_n23")
+            for s in steps
+        )
+    if mode == "agent":
+        assert blocked_by_tester >= 2  # seeds whose route wanted n23_n33 before the work zone
+
+
+def test_without_closures_the_objective_is_missed():
+    """The obstacles matter: the same SUT and seeds without closures or tester."""
+    structure = route.unit_tests()["zones"]
+    verdicts = []
+    for mode in ("static", "agent"):
+        for seed in (1, 2, 3, 4, 5):
+            writer = _Recorder()
+            strategy = "agent" if mode == "agent" else "flow"
+            trace, _ = run_route(
+                NET_DIR,
+                make_sut("component-av", {}, []),
+                seed,
+                writer,
+                strategy=strategy,
+                mode=mode,
+                closures=False,
+            )
+            assert trace[-1]["goal"] and all(s["closures"] == [] for s in writer.steps)
+            verdicts.append(judge(structure, route.arena(f"route_{mode}"), trace)["verdict"])
+    assert "inconclusive" in verdicts and "fail" not in verdicts
+    assert verdicts.count("inconclusive") >= 4
+
+
+class _Recorder:
+    def __init__(self):
+        self.steps: list[dict] = []
+
+    def meta(self, data: dict) -> None:
+        self.data = data
+
+    def step(self, data: dict) -> None:
+        self.steps.append(data)
+
+    def component(self, name: str, data: dict) -> None:
+        pass
+
+
+def test_same_seed_gives_identical_log_bytes(tmp_path):
+    logs = []
+    for name in ("a", "b"):
+        with RunLogWriter(tmp_path / f"{name}.mcap") as writer:
+            run_route(
+                NET_DIR,
+                make_sut("component-av", {}, []),
+                4,
+                _Meta(writer),
+                strategy="agent",
+                mode="agent",
+            )
+            writer.verdict({"verdict": "pass"})
+        logs.append((tmp_path / f"{name}.mcap").read_bytes())
+    assert logs[0] == logs[1]
+    log = RunLog.open(tmp_path / "a.mcap")
+    assert log.components["planner"] and log.components["perception"]
+
+
+def test_route_map_draws_closures_and_path(campaign):
+    from avtest.campaign.report import run_map_png
+
+    _, summary = campaign
+    png = run_map_png(RunLog.open(summary["runs"][0]["log"]))
+    assert png and png.startswith(b"\x89PNG")
