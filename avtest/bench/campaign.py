@@ -14,7 +14,8 @@ from pathlib import Path
 
 from avtest.bench.table import format_table, progress_bar
 from avtest.campaign.executors import Executor
-from avtest.campaign.runner import run_campaign
+from avtest.campaign.files import load_campaign
+from avtest.campaign.runner import plan_campaign, run_campaign
 from avtest.errors import AvtestError
 from avtest.sim.networks import networks_dir
 
@@ -42,7 +43,7 @@ faults = ["planner_ignores_pedestrians"]
 """
 
 
-def run_campaign_bench(seeds: int = 12, as_json: bool = False) -> int:
+def run_campaign_bench(seeds: int = 24, as_json: bool = False) -> int:
     """Print the table (exit code 0: the speed-up is reported, not enforced)."""
     executors = [
         ("1 local process", Executor(workers=1)),
@@ -56,6 +57,11 @@ def run_campaign_bench(seeds: int = 12, as_json: bool = False) -> int:
         (root / "networks").symlink_to(networks_dir())
         path = root / "campaigns" / "bench.toml"
         path.write_text(_CAMPAIGN.format(seeds=list(range(1, seeds + 1))))
+        # planning (structure checks, the same for every executor) is timed once and reported
+        # apart: the executors differ only in how the runs execute
+        t0 = time.perf_counter()
+        plan_campaign(load_campaign(path))
+        planning = time.perf_counter() - t0
         for i, (name, executor) in enumerate(executors):
             t0 = time.perf_counter()
             try:
@@ -67,29 +73,46 @@ def run_campaign_bench(seeds: int = 12, as_json: bool = False) -> int:
             seconds = time.perf_counter() - t0
             n = len(summary["runs"])
             verdicts.append([r["verdict"] for r in summary["runs"]])
+            running = max(seconds - planning, 1e-9)
             rows.append(
-                {"executor": name, "runs": n, "seconds": seconds, "runs_per_min": 60 * n / seconds}
+                {
+                    "executor": name,
+                    "runs": n,
+                    "seconds": seconds,
+                    "running_seconds": running,
+                    "runs_per_min": 60 * n / running,
+                }
             )
             advance()
-    base = rows[0].get("seconds")
+    base = rows[0].get("running_seconds")
     for r in rows:
-        if base and "seconds" in r:
-            r["speedup"] = base / r["seconds"]
+        if base and "running_seconds" in r:
+            r["speedup"] = base / r["running_seconds"]
     agree = all(v == verdicts[0] for v in verdicts)
     if as_json:
-        print(json.dumps({"rows": rows, "verdicts_agree": agree}, indent=2))
+        print(
+            json.dumps(
+                {"rows": rows, "planning_seconds": planning, "verdicts_agree": agree}, indent=2
+            )
+        )
         return 0
     table = [
         [
             r["executor"],
             r.get("runs", "-"),
             f"{r['seconds']:.1f}" if "seconds" in r else r.get("error", "-"),
+            f"{r['running_seconds']:.1f}" if "running_seconds" in r else "-",
             f"{r['runs_per_min']:.0f}" if "runs_per_min" in r else "-",
             f"{r['speedup']:.2f}" if "speedup" in r else "-",
         ]
         for r in rows
     ]
-    print(format_table(["executor", "runs", "seconds", "runs/min", "speed-up"], table))
+    headers = ["executor", "runs", "total s", "running s", "runs/min", "speed-up"]
+    print(format_table(headers, table))
+    print(
+        f"planning (load, compose, check the structures; the same for every executor) "
+        f"{planning:.1f} s, not in 'running'"
+    )
     print(
         f"pedestrian campaign, {seeds} seeds x 2 runs; verdicts "
         f"{'agree' if agree else 'DIFFER'} across executors; goal: speed-up >= {SPEEDUP_GOAL}"

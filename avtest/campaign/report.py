@@ -105,6 +105,10 @@ def run_map_png(log: RunLog) -> bytes | None:
                 linewidths=0.6,
             )
             ax.annotate(name, track[-1][:2], color=c, fontsize=8, zorder=8)
+        if any("closures" in s for s in steps):  # route tests: closures and the SUT's path
+            from avtest.sim.route_system import draw_route_overlay
+
+            draw_route_overlay(ax, network, steps)
         margin = 12.0
         ax.set_xlim(min(xs) - margin, max(xs) + margin)
         ax.set_ylim(min(ys) - margin, max(ys) + margin)
@@ -116,6 +120,37 @@ def run_map_png(log: RunLog) -> bytes | None:
     finally:
         plt.close(fig)
     return buf.getvalue()
+
+
+def figure_paths(log_path: Path) -> tuple[Path, Path]:
+    """Where a run's two figures are kept beside its log (rendered by the worker that ran it)."""
+    return log_path.with_suffix(".speed.png"), log_path.with_suffix(".map.png")
+
+
+def render_run_figures(log_path: Path) -> None:
+    """Render a run's report figures next to its log, so a parallel campaign renders them in
+    its workers rather than all at the end; write_report reuses them."""
+    try:
+        log = RunLog.open(log_path)
+        speed, where = run_plot_png(log), run_map_png(log)
+    except (LogError, KeyError, ValueError):
+        return
+    speed_path, map_path = figure_paths(log_path)
+    speed_path.write_bytes(speed)
+    if where is not None:
+        map_path.write_bytes(where)
+
+
+def run_figures(log_path: Path, log: RunLog) -> tuple[bytes, bytes | None]:
+    """The run's figures: the files rendered beside its log (removed once read), or new ones."""
+    speed_path, map_path = figure_paths(log_path)
+    if speed_path.is_file():
+        speed = speed_path.read_bytes()
+        where = map_path.read_bytes() if map_path.is_file() else None
+        speed_path.unlink()
+        map_path.unlink(missing_ok=True)
+        return speed, where
+    return run_plot_png(log), run_map_png(log)
 
 
 def tester_decisions(log: RunLog) -> list[tuple[int, str, object, object]]:
@@ -217,9 +252,8 @@ def write_report(summary: dict, folder: Path) -> Path:
         if r["log"]:
             try:
                 log = RunLog.open(folder / r["log"])
-                png = run_plot_png(log)
+                png, where = run_figures(folder / r["log"], log)
                 img = f"<img alt='positions and speeds' src='data:image/png;base64,{base64.b64encode(png).decode()}'>"
-                where = run_map_png(log)
                 if where is not None:
                     img += f"<img alt='positions on the network' src='data:image/png;base64,{base64.b64encode(where).decode()}'>"
                 img += _decisions_html(log)

@@ -21,7 +21,7 @@ from typing import Any
 from avtest import __version__
 from avtest.campaign.executors import CampaignRef, Executor, run_all
 from avtest.campaign.files import CampaignFile, load_campaign
-from avtest.campaign.report import write_report
+from avtest.campaign.report import render_run_figures, write_report
 from avtest.campaign.verdict import judge
 from avtest.contracts.structure import TestStructure, temporal_constraint_refinement
 from avtest.errors import AvtestError, CampaignError
@@ -349,6 +349,8 @@ def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
     except Exception:
         writer.abort()
         log = None
+    if log is not None:
+        render_run_figures(folder / log)
     diagnosis = None
     if result["verdict"] == "fail" and pr.system_file is not None and log is not None:
         t2 = time.perf_counter()
