@@ -39,6 +39,11 @@ class Executor:
             raise CampaignError(f"--dask-local must be at least 1, not {self.dask_local}")
         if self.scheduler is not None and self.dask_local is not None:
             raise CampaignError("give --scheduler or --dask-local, not both")
+        if self.workers > 1 and (self.scheduler is not None or self.dask_local is not None):
+            raise CampaignError(
+                "--workers is for local processes; with Dask the cluster's workers run the "
+                "runs (give --workers or --dask-local/--scheduler, not both)"
+            )
 
     @property
     def kind(self) -> str:

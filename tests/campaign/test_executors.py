@@ -121,6 +121,8 @@ def test_bad_executor_options():
         Executor(workers=0)
     with pytest.raises(CampaignError, match="not both"):
         Executor(scheduler="tcp://127.0.0.1:1", dask_local=2)
+    with pytest.raises(CampaignError, match="not both"):
+        Executor(workers=2, dask_local=2)
 
 
 def test_unreachable_scheduler_is_one_line_error(campaign, tmp_path, capsys):
