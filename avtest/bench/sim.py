@@ -22,7 +22,7 @@ from pathlib import Path
 
 from avtest.bench.table import format_table, progress_bar
 from avtest.errors import SimulationError
-from avtest.logs.mcap_log import RunLogWriter
+from avtest.logs.mcap_log import RunLogWriter, TaggedWriter
 from avtest.sim.networks import networks_dir
 from avtest.sim.pedestrian import (
     DETERMINISTIC_PEDESTRIANS,
@@ -40,22 +40,6 @@ CAR_EVERY = 1.5  # seconds between the busy street's cars (2400 cars/h, a full l
 WALKERS = 20  # pedestrians walking along each sidewalk of the busy street
 
 Setup = Callable[[SumoSession], None]
-
-
-class _Writer:
-    """Feeds a real RunLogWriter, adding the meta keys a campaign would add."""
-
-    def __init__(self, w: RunLogWriter):
-        self.w = w
-
-    def meta(self, data: dict) -> None:
-        self.w.meta({"campaign": "bench", "test": "t2 ‖ t3", **data})
-
-    def step(self, data: dict) -> None:
-        self.w.step(data)
-
-    def component(self, name: str, data: dict) -> None:
-        self.w.component(name, data)
 
 
 def busy_street(meta: dict, horizon: float = 40.0) -> Setup:
@@ -81,7 +65,9 @@ def _avtest_run(net_dir: Path, seed: int, setup: Setup | None = None) -> tuple[f
         writer = RunLogWriter(Path(tmp) / "bench.mcap")
         t0 = time.perf_counter()
         sut = make_sut("component-av", {}, [])
-        trace, _ = run_pedestrian(net_dir, sut, seed, _Writer(writer), setup=setup)
+        trace, _ = run_pedestrian(
+            net_dir, sut, seed, TaggedWriter(writer, campaign="bench", test="t2 ‖ t3"), setup=setup
+        )
         writer.verdict({"verdict": "pass"})
         writer.close()
         return time.perf_counter() - t0, len(trace)

@@ -105,6 +105,23 @@ def _ns(seconds: float) -> int:
     return int(round(seconds * 1e9))
 
 
+class TaggedWriter:
+    """A run log writer that adds fixed keys to the meta message (campaign, test, …): what a
+    simulator run function needs outside a campaign, in benchmarks and tests."""
+
+    def __init__(self, writer: RunLogWriter, **keys: object):
+        self.writer, self.keys = writer, keys
+
+    def meta(self, data: dict) -> None:
+        self.writer.meta({**self.keys, **data})
+
+    def step(self, data: dict) -> None:
+        self.writer.step(data)
+
+    def component(self, name: str, data: dict) -> None:
+        self.writer.component(name, data)
+
+
 class RunLogWriter:
     """Writes one run log: :meth:`meta`, then :meth:`step`/:meth:`component`, then :meth:`verdict`.
 

@@ -20,6 +20,8 @@ from avtest.sim import networks
 from avtest.sim.cases import SUMO_CASES
 from avtest.sim.sut import make_sut
 
+from .writers import campaign_log
+
 REPO = Path(__file__).resolve().parents[2]
 SYSTEMS = REPO / "campaigns" / "systems"
 UNITS = {"alice_four_way": "give_way", "alice_t_junction": "turn_through_gap"}
@@ -29,28 +31,14 @@ BLAMED = {"alice_four_way": ["perception"], "alice_t_junction": ["emergency"]}
 HELD = {"alice_four_way": "wait", "alice_t_junction": "hold"}
 
 
-class _Meta:
-    """Adds the keys a campaign adds to the meta message."""
-
-    def __init__(self, writer: RunLogWriter):
-        self.writer = writer
-
-    def meta(self, data: dict) -> None:
-        self.writer.meta({"campaign": "c", "test": "t", **data})
-
-    def step(self, data: dict) -> None:
-        self.writer.step(data)
-
-    def component(self, name: str, data: dict) -> None:
-        self.writer.component(name, data)
-
-
 def _run(path: Path, name: str, seed: int, sut: str = "component-av", faults=()) -> dict:
     sumo_case = SUMO_CASES[name]
     net = networks.network_path(sumo_case.network).parent
     structure = case(name).units[UNITS[name]]
     with RunLogWriter(path) as writer:
-        trace, geometry = sumo_case.run(net, make_sut(sut, {}, list(faults)), seed, _Meta(writer))
+        trace, geometry = sumo_case.run(
+            net, make_sut(sut, {}, list(faults)), seed, campaign_log(writer)
+        )
         result = judge(structure, sumo_case.arena(geometry), trace)
         writer.verdict(result)
     return result

@@ -16,6 +16,8 @@ from avtest.sim.cases import SUMO_CASES
 from avtest.sim.lane_change import run_lane_change
 from avtest.sim.sut import make_sut
 
+from .writers import campaign_log
+
 NET_DIR = networks.network_path("two_lane").parent
 REPO = Path(__file__).resolve().parents[2]
 LANE_Y = {"road_0": -4.8, "road_1": -1.6}  # the lane centres of networks/two_lane
@@ -25,24 +27,10 @@ def _structure():
     return load_campaign(REPO / "campaigns" / "lane_change.toml").tests["merge_between"].structure
 
 
-class _Meta:
-    def __init__(self, writer: RunLogWriter):
-        self.writer = writer
-
-    def meta(self, data: dict) -> None:
-        self.writer.meta({"campaign": "c", "test": "t", **data})
-
-    def step(self, data: dict) -> None:
-        self.writer.step(data)
-
-    def component(self, name: str, data: dict) -> None:
-        self.writer.component(name, data)
-
-
 def _run(path: Path, seed: int, kind: str = "component-av", faults=()) -> tuple[dict, RunLog]:
     with RunLogWriter(path) as writer:
         trace, track = run_lane_change(
-            NET_DIR, make_sut(kind, {}, list(faults)), seed, _Meta(writer)
+            NET_DIR, make_sut(kind, {}, list(faults)), seed, campaign_log(writer)
         )
         result = judge(_structure(), SUMO_CASES["lane_change"].arena(track), trace)
         writer.verdict(result)

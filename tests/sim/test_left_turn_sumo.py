@@ -21,6 +21,8 @@ from avtest.sim.left_turn import DT, ROUND_STEPS, run_left_turn
 from avtest.sim.left_turn_planner import MIN_STOP
 from avtest.sim.sut import make_sut
 
+from .writers import Recorder, campaign_log
+
 ROOT = Path(__file__).resolve().parents[2]
 CAMPAIGN = ROOT / "campaigns" / "left_turn.toml"
 NET_DIR = networks.network_path("four_way").parent
@@ -132,7 +134,7 @@ def test_every_seed_observes_the_test_objective():
     case = SUMO_CASES["left_turn"]
     for seed in range(1, 21):
         sut = make_sut(run.sut, run.params, run.faults)
-        trace, geometry = run_left_turn(NET_DIR, sut, seed, _NoLog())
+        trace, geometry = run_left_turn(NET_DIR, sut, seed, Recorder())
         result = judge(run.structure, case.arena(geometry), trace)
         assert result["verdict"] == "pass", (seed, result["reason"])
 
@@ -143,35 +145,8 @@ def test_same_seed_gives_identical_log_bytes(tmp_path):
         path = tmp_path / f"{name}.mcap"
         with RunLogWriter(path) as writer:
             run_left_turn(
-                NET_DIR, make_sut("component-av", {}, []), 4, _Meta(writer), strategy="mcts"
+                NET_DIR, make_sut("component-av", {}, []), 4, campaign_log(writer), strategy="mcts"
             )
             writer.verdict({"verdict": "pass"})
         logs.append(path.read_bytes())
     assert logs[0] == logs[1]
-
-
-class _NoLog:
-    def meta(self, data: dict) -> None:
-        pass
-
-    def step(self, data: dict) -> None:
-        pass
-
-    def component(self, name: str, data: dict) -> None:
-        pass
-
-
-class _Meta:
-    """Adds the keys a campaign adds to the meta message."""
-
-    def __init__(self, writer: RunLogWriter):
-        self.writer = writer
-
-    def meta(self, data: dict) -> None:
-        self.writer.meta({"campaign": "c", "test": "t", **data})
-
-    def step(self, data: dict) -> None:
-        self.writer.step(data)
-
-    def component(self, name: str, data: dict) -> None:
-        self.writer.component(name, data)

@@ -14,29 +14,15 @@ from avtest.sim.pedestrian import DT, SIM_STEP, load_meta, run_pedestrian
 from avtest.sim.sumo import SumoSession
 from avtest.sim.sut import make_sut
 
+from .writers import Recorder, campaign_log
+
 NET_DIR = networks.network_path("crosswalk").parent
-
-
-class _Meta:
-    """Adds the keys a campaign adds to the meta message."""
-
-    def __init__(self, writer: RunLogWriter):
-        self.writer = writer
-
-    def meta(self, data: dict) -> None:
-        self.writer.meta({"campaign": "c", "test": "t", **data})
-
-    def step(self, data: dict) -> None:
-        self.writer.step(data)
-
-    def component(self, name: str, data: dict) -> None:
-        self.writer.component(name, data)
 
 
 def _log(path, seed: int, faults: list[str]) -> tuple[list[dict], bytes]:
     with RunLogWriter(path) as writer:
         trace, _ = run_pedestrian(
-            NET_DIR, make_sut("component-av", {}, faults), seed, _Meta(writer)
+            NET_DIR, make_sut("component-av", {}, faults), seed, campaign_log(writer)
         )
         writer.verdict({"verdict": "pass"})
     return trace, path.read_bytes()
@@ -104,22 +90,6 @@ def test_the_speed_mode_is_set_once_and_again_after_release():
         assert vehicle.getSpeedMode("ego") == 0
 
 
-class _NoLog:
-    """A writer that keeps the logged steps and drops everything else."""
-
-    def __init__(self) -> None:
-        self.steps: list[dict] = []
-
-    def meta(self, data: dict) -> None:
-        pass
-
-    def step(self, data: dict) -> None:
-        self.steps.append(data)
-
-    def component(self, name: str, data: dict) -> None:
-        pass
-
-
 def test_the_tester_steps_on_when_commanded_for_every_seed():
     """Regression: with SUMO's random pedestrian speeds and dawdling, some seeds (11, 13, 15, …)
     left the tester on the kerb's walking area one step after it was commanded onto the
@@ -129,7 +99,7 @@ def test_the_tester_steps_on_when_commanded_for_every_seed():
     assert (run.sut, run.faults) == ("component-av", [])
     case = SUMO_CASES["pedestrian"]
     for seed in range(1, 41):
-        writer = _NoLog()
+        writer = Recorder()
         sut = make_sut("component-av", run.params, [])
         trace, geometry = run_pedestrian(NET_DIR, sut, seed, writer)
         steps = writer.steps
@@ -147,7 +117,11 @@ def test_gr1_tester_triggers_at_the_same_discrete_state_as_the_rule(tmp_path):
         path = tmp_path / f"{strategy}.mcap"
         with RunLogWriter(path) as writer:
             run_pedestrian(
-                NET_DIR, make_sut("component-av", {}, []), 3, _Meta(writer), strategy=strategy
+                NET_DIR,
+                make_sut("component-av", {}, []),
+                3,
+                campaign_log(writer),
+                strategy=strategy,
             )
             writer.verdict({"verdict": "pass"})
         log = RunLog.open(path)

@@ -15,23 +15,11 @@ from avtest.sim import networks
 from avtest.sim.route import run_route
 from avtest.sim.sut import make_sut
 
+from .writers import Recorder, campaign_log
+
 ROOT = Path(__file__).resolve().parents[2]
 NET_DIR = networks.network_path("grid").parent
 SCHOOL, WORK = "n11_n12", "n22_n32"
-
-
-class _Meta:
-    def __init__(self, writer: RunLogWriter):
-        self.writer = writer
-
-    def meta(self, data: dict) -> None:
-        self.writer.meta({"campaign": "c", "test": "t", **data})
-
-    def step(self, data: dict) -> None:
-        self.writer.step(data)
-
-    def component(self, name: str, data: dict) -> None:
-        self.writer.component(name, data)
 
 
 def _edges(log: RunLog) -> list[str]:
@@ -95,7 +83,7 @@ def test_without_closures_the_objective_is_missed():
     verdicts = []
     for mode in ("static", "agent"):
         for seed in (1, 2, 3, 4, 5):
-            writer = _Recorder()
+            writer = Recorder()
             strategy = "agent" if mode == "agent" else "flow"
             trace, _ = run_route(
                 NET_DIR,
@@ -112,20 +100,6 @@ def test_without_closures_the_objective_is_missed():
     assert verdicts.count("inconclusive") >= 4
 
 
-class _Recorder:
-    def __init__(self):
-        self.steps: list[dict] = []
-
-    def meta(self, data: dict) -> None:
-        self.data = data
-
-    def step(self, data: dict) -> None:
-        self.steps.append(data)
-
-    def component(self, name: str, data: dict) -> None:
-        pass
-
-
 def test_same_seed_gives_identical_log_bytes(tmp_path):
     logs = []
     for name in ("a", "b"):
@@ -134,7 +108,7 @@ def test_same_seed_gives_identical_log_bytes(tmp_path):
                 NET_DIR,
                 make_sut("component-av", {}, []),
                 4,
-                _Meta(writer),
+                campaign_log(writer),
                 strategy="agent",
                 mode="agent",
             )
