@@ -88,6 +88,41 @@ def _types(sim: SumoSession, sut: SystemUnderTest) -> None:
     sim.vehicle_type(TESTER_TYPE, sigma=0.0, speed_factor=1.0, speed_deviation=0.0)
 
 
+def _act_and_log(
+    sim: SumoSession,
+    sut: SystemUnderTest,
+    writer: Any,
+    where: tuple,
+    testers: dict,
+    labels: dict,
+    extra: dict,
+) -> Command:
+    """One discrete step of either case: the SUT's observation and command, the step message
+    (the SUT as read from SUMO, the testers, labels, the case's ``extra`` keys) and the SUT's
+    component messages."""
+    k, now, car, line, to_line, phase, visibility, view = where
+    obs = Observation(
+        k, now, car["speed"], car["position"], line, (), visibility, DT, intersection=view
+    )
+    act = sut.act(obs)
+    stamp = round(now, 6)
+    writer.step(
+        {
+            "k": k,
+            "time": stamp,
+            "sut": {**car, "to_line": round(to_line, 6), "phase": phase},
+            "testers": testers,
+            "labels": labels,
+            **extra,
+            "command": {"speed": act.speed, "emergency": act.emergency},
+            "collisions": [list(c) for c in sim.collisions()],
+        }
+    )
+    for name, io in sut.components().items():
+        writer.component(name, {"k": k, "time": stamp, **io})
+    return act
+
+
 def _apply(sim: SumoSession, act: Command, speed: float) -> None:
     """Drive the commanded speed within the car's physics (ACCEL up, EMERGENCY_DECEL down)."""
     if act.speed is None:
@@ -269,37 +304,21 @@ def run_alice_four_way(
             view = IntersectionView(
                 "all_way_stop", round(to_line, 4), phase == "inside", cars, {"n_T": n_t}
             )
-            obs = Observation(
-                k,
-                now,
-                car["speed"],
-                car["position"],
-                line,
-                (),
-                visibility,
-                DT,
-                intersection=view,
-            )
-            act = sut.act(obs)
-            stamp = round(now, 6)
-            writer.step(
+            act = _act_and_log(
+                sim,
+                sut,
+                writer,
+                (k, now, car, line, to_line, phase, visibility, view),
                 {
-                    "k": k,
-                    "time": stamp,
-                    "sut": {**car, "to_line": round(to_line, 6), "phase": phase},
-                    "testers": {
-                        x: _tester_log(t, states[x], labels[x], command[x], k)
-                        for x, t in testers.items()
-                    },
-                    "labels": labels,
+                    x: _tester_log(t, states[x], labels[x], command[x], k)
+                    for x, t in testers.items()
+                },
+                labels,
+                {
                     "history": {"stood": stood, "arrival": ego_arrival, "n_T": n_t},
                     "strategy": {"source": game.source},
-                    "command": {"speed": act.speed, "emergency": act.emergency},
-                    "collisions": [list(c) for c in sim.collisions()],
-                }
+                },
             )
-            for name, io in sut.components().items():
-                writer.component(name, {"k": k, "time": stamp, **io})
             trace.append({**labels, "commanded": command})
             if phase == "done" and all(labels[x] == "gone" for x in testers):
                 finished += 1
@@ -489,38 +508,19 @@ def run_alice_t_junction(
                 round(path_clear, 4),
                 round(ahead, 4),
             )
-            obs = Observation(
-                k,
-                now,
-                car["speed"],
-                car["position"],
-                line,
-                (),
-                visibility,
-                DT,
-                intersection=view,
-            )
-            act = sut.act(obs)
-            stamp = round(now, 6)
-            writer.step(
+            act = _act_and_log(
+                sim,
+                sut,
+                writer,
+                (k, now, car, line, to_line, phase, visibility, view),
+                {x: _tester_log(t, states[x], zones[x], command[x], k) for x, t in testers.items()},
+                labels,
                 {
-                    "k": k,
-                    "time": stamp,
-                    "sut": {**car, "to_line": round(to_line, 6), "phase": phase},
-                    "testers": {
-                        x: _tester_log(t, states[x], zones[x], command[x], k)
-                        for x, t in testers.items()
-                    },
-                    "labels": labels,
                     "history": {"released": game.released, "waited": game.waited},
                     "strategy": {"source": game.source, "release": released_now},
                     "sensing": {"path_clear": round(path_clear, 4), "ahead_clear": round(ahead, 4)},
-                    "command": {"speed": act.speed, "emergency": act.emergency},
-                    "collisions": [list(c) for c in sim.collisions()],
-                }
+                },
             )
-            for name, io in sut.components().items():
-                writer.component(name, {"k": k, "time": stamp, **io})
             trace.append({**labels, "commanded": command})
             if phase == "done":
                 finished += 1
