@@ -10,7 +10,7 @@ import os
 import secrets
 from pathlib import Path
 
-__all__ = ["temporary_path"]
+__all__ = ["temporary_path", "save_figure"]
 
 
 def temporary_path(path: str | Path) -> Path:
@@ -23,3 +23,27 @@ def temporary_path(path: str | Path) -> Path:
             return tmp
         except FileExistsError:
             continue
+
+
+def save_figure(fig, path: str | Path, error: type[Exception], **savefig) -> Path:
+    """Save a matplotlib figure to *path* atomically and close it; ``error`` (an AvtestError
+    class) for a missing directory or an image format matplotlib cannot write."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    try:
+        if not directory.is_dir():
+            raise error(f"--plot: directory {str(directory)!r} does not exist")
+        fmt = path.suffix.lstrip(".").lower() or "png"
+        tmp = temporary_path(path)
+        try:
+            fig.savefig(tmp, format=fmt, **{"dpi": 120, **savefig})
+            os.replace(tmp, path)
+        except ValueError as e:
+            raise error(f"--plot: cannot write {fmt!r} images ({e})") from None
+        finally:
+            tmp.unlink(missing_ok=True)
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    return path

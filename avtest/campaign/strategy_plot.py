@@ -8,10 +8,9 @@ Written atomically (temporary file, then rename).
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
-from avtest.atomic import temporary_path
+from avtest.atomic import save_figure
 from avtest.errors import SpecError
 
 __all__ = ["plot_execution"]
@@ -73,16 +72,7 @@ def plot_execution(d: dict, path: str | Path) -> None:
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise SpecError(f"--plot: directory {str(directory)!r} does not exist")
-    fmt = path.suffix.lstrip(".").lower() or "png"
     fig, ax = plt.subplots(figsize=(7, 3.6))
     (_lane_change if d["case"] == "lane_change" else _left_turn)(ax, d)
     fig.tight_layout()
-    tmp = temporary_path(path)
-    try:
-        fig.savefig(tmp, format=fmt, dpi=120)
-        os.replace(tmp, path)
-    except ValueError as e:
-        raise SpecError(f"--plot: cannot write {fmt!r} images ({e})") from None
-    finally:
-        plt.close(fig)
-        tmp.unlink(missing_ok=True)
+    save_figure(fig, path, SpecError)

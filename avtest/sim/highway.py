@@ -583,7 +583,8 @@ def _sut_state(ego: Any, last: str) -> str:
 
 
 def _run_left_turn(name, fn, seed, writer, render, rollouts):
-    from avtest.sim.left_turn import CONFLICT_ROUNDS, _clear_out, strategy_for
+    from avtest.sim.left_turn import _clear_out, strategy_for
+    from avtest.sim.left_turn import strategy_summary as left_turn_strategy_summary
 
     game, mcts = strategy_for(seed, rollouts)
     env = _left_turn_env(render)
@@ -612,20 +613,7 @@ def _run_left_turn(name, fn, seed, writer, render, rollouts):
                 "simulation_frequency": SIM_FREQUENCY,
                 "target_speeds": LT_SPEEDS,
             },
-            "strategy": {
-                "name": "mcts",
-                "summary": "Monte Carlo search (Algorithm 3.1) over the exact winning set of "
-                "the auxiliary game graph left_turn_game (Fig. 3.5; Prop. 3.3's two progress "
-                "propositions), system model random_system, difficulty waiting_rounds (Def. 3.18)",
-                "game": "left_turn_game",
-                "filter": "exact",
-                "conflict_rounds": CONFLICT_ROUNDS,
-                "rollouts": mcts.rollouts,
-                "seed": seed,
-                "states": int(game.graph().n_states),
-                "winning_states": int(game.winning_region().sum()),
-                "objective": lt.OBJECTIVE,
-            },
+            "strategy": left_turn_strategy_summary(game, mcts, seed),
         }
     )
     s_game, t = game.initial

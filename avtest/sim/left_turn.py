@@ -279,6 +279,24 @@ def strategy_for(seed: int, rollouts: int = ROLLOUTS) -> tuple[Any, MCTSStrategy
     return game, strategy
 
 
+def strategy_summary(game: Any, mcts: MCTSStrategy, seed: int) -> dict:
+    """What /avtest/meta records about the testers' strategy (SUMO and highway-env alike)."""
+    return {
+        "name": "mcts",
+        "summary": "Monte Carlo search (Algorithm 3.1) over the exact winning set of the "
+        "auxiliary game graph left_turn_game (Fig. 3.5; Prop. 3.3's two progress propositions), "
+        "system model random_system, difficulty waiting_rounds (Def. 3.18)",
+        "game": "left_turn_game",
+        "filter": "exact",
+        "conflict_rounds": CONFLICT_ROUNDS,
+        "rollouts": mcts.rollouts,
+        "seed": seed,
+        "states": int(game.graph().n_states),
+        "winning_states": int(game.winning_region().sum()),
+        "objective": lt.OBJECTIVE,
+    }
+
+
 def _clear_out(t: tuple, sys: str) -> tuple:
     """Off the game graph: a tester in the path leaves; one not yet in it waits while the
     system is not done, then passes (so both are eventually gone, as A_sys assumes)."""
@@ -339,21 +357,7 @@ def run_left_turn(
                     "round_steps": ROUND_STEPS,
                     "sut_start": start,
                 },
-                "strategy": {
-                    "name": "mcts",
-                    "summary": "Monte Carlo search (Algorithm 3.1) over the exact winning set "
-                    "of the auxiliary game graph left_turn_game (Fig. 3.5; Prop. 3.3's two "
-                    "progress propositions), system model random_system, difficulty "
-                    "waiting_rounds (Def. 3.18)",
-                    "game": "left_turn_game",
-                    "filter": "exact",
-                    "conflict_rounds": CONFLICT_ROUNDS,
-                    "rollouts": mcts.rollouts,
-                    "seed": seed,
-                    "states": int(game.graph().n_states),
-                    "winning_states": int(game.winning_region().sum()),
-                    "objective": lt.OBJECTIVE,
-                },
+                "strategy": strategy_summary(game, mcts, seed),
                 "backend": sim.backend,
             }
         )

@@ -8,10 +8,9 @@ bars on the side of the cell the blocked move leaves from, with an arrow for its
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
-from avtest.atomic import temporary_path
+from avtest.atomic import save_figure
 from avtest.errors import SynthesisError
 from avtest.synthesis.product import ProductGraphs
 from avtest.synthesis.transition_system import parse_cell
@@ -118,7 +117,6 @@ def plot_result(
     import matplotlib.pyplot as plt
 
     path = Path(path)
-    fmt = path.suffix.lstrip(".").lower() or "png"
     pos = pg.ts.position
     static = {(pos(a), pos(b)) for a, b in result.static_obstacles}
     panels = [
@@ -168,18 +166,4 @@ def plot_result(
     mode = "agent" if agent is not None else result.mode
     fig.suptitle(f"{head}{mode}, flow {result.flow}, {result.n_cuts} cuts", fontsize=10)
     fig.tight_layout()
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        plt.close(fig)
-        raise SynthesisError(f"--plot: directory {str(directory)!r} does not exist")
-    tmp = temporary_path(path)
-    try:
-        fig.savefig(tmp, format=fmt, dpi=120)
-        os.replace(tmp, path)
-    except ValueError as e:
-        raise SynthesisError(f"--plot: cannot write {fmt!r} images ({e})") from None
-    finally:
-        plt.close(fig)
-        tmp.unlink(missing_ok=True)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    save_figure(fig, path, SynthesisError)
