@@ -140,7 +140,7 @@ def _cmd_synth(args: argparse.Namespace) -> int:
 
 
 def _cmd_structure(args: argparse.Namespace) -> int:
-    from avtest.campaign import structures
+    from avtest.commands import structure as structures
 
     if args.action == "show":
         if len(args.ids) > 1:
@@ -195,7 +195,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     summary = run_campaign(args.campaign, args.out, args.seed, executor)
     if args.json:
         print(json.dumps(summary, indent=2, ensure_ascii=False))
-        return 0
+        return _exit_status(summary)
     width = max(len(r["test"]) for r in summary["runs"])
     for r in summary["runs"]:
         faults = ",".join(r["faults"]) or "-"
@@ -203,16 +203,24 @@ def _cmd_run(args: argparse.Namespace) -> int:
             f"{r['test']:<{width}}  seed {r['seed']:<3} {r['sut']:<13} {faults:<28} {r['verdict']:<12} {r['reason']}"
         )
     print(f"results: {summary['out']} (summary.json, report.html, runs/)")
-    return 0
+    return _exit_status(summary)
+
+
+def _exit_status(summary: dict) -> int:
+    """0 when every run passed, 1 otherwise (a failed, inconclusive, error or invalid run), so
+    that ``avtest run`` can gate CI."""
+    return 0 if all(r["verdict"] == "pass" for r in summary["runs"]) else 1
 
 
 def _cmd_quick(args: argparse.Namespace) -> int:
-    from avtest.campaign.quick import run_quick
+    from avtest.campaign.executors import Executor
+    from avtest.campaign.runner import run_quick
 
-    summary = run_quick(args.campaign, args.out, args.seed, args.policy, args.render)
+    executor = Executor(args.workers, args.scheduler, args.dask_local)
+    summary = run_quick(args.campaign, args.out, args.seed, args.policy, args.render, executor)
     if args.json:
         print(json.dumps(summary, indent=2, ensure_ascii=False))
-        return 0
+        return _exit_status(summary)
     width = max(len(r["test"]) for r in summary["runs"])
     for r in summary["runs"]:
         print(
@@ -222,23 +230,54 @@ def _cmd_quick(args: argparse.Namespace) -> int:
     if animation:
         print(f"animation: {animation}")
     print(f"results: {summary['out']} (summary.json, report.html, runs/)")
-    return 0
+    return _exit_status(summary)
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
-    from avtest.diagnostics.diagnose import format_text, run_diagnose
+    from avtest.diagnostics.diagnose import format_text
+    from avtest.diagnostics.log_diagnosis import diagnose_file
 
-    out = run_diagnose(args.system, args.run, args.values, args.step, args.report)
+    out = diagnose_file(args.system, args.run, args.values, args.step, args.report)
     print(json.dumps(out, indent=2, ensure_ascii=False) if args.json else format_text(out))
     return 0
 
 
 def _cmd_strategy(args: argparse.Namespace) -> int:
-    from avtest.campaign.strategy_cmd import find_strategy, render
+    from avtest.commands.strategy import find_strategy, render
 
-    out = find_strategy(args.case, args.rollouts, args.seed, args.track, plot=args.plot)
+    out = find_strategy(
+        args.case,
+        args.rollouts,
+        args.seed,
+        args.track,
+        plot=args.plot,
+        conflict_rounds=args.conflict_rounds,
+    )
     print(json.dumps(out, indent=2) if args.json else render(out))
     return 0
+
+
+def _executor_options(p: argparse.ArgumentParser) -> None:
+    """Where a campaign's runs execute (the same for ``run`` and ``quick``)."""
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="run N simulations at once in local processes (default 1: one after the other)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on this Dask scheduler (e.g. tcp://host:8786; the results folder must be "
+        "shared with its workers)",
+    )
+    p.add_argument(
+        "--dask-local",
+        type=int,
+        metavar="N",
+        help="start a local Dask cluster of N worker processes and run on it",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -301,7 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
             "through the contract algebra; invalid ones are reported and skipped), run every "
             "test in SUMO with the tester strategy and the system under test, judge each logged "
             "run (pass, fail, inconclusive, error) and write results/<campaign>/<timestamp>/ with "
-            "summary.json, report.html and one MCAP log per run."
+            "summary.json, report.html and one MCAP log per run. Exit status: 0 when every run "
+            "passed, 1 when any did not, 2 on a usage error (nothing is run)."
         ),
     )
     p.add_argument("campaign", help="campaign file (TOML), e.g. campaigns/demo.toml")
@@ -310,25 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, help="run this seed only, instead of the file's seeds")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=1,
-        metavar="N",
-        help="run N simulations at once in local processes (default 1: one after the other)",
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="run on this Dask scheduler (e.g. tcp://host:8786; the results folder must be "
-        "shared with its workers)",
-    )
-    p.add_argument(
-        "--dask-local",
-        type=int,
-        metavar="N",
-        help="start a local Dask cluster of N worker processes and run on it",
-    )
+    _executor_options(p)
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser(
@@ -340,7 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
             "left_turn). The system under test is a policy obs -> action: the built-in "
             "rule-based one, or --policy package.module:callable. SUMO system keys ([sut], "
             "sut, faults) are ignored with a note. `quick = true` in [campaign] makes "
-            "`avtest run` do the same."
+            "`avtest run` do the same. Exit status as for `avtest run`."
         ),
     )
     p.add_argument("campaign", help="campaign file (TOML), e.g. campaigns/lane_change.toml")
@@ -355,6 +377,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--render", metavar="GIF", help="write an animation of the first run")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    _executor_options(p)
     p.set_defaults(func=_cmd_quick)
 
     p = sub.add_parser(
@@ -372,7 +395,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("case", help="library case: lane_change or left_turn")
     p.add_argument("--rollouts", type=int, default=200, help="rollouts per decision (default 200)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search and the system model")
-    p.add_argument("--track", type=int, default=10, help="lane change: last cell of the road")
+    p.add_argument(
+        "--track", type=int, help="lane change: last cell of the merge zone (default 10, 3-40)"
+    )
+    p.add_argument(
+        "--conflict-rounds",
+        type=int,
+        help="left turn: rounds a tester may stay in the system's path (default 3, 1-8)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="PNG", help="draw the execution to this PNG file")
     p.set_defaults(func=_cmd_strategy)

@@ -23,17 +23,17 @@ from pathlib import Path
 from avtest.bench.table import format_table, progress_bar
 from avtest.errors import SimulationError
 from avtest.logs.mcap_log import RunLogWriter, TaggedWriter
+from avtest.sim.groundings import run_case
 from avtest.sim.networks import networks_dir
-from avtest.sim.pedestrian import (
+from avtest.sim.sumo import SumoSession
+from avtest.sim.sumo.common import (
     DETERMINISTIC_PEDESTRIANS,
     DT,
     PEDESTRIAN_TYPE,
     SIM_STEP,
     load_meta,
-    run_pedestrian,
 )
-from avtest.sim.sumo import SumoSession
-from avtest.sim.sut import make_sut
+from avtest.sim.systems import make_sut
 
 TARGET_OVERHEAD = 0.25
 CAR_EVERY = 1.5  # seconds between the busy street's cars (2400 cars/h, a full lane)
@@ -65,9 +65,8 @@ def _avtest_run(net_dir: Path, seed: int, setup: Setup | None = None) -> tuple[f
         writer = RunLogWriter(Path(tmp) / "bench.mcap")
         t0 = time.perf_counter()
         sut = make_sut("component-av", {}, [])
-        trace, _ = run_pedestrian(
-            net_dir, sut, seed, TaggedWriter(writer, campaign="bench", test="t2 ‖ t3"), setup=setup
-        )
+        log = TaggedWriter(writer, campaign="bench", test="t2 ‖ t3")
+        trace = run_case("pedestrian", sut, seed, log, network=net_dir, setup=setup).trace
         writer.verdict({"verdict": "pass"})
         writer.close()
         return time.perf_counter() - t0, len(trace)

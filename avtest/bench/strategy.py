@@ -21,7 +21,7 @@ from avtest.scenarios import lane_change as lc
 from avtest.scenarios import left_turn as lt
 from avtest.synthesis.game import TurnGame
 from avtest.synthesis.mcts import MCTSStrategy, run_execution
-from avtest.synthesis.receding_horizon import receding_horizon_filter
+from avtest.synthesis.receding_horizon import both_filters
 
 TARGET_SECONDS = 1.0  # winning set at track 13 (the thesis's reference needs TuLiP)
 
@@ -31,17 +31,13 @@ def _row(
 ) -> dict:
     exact_times, rh_times, search_times, scores = [], [], [], []
     for r in range(repeats):
-        t0 = time.perf_counter()
-        game = make_game()
-        game.solve()
-        t1 = time.perf_counter()
-        rh = receding_horizon_filter(make_game())
+        game, rh, times = both_filters(make_game)
         t2 = time.perf_counter()
         strategy = MCTSStrategy(game, system, difficulty, rollouts=rollouts, seed=r)
         execution = run_execution(game, strategy, system, random.Random(r))
         t3 = time.perf_counter()
-        exact_times.append(t1 - t0)
-        rh_times.append(t2 - t1)
+        exact_times.append(times["winning_set"])
+        rh_times.append(times["receding_horizon"])
         search_times.append(t3 - t2)
         scores.append(difficulty(execution))
     return {

@@ -1,7 +1,8 @@
 """Where a campaign's runs execute: in this process, a local process pool, or a Dask cluster.
 
 Every run is one task: the planned run (its test structure, seed, system under test) is sent to
-a worker, which executes it into the shared results folder (:func:`execute_run`). Results are gathered as
+a worker, which executes it into the shared results folder
+(:func:`avtest.campaign.execute.execute_run`). Results are gathered as
 they finish and put back in campaign order, so the same campaign and seeds give the same summary
 whatever the executor. A task that dies with its worker (a killed process, a lost Dask worker)
 or raises outside the run's own error handling is retried once, then recorded as ``error``.
@@ -18,9 +19,10 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
-from avtest.errors import CampaignError
+from avtest.campaign.execute import CampaignRef, execute_run, run_record
+from avtest.errors import AvtestError, CampaignError
 
-__all__ = ["Executor", "CampaignRef", "execute_run", "run_all"]
+__all__ = ["Executor", "run_all"]
 
 
 @dataclass(frozen=True)
@@ -64,24 +66,7 @@ class Executor:
         return out
 
 
-@dataclass(frozen=True)
-class CampaignRef:
-    """What a run needs of its campaign file: the name and where it is (picklable)."""
-
-    name: str
-    path: Path
-
-
-def execute_run(campaign: CampaignRef, planned_run, n: int, folder: str) -> dict:
-    """Execute one planned run into ``folder`` (a worker's task)."""
-    from avtest.campaign.runner import _execute
-
-    return _execute(campaign, planned_run, n, Path(folder))
-
-
 def _lost(n: int, planned_run, reason: str) -> dict:
-    from avtest.campaign.runner import run_record
-
     return run_record(planned_run, "error", f"the run's worker failed twice: {reason}")
 
 
@@ -91,13 +76,14 @@ def run_all(
     planned: list,
     folder: Path,
     advance: Callable[[], None],
-    local: Callable[[int], dict],
+    run: Callable[[CampaignRef, object, int, Path], dict] = execute_run,
 ) -> list[dict]:
-    """Every planned run's result, in campaign order; ``local(n)`` runs n in this process."""
+    """Every planned run's result, in campaign order; in this process each is ``run(campaign,
+    planned_run, n, folder)``."""
     if executor.kind == "local":
         out = []
         for n in range(len(planned)):
-            out.append(local(n))
+            out.append(run(campaign, planned[n], n, folder))
             advance()
         return out
     if executor.kind == "pool":
@@ -123,6 +109,10 @@ def _run_pool(workers, campaign, planned, folder, advance) -> list[dict]:
                 try:
                     results[n] = fut.result()
                     advance()
+                except AvtestError:  # the user's error (a misbehaving policy): stop, as locally
+                    for other in futures:
+                        other.cancel()
+                    raise
                 except Exception as e:  # the worker died or the task broke outside the run
                     attempts[n] += 1
                     if attempts[n] >= 2:
@@ -192,6 +182,8 @@ def _gather_dask(client, dask_completed, campaign, planned, folder, advance) -> 
         n = futures[fut]
         try:
             results[n] = fut.result()
+        except AvtestError:  # the user's error (a misbehaving policy): stop, as locally
+            raise
         except Exception as e:  # lost with its worker (KilledWorker) or failed twice
             results[n] = _lost(n, planned[n], _reason(e))
         advance()

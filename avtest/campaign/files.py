@@ -17,7 +17,7 @@ from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena
 from avtest.contracts.structure import KINDS, TestStructure, temporal_constraint_refinement
 from avtest.errors import AvtestError, CampaignError, SpecError
-from avtest.scenarios import CASES, case
+from avtest.scenarios import case, case_names
 from avtest.tomlfile import read_toml
 
 __all__ = ["CampaignFile", "LoadedTest", "RunSpec", "load_campaign", "STRATEGIES"]
@@ -214,8 +214,10 @@ def _load_test(tid: str, spec: dict, done: dict[str, LoadedTest], line: int | No
     if kind == "arena":
         _only(spec, {"arena", "objective", "system"})
         name = _text(spec, "arena")
-        if name not in CASES:
-            raise SpecError(f"unknown arena {name!r}: use the arena of a case ({', '.join(CASES)})")
+        if name not in case_names():
+            raise SpecError(
+                f"unknown arena {name!r}: use the arena of a case ({', '.join(case_names())})"
+            )
         arena = case(name).arena
         obj = _contract(spec.get("objective", {}), "objective")
         sys_ = _contract(spec.get("system", {}), "system")

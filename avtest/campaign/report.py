@@ -106,7 +106,7 @@ def run_map_png(log: RunLog) -> bytes | None:
             )
             ax.annotate(name, track[-1][:2], color=c, fontsize=8, zorder=8)
         if any("closures" in s for s in steps):  # route tests: closures and the SUT's path
-            from avtest.sim.route_system import draw_route_overlay
+            from avtest.sim.networks import draw_route_overlay
 
             draw_route_overlay(ax, network, steps)
         margin = 12.0

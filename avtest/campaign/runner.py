@@ -1,191 +1,33 @@
-"""``avtest run``: validate a campaign, run every test in SUMO, judge it, write the results.
+"""``avtest run`` and ``avtest quick``: validate a campaign, run every test, judge it, write the
+results.
 
-Everything is checked before anything runs (tests, compositions, network, system under test,
-strategies). Results go to ``results/<campaign>/<timestamp>/`` (or ``--out``), written under a
-temporary name and renamed when complete: ``summary.json``, ``report.html``, ``runs/*.mcap``.
-An invalid composition is reported with its reason and skipped; a SUMO error inside one run
-marks that run ``error`` and the campaign goes on.
+Everything is checked before anything runs (tests, compositions, networks, systems under test,
+strategies: :mod:`avtest.campaign.plan`). Each run executes the same way whatever the simulator
+(SUMO, or highway-env for ``quick``) and wherever it runs (this process, local processes, a Dask
+cluster: :mod:`avtest.campaign.executors`). Results go to ``results/<campaign>/<timestamp>/``
+(or ``--out``), written under a temporary name and renamed when complete: ``summary.json``,
+``report.html``, ``runs/*.mcap``. An invalid composition is reported with its reason and
+skipped; a simulator error inside one run marks that run ``error`` and the campaign goes on.
 """
 
 from __future__ import annotations
 
 import json
-import re
 import shutil
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from avtest import __version__
-from avtest.campaign.executors import CampaignRef, Executor, run_all
+from avtest.campaign.execute import CampaignRef, execute_run
+from avtest.campaign.executors import Executor, run_all
 from avtest.campaign.files import CampaignFile, load_campaign
-from avtest.campaign.report import render_run_figures, write_report
-from avtest.campaign.verdict import judge
-from avtest.contracts.structure import TestStructure, temporal_constraint_refinement
-from avtest.errors import AvtestError, CampaignError
-from avtest.logs.mcap_log import RunLogWriter
+from avtest.campaign.plan import HIGHWAY, campaign_simulator, plan_campaign
+from avtest.campaign.report import write_report
+from avtest.errors import CampaignError
 from avtest.progress import progress_bar
-from avtest.sim.cases import SUMO_CASES
-from avtest.sim.sut import check_sut_spec, make_sut
 
-__all__ = ["plan_campaign", "run_campaign", "PlannedRun"]
-
-
-@dataclass
-class PlannedRun:
-    """One run of the campaign: a test structure, a seed, a system under test."""
-
-    index: int
-    test: str
-    structure: TestStructure | None
-    case: str
-    seed: int
-    sut: str
-    faults: list[str]
-    params: dict[str, Any]
-    strategy: str
-    invalid: str | None = None
-    system_file: Path | None = None  # components to diagnose a failure with (Chapter 5)
-
-
-def _network_dir(cf: CampaignFile, name: str) -> Path:
-    from avtest.sim.networks import networks_dir
-
-    beside = cf.path.resolve().parent.parent / "networks" / name
-    if (beside / f"{name}.net.xml").is_file():
-        return beside
-    return networks_dir() / name
-
-
-def plan_campaign(cf: CampaignFile, seed: int | None = None) -> list[PlannedRun]:
-    """Every run the campaign asks for, checked; CampaignError (file, line) on a bad input."""
-    seeds = [seed] if seed is not None else list(cf.settings.get("seeds", [1]))
-    sut_kind = cf.sut.get("kind", "component-av")
-    params = dict(cf.sut.get("params", {}))
-    if not cf.runs:
-        raise CampaignError("the campaign has no [[run]] entries: nothing to run", cf.path)
-    network = cf.settings.get("network")  # optional: each case has its own network
-    if network is not None:
-        net_dir = _network_dir(cf, network)
-        if not (net_dir / f"{network}.net.xml").is_file():
-            raise CampaignError(
-                f"network {network!r} not found (looked in {net_dir.parent})",
-                cf.path,
-                cf.line("campaign", "network"),
-            )
-    try:
-        check_sut_spec(sut_kind, list(cf.sut.get("faults", [])))
-    except AvtestError as e:
-        raise CampaignError(e.one_line(), cf.path, cf.line("sut")) from None
-    system_file = _system_file(cf)
-    planned: list[PlannedRun] = []
-    for spec in cf.runs:
-        s = spec.spec
-        kind = s.get("sut", sut_kind)
-        faults = list(s.get("faults", cf.sut.get("faults", [])))
-        try:
-            check_sut_spec(kind, faults)
-        except AvtestError as e:
-            key = "sut" if "sut" in s and not str(e).startswith("unknown fault") else "faults"
-            raise CampaignError(e.one_line(), cf.path, cf.line("run", spec.index, key)) from None
-        structure, name, case, invalid = _structure(cf, s)
-        sumo_case = SUMO_CASES.get(case)
-        if sumo_case is None:
-            raise CampaignError(
-                f"case {case} cannot run in SUMO yet (available: {', '.join(SUMO_CASES)})",
-                cf.path,
-                spec.line,
-            )
-        if network is not None and network != sumo_case.network:
-            raise CampaignError(
-                f"case {case} runs on network {sumo_case.network}, not {network}",
-                cf.path,
-                spec.line,
-            )
-        case_net = _network_dir(cf, sumo_case.network)
-        if not (case_net / f"{sumo_case.network}.net.xml").is_file():
-            raise CampaignError(
-                f"network {sumo_case.network!r} of case {case} not found "
-                f"(looked in {case_net.parent})",
-                cf.path,
-                spec.line,
-            )
-        strategy = s.get("strategy", sumo_case.strategies[0])
-        if strategy not in sumo_case.strategies:
-            raise CampaignError(
-                f"strategy {strategy!r} is not available for {case} yet "
-                f"(available: {', '.join(sumo_case.strategies)})",
-                cf.path,
-                spec.line,
-            )
-        run_seeds = s.get("seeds", seeds) if seed is None else seeds
-        if invalid is not None:
-            run_seeds = run_seeds[:1]  # an invalid test is reported once, and not run
-        for sd in run_seeds:
-            planned.append(
-                PlannedRun(
-                    spec.index,
-                    name,
-                    structure,
-                    case,
-                    sd,
-                    kind,
-                    faults,
-                    params,
-                    strategy,
-                    invalid,
-                    system_file if kind == sut_kind else None,
-                )
-            )
-    return planned
-
-
-def _system_file(cf: CampaignFile) -> Path | None:
-    """The [sut] system file (components for diagnostics), checked; None if not given."""
-    name = cf.sut.get("system")
-    if name is None:
-        return None
-    from avtest.diagnostics.system_file import load_system
-
-    path = Path(name)
-    if not path.is_absolute():
-        beside = cf.path.resolve().parent / path
-        path = beside if beside.exists() else path
-    if not path.is_file():
-        raise CampaignError(f"system file {name!r} not found", cf.path, cf.line("sut", "system"))
-    load_system(path)  # its own errors name its file and line
-    return path
-
-
-def _structure(cf: CampaignFile, s: dict) -> tuple[TestStructure, str, str, str | None]:
-    if "test" in s:
-        lt = cf.test(s["test"])
-        structure, name = lt.structure, s["test"]
-        arena = lt.arena
-    elif "compose" in s:
-        parts = [cf.test(i) for i in s["compose"]]
-        arena = parts[0].arena
-        structure = parts[0].structure
-        for p in parts[1:]:
-            structure = structure.compose(p.structure)
-        structure, _ = temporal_constraint_refinement(
-            structure, [p.structure for p in parts], arena
-        )
-        name = " ‖ ".join(s["compose"])
-    else:
-        whole, unit = (cf.test(i) for i in s["split"])
-        arena = whole.arena
-        structure = whole.structure.refined_split(unit.structure, s.get("kind", "both"))
-        name = f"{s['split'][0]} / {s['split'][1]}"
-    validity = structure.check(arena)
-    invalid = None if validity.valid else "; ".join(validity.reasons)
-    return structure, name, arena.name, invalid
-
-
-def _bar(total: int):
-    return progress_bar("running", total)
+__all__ = ["run_campaign", "run_quick", "results_folder", "finish_results", "phase_times"]
 
 
 def run_campaign(
@@ -193,35 +35,60 @@ def run_campaign(
     out: str | Path | None = None,
     seed: int | None = None,
     executor: Executor | None = None,
+    simulator: str | None = None,
+    policy: str | None = None,
+    render: str | Path | None = None,
 ) -> dict:
     """Run a campaign file; returns the summary (also written to the results folder).
 
-    ``executor``: where the runs execute (default: one after the other in this process).
+    ``executor``: where the runs execute (default: one after the other in this process);
+    ``simulator``: sumo, or highway-env (the default for ``quick = true``); ``policy``: the
+    highway-env system under test (``package.module:callable``; default the built-in rule);
+    ``render``: an animated GIF of the first run (highway-env).
     """
     executor = executor or Executor()
     cf = load_campaign(path)
-    if cf.settings.get("quick", False):  # quick = true: the same tests in highway-env
-        from avtest.campaign.quick import run_quick
-
-        return run_quick(path, out, seed)
-    planned = plan_campaign(cf, seed)
+    simulator = campaign_simulator(cf, simulator)
+    policy_name = _policy_name(policy) if simulator == HIGHWAY else None
+    notes: list[str] = []
+    planned = plan_campaign(cf, seed, simulator, policy_name or "rule", notes)
+    if render is not None:
+        first = next((pr for pr in planned if pr.invalid is None), None)
+        if first is not None:
+            first.render = str(render)
     final, partial = results_folder(cf, out)
-    runs: list[dict] = []
     try:
-        with _bar(len(planned)) as advance:
+        with progress_bar("running", len(planned)) as advance:
             runs = run_all(
-                executor,
-                CampaignRef(cf.name, cf.path),
-                planned,
-                partial,
-                advance,
-                lambda n: _execute(cf, planned[n], n, partial),
+                executor, CampaignRef(cf.name, cf.path), planned, partial, advance, execute_run
             )
-        summary = finish_results(cf, runs, partial, final)
+        for note in notes:
+            print(f"note: {note}", file=sys.stderr)
+        extra = {"simulator": simulator, **({"notes": notes} if simulator == HIGHWAY else {})}
+        summary = finish_results(cf, runs, partial, final, extra)
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise
     return summary
+
+
+def run_quick(
+    path: str | Path,
+    out: str | Path | None = None,
+    seed: int | None = None,
+    policy: str | None = None,
+    render: str | Path | None = None,
+    executor: Executor | None = None,
+) -> dict:
+    """``avtest quick``: the campaign in highway-env (the short form of ``run_campaign``)."""
+    return run_campaign(path, out, seed, executor, HIGHWAY, policy, render)
+
+
+def _policy_name(policy: str | None) -> str:
+    """The policy's name, after checking that it imports (a PolicyError before anything runs)."""
+    from avtest.sim.highway.policy import load_policy
+
+    return load_policy(policy)[0]
 
 
 def results_folder(cf: CampaignFile, out: str | Path | None) -> tuple[Path, Path]:
@@ -281,145 +148,3 @@ def finish_results(
         if r["log"]:
             r["log"] = str(final / r["log"])
     return summary
-
-
-def _base(pr: PlannedRun) -> dict:
-    return {
-        "run": pr.index,
-        "test": pr.test,
-        "seed": pr.seed,
-        "sut": pr.sut,
-        "faults": pr.faults,
-        "strategy": pr.strategy,
-        "objective": None if pr.structure is None else pr.structure.objective.to_json(),
-        "system": None if pr.structure is None else pr.structure.system.to_json(),
-    }
-
-
-def run_record(pr: PlannedRun, verdict: str, reason: str) -> dict:
-    """A run's summary entry when it produced no log (an invalid test, a lost worker)."""
-    return {
-        **_base(pr),
-        "verdict": verdict,
-        "reason": reason,
-        "log": None,
-        "monitors": [],
-        "steps": 0,
-        "diagnosis": None,
-    }
-
-
-def _execute(cf: CampaignFile, pr: PlannedRun, n: int, folder: Path) -> dict:
-    base = _base(pr)
-    if pr.invalid is not None:
-        return {**base, "verdict": "invalid", "reason": pr.invalid, "log": None}
-    safe = re.sub(r"[^A-Za-z0-9]+", "_", pr.test).strip("_")
-    log_name = f"runs/{n:03d}_{safe}_seed{pr.seed}.mcap"
-    sumo_case = SUMO_CASES[pr.case]
-    net_dir = _network_dir(cf, sumo_case.network)
-    writer = RunLogWriter(folder / log_name)
-    tagged = _Tagged(writer, cf.name, base)
-    times = {"synthesis": 0.0, "simulation": 0.0, "judging": 0.0, "diagnosis": 0.0}
-    t0 = time.perf_counter()
-    try:
-        sut = make_sut(pr.sut, pr.params, pr.faults)
-        visibility = str(pr.params.get("visibility", "high"))
-        trace, geometry = sumo_case.run(
-            net_dir, sut, pr.seed, tagged, visibility, strategy=pr.strategy
-        )
-        t1 = time.perf_counter()
-        # the strategy's offline synthesis, when its run function reports it (writer.timing);
-        # the rest (online search included) is simulation
-        times["synthesis"] = float(tagged.timings.get("synthesis", 0.0))
-        times["simulation"] = max(0.0, t1 - t0 - times["synthesis"])
-        result = judge(pr.structure, sumo_case.arena(geometry), trace)
-        times["judging"] = time.perf_counter() - t1
-    except Exception as e:  # a SUMO or SUT error inside one run: the campaign goes on
-        reason = e.one_line() if isinstance(e, AvtestError) else f"{type(e).__name__}: {e}"
-        result = {"verdict": "error", "reason": reason, "monitors": [], "steps": 0}
-    try:
-        if not tagged.meta_written:
-            tagged.meta({"case": pr.case})
-        writer.verdict(result)
-    except Exception:
-        pass
-    try:
-        writer.close()
-        log = log_name
-    except Exception:
-        writer.abort()
-        log = None
-    if log is not None:
-        render_run_figures(folder / log)
-    diagnosis = None
-    if result["verdict"] == "fail" and pr.system_file is not None and log is not None:
-        t2 = time.perf_counter()
-        diagnosis = _diagnose(pr.system_file, folder, log)
-        times["diagnosis"] = time.perf_counter() - t2
-    print_line = f"{pr.test} seed {pr.seed} [{pr.sut}{' ' + ','.join(pr.faults) if pr.faults else ''}]: {result['verdict']}"
-    print(print_line, file=sys.stderr)
-    return {
-        **base,
-        "verdict": result["verdict"],
-        "reason": result["reason"],
-        "log": log,
-        "monitors": result["monitors"],
-        "steps": result["steps"],
-        "diagnosis": diagnosis,
-        "times": times,
-    }
-
-
-def _diagnose(system: Path, folder: Path, log: str) -> dict:
-    """Chapter 5 on a failed run: which component is to blame (its report beside the log)."""
-    from avtest.diagnostics.diagnose import run_diagnose
-
-    report = Path(log).with_suffix(".diagnosis.html").name
-    try:
-        d = run_diagnose(system, run=folder / log, report=folder / "runs" / report)
-    except AvtestError as e:
-        return {"error": e.one_line()}
-    return {
-        "system": str(system),
-        "step": d.get("step"),
-        "violated": d.get("violated"),
-        "blamed": d.get("blamed"),
-        "checked": d.get("checked"),
-        "total": d.get("total"),
-        "report": f"runs/{report}",
-    }
-
-
-class _Tagged:
-    """The log writer, with the campaign, test and run data added to the meta message."""
-
-    def __init__(self, writer: RunLogWriter, campaign: str, run: dict):
-        self.writer, self.campaign, self.run = writer, campaign, run
-        self.meta_written = False
-        self.timings: dict[str, float] = {}
-
-    def timing(self, phase: str, seconds: float) -> None:
-        """A run function reports the wall time of a phase (kept out of the log)."""
-        self.timings[phase] = self.timings.get(phase, 0.0) + seconds
-
-    def meta(self, data: dict) -> None:
-        self.meta_written = True
-        self.writer.meta(
-            {
-                "campaign": self.campaign,
-                "test": self.run["test"],
-                "seed": self.run["seed"],
-                "versions": {"avtest": __version__},
-                **data,
-                "sut": self.run["sut"],
-                "faults": self.run["faults"],
-                "objective": self.run["objective"],
-                "system": self.run["system"],
-            }
-        )
-
-    def step(self, data: dict) -> None:
-        self.writer.step(data)
-
-    def component(self, name: str, data: dict) -> None:
-        self.writer.component(name, data)

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 
-from avtest.diagnostics.graph import DiagnosticsGraph, build_graph
-from avtest.diagnostics.system_file import Statement, SystemSpec, load_system
+from avtest.diagnostics.graph import DiagnosticsGraph
+from avtest.diagnostics.system_file import Statement, SystemSpec
 from avtest.errors import LogError, SpecError
 from avtest.jsonfile import read_json
 
@@ -351,51 +351,6 @@ def first_failure(dg: DiagnosticsGraph, steps: list[Assignment]) -> Assignment |
     return None
 
 
-def run_diagnose(
-    system: str | Path,
-    run: str | Path | None = None,
-    values: str | Path | None = None,
-    step: int | None = None,
-    report: str | Path | None = None,
-) -> dict:
-    """``avtest diagnose``: load the system file, diagnose a run log or a values file, report."""
-    spec = load_system(system)
-    if (run is None) == (values is None):
-        raise SpecError("give either a run log (RUN.mcap) or --values FILE, not both or neither")
-    if values is not None and step is not None:
-        raise SpecError("--step applies to a run log, not to --values")
-    if values is not None:
-        dg = build_graph(spec)
-        assignment = assignment_from_values(spec, values)
-        source = str(values)
-    else:
-        from avtest.logs.mcap_log import RunLog
-
-        log = RunLog.open(run)
-        steps = assignments_from_log(spec, log)
-        dg = build_graph(spec)
-        source = str(run)
-        if step is not None:
-            found = [a for a in steps if a.step == step]
-            if not found:
-                have = f"{steps[0].step}..{steps[-1].step}" if steps else "none"
-                raise LogError(f"{run}: no step {step} in the component topics (steps {have})")
-            assignment = found[0]
-        else:
-            first = first_failure(dg, steps)
-            assignment = first if first is not None else (steps[-1] if steps else None)
-            if assignment is None:
-                raise LogError(f"{run}: the component topics have no step in common")
-    d = diagnose(dg, assignment)
-    out = diagnosis_json(dg, d, source)
-    if report is not None:
-        from avtest.diagnostics.report import write_report
-
-        write_report(dg, d, out, report)
-        out["report"] = str(report)
-    return out
-
-
 __all__ = [
     "Assignment",
     "Check",
@@ -406,5 +361,4 @@ __all__ = [
     "diagnosis_json",
     "first_failure",
     "format_text",
-    "run_diagnose",
 ]

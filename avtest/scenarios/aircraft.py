@@ -16,6 +16,7 @@ from __future__ import annotations
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Boolean, Enum
 from avtest.contracts.structure import TestStructure
+from avtest.scenarios.case import Case, register
 
 POSITIONS = ("left", "right", "top", "bottom")
 
@@ -82,3 +83,13 @@ def unit_tests() -> dict[str, TestStructure]:
         # Case III: split off aircraft a1 only
         "a1": TestStructure(Contract("true", "true"), Contract(A_SYS, "swap_a1 & dyn_a1"), "a1"),
     }
+
+
+CASE = register(
+    Case(
+        name="aircraft",
+        title="Example 3.2: two aircraft swap positions (test structures only)",
+        make_arena=arena,
+        make_units=unit_tests,
+    )
+)

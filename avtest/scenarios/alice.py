@@ -25,11 +25,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cache
-from types import SimpleNamespace
 
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Enum, IntRange
 from avtest.contracts.structure import TestStructure
+from avtest.scenarios.case import Case, register
 from avtest.synthesis.game import TurnGame
 
 __all__ = [
@@ -371,6 +371,25 @@ class GapStrategy:
         }
 
 
-# the two library cases (avtest.scenarios.case("alice_four_way"), ...)
-four_way = SimpleNamespace(arena=four_way_arena, unit_tests=four_way_units)
-t_junction = SimpleNamespace(arena=t_junction_arena, unit_tests=t_junction_units)
+# the two library cases: factories of the tester strategy take no discrete model (the games
+# are fixed); the strategy's decide(labels) answers the grounding's labels of each step
+four_way = register(
+    Case(
+        name="alice_four_way",
+        title="Section 5.4, Case 1: Alice at the all-way stop",
+        make_arena=four_way_arena,
+        make_units=four_way_units,
+        strategies={"agent": FourWayStrategy},
+        simulators=("sumo",),
+    )
+)
+t_junction = register(
+    Case(
+        name="alice_t_junction",
+        title="Section 5.4, Case 2: Alice's left turn at the T junction",
+        make_arena=t_junction_arena,
+        make_units=t_junction_units,
+        strategies={"agent": GapStrategy},
+        simulators=("sumo",),
+    )
+)

@@ -14,7 +14,9 @@ from collections.abc import Iterator, Mapping
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Enum, IntRange
 from avtest.contracts.structure import TestStructure
+from avtest.scenarios.case import Case, GameSearch, Parameter, register
 from avtest.synthesis.game import TurnGame
+from avtest.synthesis.mcts import MCTSStrategy
 
 LENGTH = 10
 
@@ -219,3 +221,108 @@ def trace_arena(track: int = 10) -> Arena:
         },
         name="lane_change",
     )
+
+
+# --- the case ------------------------------------------------------------------------------------
+
+
+def tester_strategy(game: TurnGame, seed: int, rollouts: int = 200) -> MCTSStrategy:
+    """The testers' strategy of Sec. 3.6: Monte Carlo search (Algorithm 3.1) over the moves that
+    keep ``game`` (solved) in the testers' exact winning set, rollouts against
+    :func:`random_system`, difficulty :func:`merge_cell` (Def. 3.18)."""
+    return MCTSStrategy(
+        game, random_system, merge_cell, rollouts=rollouts, seed=seed, winning_filter=game
+    )
+
+
+def strategy_summary(game: TurnGame, rollouts: int, seed: int, track: int) -> dict:
+    """What a run's meta message records about the testers' strategy (every simulator)."""
+    return {
+        "name": "mcts",
+        "summary": "Monte Carlo search (Algorithm 3.1) over the exact winning set of "
+        "lane_change_game, system model random_system, difficulty merge_cell (Def. 3.18)",
+        "provenance": "avtest.scenarios.lane_change.lane_change_game + "
+        "avtest.synthesis.mcts.MCTSStrategy",
+        "game": f"lane_change_game({track})",
+        "filter": "exact",
+        "rollouts": rollouts,
+        "seed": seed,
+        "states": int(game.graph().n_states),
+        "winning_states": int(game.winning_region().sum()),
+    }
+
+
+def describe_execution(game: TurnGame, execution: list, params: dict) -> dict:
+    """An execution of the game as JSON: the merge and every round's cells."""
+    return {
+        "track": params["track"],
+        "objective_met": bool(game.goal(*execution[-1])),
+        "merge_cell": merge_cell(execution),
+        "execution": [
+            {"system": {"x": s[0], "lane": s[1]}, "testers": {"x_t1": t[0], "x_t2": t[1]}}
+            for s, t in execution
+        ],
+    }
+
+
+def render_execution(d: dict) -> list[str]:
+    """The two lanes round by round (S: the system, 1 and 2: the testers)."""
+    lines = [f"track {d['track']}; merge at cell {d['merge_cell']}"]
+    lo = min([step["system"]["x"] for step in d["execution"]] + [0])
+    for k, step in enumerate(d["execution"]):
+        top = ["."] * (d["track"] - lo + 1)
+        bottom = ["."] * (d["track"] - lo + 1)
+        x, lane = step["system"]["x"], step["system"]["lane"]
+        (top if lane == 1 else bottom)[x - lo] = "S"
+        bottom[step["testers"]["x_t1"] - lo] = "1"
+        bottom[step["testers"]["x_t2"] - lo] = "2"
+        lines.append(f"  {k:>2}  {''.join(top)}")
+        lines.append(f"      {''.join(bottom)}")
+    return lines
+
+
+def plot_execution(ax, d: dict) -> None:
+    """As Fig. 3.6: the x-cell of the system and of both testers over the rounds, the merge."""
+    from matplotlib.ticker import MaxNLocator
+
+    ex = d["execution"]
+    rounds = range(len(ex))
+    ax.plot(rounds, [e["testers"]["x_t1"] for e in ex], "s-", color="#0969da", label="tester 1")
+    ax.plot(rounds, [e["testers"]["x_t2"] for e in ex], "s-", color="#54aeff", label="tester 2")
+    ax.plot(rounds, [e["system"]["x"] for e in ex], "o-", color="#cf222e", label="system")
+    merged = [k for k, e in enumerate(ex) if e["system"]["lane"] == 2]
+    if merged:
+        k = merged[0]
+        ax.annotate("merge", (k, ex[k]["system"]["x"]), textcoords="offset points", xytext=(6, -12))
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("round")
+    ax.set_ylabel("x cell")
+    ax.legend(fontsize=8)
+    ax.set_title(f"lane change, track {d['track']}: merge at cell {d['merge_cell']}", fontsize=10)
+
+
+CASE = register(
+    Case(
+        name="lane_change",
+        title="Example 3.3: merge between two tester cars",
+        make_arena=arena,
+        make_units=unit_tests,
+        strategies={"mcts": tester_strategy},
+        parameters={
+            "track": Parameter("track", 10, 3, 40, doc="the merge zone's last cell"),
+            "rollouts": Parameter("rollouts", 200, 1, 100_000, doc="rollouts per decision"),
+        },
+        simulators=("sumo", "highway-env"),
+        search=GameSearch(
+            make_game=lambda track: lane_change_game(track),
+            system_model=random_system,
+            difficulty=merge_cell,
+            describe=describe_execution,
+            render=render_execution,
+            plot=plot_execution,
+            parameters=("track",),
+        ),
+        judging_arena=lambda track: trace_arena(track if track is not None else 10),
+    )
+)

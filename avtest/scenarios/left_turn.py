@@ -25,8 +25,10 @@ from avtest.contracts.arena import Arena, Enum
 from avtest.contracts.structure import TestStructure
 from avtest.errors import SpecError
 from avtest.logic.monitor import evaluate
-from avtest.synthesis.auxiliary import auxiliary_game, lift_policy, project
+from avtest.scenarios.case import Case, GameSearch, Parameter, register
+from avtest.synthesis.auxiliary import auxiliary_game, lift_policy, project, seen
 from avtest.synthesis.game import TurnGame
+from avtest.synthesis.mcts import MCTSStrategy
 
 
 def arena() -> Arena:
@@ -215,3 +217,148 @@ def wait_steps(execution) -> dict[str, list[int]]:
 def trace(execution) -> list[dict[str, str]]:
     """The arena valuations along an execution (what the monitors judge)."""
     return [labels(s, t) for s, t in project(execution)]
+
+
+# --- the case ------------------------------------------------------------------------------------
+
+CONFLICT_ROUNDS = 3  # rounds a tester may stay in the system's path (the groundings' default)
+
+
+def tester_strategy(
+    seed: int, rollouts: int = 200, conflict_rounds: int = CONFLICT_ROUNDS
+) -> tuple[TurnGame, MCTSStrategy]:
+    """The game and the testers' strategy (Sec. 3.6): Monte Carlo search over the exact winning
+    set of :func:`left_turn_game`, as ``avtest strategy left_turn`` builds it (every simulator)."""
+    game = left_turn_game(conflict_rounds=conflict_rounds)
+    game.solve()
+    strategy = MCTSStrategy(
+        game, random_system, waiting_rounds, rollouts=rollouts, seed=seed, winning_filter=game
+    )
+    return game, strategy
+
+
+def strategy_summary(
+    game: TurnGame, mcts: MCTSStrategy, seed: int, conflict_rounds: int = CONFLICT_ROUNDS
+) -> dict:
+    """What a run's meta message records about the testers' strategy (every simulator)."""
+    return {
+        "name": "mcts",
+        "summary": "Monte Carlo search (Algorithm 3.1) over the exact winning set of the "
+        "auxiliary game graph left_turn_game (Fig. 3.5; Prop. 3.3's two progress propositions), "
+        "system model random_system, difficulty waiting_rounds (Def. 3.18)",
+        "game": "left_turn_game",
+        "filter": "exact",
+        "conflict_rounds": conflict_rounds,
+        "rollouts": mcts.rollouts,
+        "seed": seed,
+        "states": int(game.graph().n_states),
+        "winning_states": int(game.winning_region().sum()),
+        "objective": OBJECTIVE,
+    }
+
+
+def clear_out(t: tuple, sys: str) -> tuple:
+    """The testers' move off the game graph (a system move the game does not have): a tester in
+    the path leaves; one not yet in it waits while the system is not done, then passes (so both
+    are eventually gone, as A_sys assumes)."""
+    car, kc, ped, kp, r = t
+    if car == "conflict":
+        car, kc = "gone", 0
+    elif car == "far" and sys == "done" and ped != "crossing":
+        car, kc = "conflict", 1
+    if ped == "crossing":
+        ped, kp = "gone", 0
+    elif ped == "away" and sys == "done" and car != "conflict":
+        ped, kp = "crossing", 1
+    return (car, kc, ped, kp, r)
+
+
+def describe_execution(game: TurnGame, execution: list, params: dict) -> dict:
+    """An execution of the auxiliary game as JSON: the waits and every round's states."""
+    labels = trace(execution)
+    names = ("wait_car_only", "wait_ped_only")
+    return {
+        "conflict_rounds": params["conflict_rounds"],
+        "objective": OBJECTIVE,
+        "objective_met": evaluate(arena().expand(OBJECTIVE), labels),
+        "waits": wait_steps(execution),
+        "execution": [
+            {
+                "system": v["sys"],
+                "car": v["car"],
+                "ped": v["ped"],
+                "seen": [n for k, n in enumerate(names) if mask >> k & 1],
+            }
+            for v, mask in zip(labels, seen(execution))
+        ],
+    }
+
+
+def render_execution(d: dict) -> list[str]:
+    """The states round by round, the waits for the car alone and the pedestrian alone marked."""
+    car, ped = set(d["waits"]["car_only"]), set(d["waits"]["ped_only"])
+    lines = [
+        f"waits for the car alone at rounds {sorted(car)}, for the pedestrian alone at "
+        f"{sorted(ped)}"
+    ]
+    for k, step in enumerate(d["execution"]):
+        note = " <- waits for the car alone" if k in car else ""
+        note = " <- waits for the pedestrian alone" if k in ped else note
+        lines.append(
+            f"  {k:>2}  system {step['system']:<8}  car {step['car']:<8}  ped {step['ped']:<8}"
+            f"{note}".rstrip()
+        )
+    return lines
+
+
+def plot_execution(ax, d: dict) -> None:
+    """As Fig. 3.4: the three actors' states over the rounds, the waits shaded."""
+    ex = d["execution"]
+    rows = [
+        ("system", ["approach", "wait", "turn", "done"], "#cf222e"),
+        ("car", ["far", "conflict", "gone"], "#0969da"),
+        ("ped", ["away", "crossing", "gone"], "#1a7f37"),
+    ]
+    rounds = range(len(ex))
+    base = 0
+    ticks, names = [], []
+    for key, values, color in rows:
+        ys = [base + values.index(e[key]) for e in ex]
+        ax.step(rounds, ys, where="post", color=color, label=key)
+        ticks += [base + i for i in range(len(values))]
+        names += [f"{key}: {v}" for v in values]
+        base += len(values) + 1
+    for k in d["waits"]["car_only"]:
+        ax.axvspan(k - 0.4, k + 0.4, color="#0969da", alpha=0.15)
+    for k in d["waits"]["ped_only"]:
+        ax.axvspan(k - 0.4, k + 0.4, color="#1a7f37", alpha=0.15)
+    ax.set_yticks(ticks, names, fontsize=7)
+    ax.set_xlabel("round (shaded: waits for the car alone / the pedestrian alone)")
+    ax.set_title(f"left turn: {d['difficulty']} rounds waiting", fontsize=10)
+
+
+CASE = register(
+    Case(
+        name="left_turn",
+        title="Example 3.4: unprotected left turn, the oncoming car and the pedestrian",
+        make_arena=arena,
+        make_units=unit_tests,
+        strategies={"mcts": tester_strategy},
+        parameters={
+            "conflict_rounds": Parameter(
+                "conflict_rounds", CONFLICT_ROUNDS, 1, 8, doc="rounds a tester may block"
+            ),
+            "rollouts": Parameter("rollouts", 200, 1, 100_000, doc="rollouts per decision"),
+        },
+        simulators=("sumo", "highway-env"),
+        search=GameSearch(
+            make_game=lambda conflict_rounds: left_turn_game(conflict_rounds=conflict_rounds),
+            system_model=random_system,
+            difficulty=waiting_rounds,
+            describe=describe_execution,
+            render=render_execution,
+            plot=plot_execution,
+            parameters=("conflict_rounds",),
+        ),
+    )
+)

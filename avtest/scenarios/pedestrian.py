@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Enum, IntRange
 from avtest.contracts.structure import TestStructure
+from avtest.scenarios.case import Case, Parameter, register
 
 V_MAX = 4
 V_LOW = 2
@@ -269,3 +270,22 @@ class GR1StepOnStrategy:
             "last_safe_cell": self.last_safe_cell,
             "speed_level": V_MAX,
         }
+
+
+CASE = register(
+    Case(
+        name="pedestrian",
+        title="Example 3.1: the pedestrian at a crosswalk",
+        make_arena=arena,
+        make_units=unit_tests,
+        # factories of the tester strategy: (geometry: Geometry) -> strategy with decide(state)
+        strategies={"agent": GR1StepOnStrategy, "rule": StepOnStrategy},
+        parameters={
+            "visibility": Parameter(
+                "visibility", "high", choices=("low", "high"), doc="the weather of the run"
+            )
+        },
+        simulators=("sumo",),
+        judging_arena=lambda geometry: arena(geometry or CHAPTER_3, enforce_dynamics=False),
+    )
+)

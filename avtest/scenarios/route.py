@@ -1,7 +1,7 @@
 """Route tests on a road network (Chapter 4 on roads): reach the goal, see the labelled zones.
 
 The discrete state of a route test is the edge the system is on, read through its labels
-(``avtest.labels`` of the network's edges, :mod:`avtest.sim.route_system`): ``school_zone``,
+(``avtest.labels`` of the network's edges, :mod:`avtest.synthesis.road_network`): ``school_zone``,
 ``work_zone``, ``goal`` (the goal edge, a sink, Def. 4.1). ``closed`` holds at a step where the
 system entered its edge through a connection the test environment had closed (an obstacle or a
 tester vehicle it drove through): the system's guarantee forbids it. The system's objective is
@@ -14,6 +14,7 @@ from __future__ import annotations
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Boolean
 from avtest.contracts.structure import TestStructure
+from avtest.scenarios.case import Case, register
 
 PROPOSITIONS = ("school_zone", "work_zone", "goal")
 
@@ -54,19 +55,40 @@ def unit_tests() -> dict[str, TestStructure]:
     }
 
 
-class RouteCase:
-    """One of the three route cases: the same arena and unit tests under the case's name."""
+def flow_strategy(mode: str):
+    """The factory of π_test for a route case (Algorithm 4.1 for static and reactive, 4.2 for
+    agent): ``(net_file, start, goal) -> RouteStrategy``, synthesized on the road network's
+    transition system and certified (:func:`avtest.synthesis.road_network.synthesize`)."""
 
-    def __init__(self, name: str):
-        self.name = name
+    def build(net_file, start: str, goal: str):
+        from avtest.synthesis.road_network import synthesize
 
-    def arena(self) -> Arena:
-        return arena(self.name)
+        return synthesize(net_file, start, goal, mode)
 
-    def unit_tests(self) -> dict[str, TestStructure]:
-        return unit_tests()
+    build.__doc__ = f"π_test of MILP-{mode.upper()} on a road network"
+    return build
 
 
-static = RouteCase("route_static")
-reactive = RouteCase("route_reactive")
-agent = RouteCase("route_agent")
+def _route_case(name: str, mode: str, strategy: str, title: str) -> Case:
+    return register(
+        Case(
+            name=name,
+            title=title,
+            make_arena=lambda: arena(name),
+            make_units=unit_tests,
+            strategies={strategy: flow_strategy(mode)},
+            simulators=("sumo",),
+        )
+    )
+
+
+# one arena, three test environments (Chapter 4 on roads)
+static = _route_case(
+    "route_static", "static", "flow", "Sec. 4.5 on roads: road works (MILP-STATIC)"
+)
+reactive = _route_case(
+    "route_reactive", "reactive", "flow", "Sec. 4.6 on roads: reactive closures (MILP-REACTIVE)"
+)
+agent = _route_case(
+    "route_agent", "agent", "agent", "Sec. 4.7 on roads: a tester vehicle (MILP-AGENT + GR(1))"
+)

@@ -1,8 +1,8 @@
 """component-av at Alice's intersections (Section 5.4): all-way-stop arrival order, gap
 acceptance for a left turn, and the emergency stop.
 
-:class:`ComponentAV` hands an :class:`Observation` that carries an :class:`IntersectionView` to
-:class:`IntersectionPlanner` (its hook); every other case never reaches this module. The stack
+:class:`~avtest.sim.component_av.ComponentAV` hands an observation whose view is an
+:class:`~avtest.sim.views.IntersectionView` to :class:`IntersectionPlanner`. The stack
 is the one of Figs. 5.11b and 5.14, and each step it reports the inputs and outputs of its
 components with the variables of the system files ``campaigns/systems/alice_four_way.toml`` and
 ``alice_t_junction.toml``, so that ``avtest diagnose`` (Algorithms 5.1, 5.2) can trace a
@@ -27,7 +27,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["Car", "IntersectionView", "IntersectionPlanner", "D_EMERGENCY", "STOP_TIME"]
+from avtest.sim.sut import Command
+from avtest.sim.views import IntersectionView
+
+__all__ = ["IntersectionPlanner", "D_EMERGENCY", "STOP_TIME"]
 
 STOP_TIME = 1.0  # seconds the car stands at its stop line before it may go
 LINE_ZONE = 4.0  # metres before the stop line where the car has arrived
@@ -36,38 +39,6 @@ TURN_SPEED = 6.0  # m/s through the intersection
 COMFORT_DECEL = 3.0  # m/s², braking towards the stop line
 GAP_TIME = 6.0  # seconds: a car this close to the junction (in time) closes the gap
 D_EMERGENCY = 8.0  # metres the emergency stop keeps free ahead (6 m/s: 2 m braking + margin)
-
-
-@dataclass(frozen=True)
-class Car:
-    """Another car as the simulator reports it (ground truth; perception may lose it)."""
-
-    id: str
-    to_junction: float  # metres from its front to the junction (negative once past its entry)
-    speed: float
-    waiting: bool  # standing at its stop line
-    inside: bool  # in the junction
-    cleared: bool  # it has left the junction
-
-
-@dataclass(frozen=True)
-class IntersectionView:
-    """What the simulator reports at an intersection, besides the ego's own state.
-
-    ``rule`` is "all_way_stop" or "left_turn"; ``to_line`` the metres from the ego's front to
-    its stop line (negative once past); ``truth`` the real-world values of the case's system
-    file inputs (n_T; dist and dark), which the stack reports with its components; ``path_clear``
-    and ``ahead_clear`` the metres to the nearest static obstacle along the planned path and
-    straight along the heading (capped at the sensor range).
-    """
-
-    rule: str
-    to_line: float
-    inside: bool
-    cars: tuple[Car, ...]
-    truth: dict[str, int]
-    path_clear: float = 50.0
-    ahead_clear: float = 50.0
 
 
 @dataclass
@@ -83,7 +54,7 @@ class IntersectionPlanner:
 
     def act(self, obs) -> tuple[Any, dict[str, dict]]:
         """The command of this step and the components' inputs and outputs."""
-        view: IntersectionView = obs.intersection
+        view: IntersectionView = obs.view
         decelerating = self.previous_speed is not None and obs.speed < self.previous_speed - 1e-6
         self.previous_speed = obs.speed
         if self.arrival is None and view.to_line <= LINE_ZONE:
@@ -114,8 +85,6 @@ class IntersectionPlanner:
     # --- Case 1: the all-way stop --------------------------------------------------------------
 
     def _all_way_stop(self, obs, view, decelerating: bool, stood: bool):
-        from avtest.sim.sut import Command
-
         dropout = decelerating and "perception_dropout" in self.sut.faults
         detections = [] if dropout else [c for c in view.cars if not c.cleared]
         seen = {c.id for c in detections}
@@ -162,8 +131,6 @@ class IntersectionPlanner:
     # --- Case 2: the left turn at the T junction -----------------------------------------------
 
     def _left_turn(self, obs, view, stood: bool):
-        from avtest.sim.sut import Command
-
         sut = self.sut
         # gap acceptance: a car in the junction, or one that reaches it within GAP_TIME
         closing = [

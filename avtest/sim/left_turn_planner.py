@@ -1,7 +1,7 @@
 """The component stack's planner at a stop line (the left turn of Example 3.4 in SUMO).
 
-Called from :class:`avtest.sim.sut.ComponentAV` only when the observation has a ``stop_line``
-(an all-way stop on the ego's route); every other case plans as before. The planner approaches
+Called from :class:`avtest.sim.component_av.ConflictPlanner` when the observation's view has a
+``stop_line`` (an all-way stop or a stop sign on the ego's route); every other case plans as before. The planner approaches
 the line on a braking curve, comes to a full stop there (the all-way stop: it stands at least
 MIN_STOP seconds), then yields while a
 relevant detection (a tester in its conflict zone: the oncoming car in the junction, a pedestrian
@@ -34,7 +34,7 @@ class StopLinePlanner:
 
     def plan(self, obs: Any, relevant: list[dict], cruise: float) -> tuple[str, float, str]:
         """(mode, target speed, reason) for this step; ``cruise``: the unconstrained target."""
-        gap = obs.stop_line - self.margin - obs.position
+        gap = obs.view.stop_line - self.margin - obs.position
         if self.stopped:
             self.standing += obs.dt
         elif obs.speed < STOPPED_SPEED and gap <= STOPPED_GAP:

@@ -15,24 +15,11 @@ decides knowing the testers' state it moves against).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["MergeView", "plan_merge"]
+from avtest.sim.views import MergeView
 
-
-@dataclass(frozen=True)
-class MergeView:
-    """What the lane-change grounding adds to the system's observation at one discrete step."""
-
-    cell: int  # the system's cell (the game's coordinates)
-    lane: int  # 1: the top lane it starts in, 2: the target lane
-    track: int  # the merge zone's last cell
-    cell_length: float  # metres
-    cruise: float  # m/s: one cell per discrete step
-    length: float  # the cars' length (m)
-    testers_next: tuple[int, ...]  # the testers' cells (target lane) at the next step
-    testers_next_position: tuple[float, ...]  # their front bumpers there (m along the road)
+__all__ = ["plan_merge"]
 
 
 def plan_merge(view: MergeView, position: float, speed: float, dt: float, min_gap: float) -> dict:

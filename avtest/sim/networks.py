@@ -197,6 +197,42 @@ def _r(x: float) -> float:
     return round(float(x), 2)
 
 
+def _lanes_info(e) -> list[dict]:
+    return [
+        {
+            "id": lane.getID(),
+            "index": lane.getIndex(),
+            "length": _r(lane.getLength()),
+            "width": _r(lane.getWidth()),
+            "speed": _r(lane.getSpeed()),
+            "pedestrian": lane.allows("pedestrian"),
+            "vehicles": lane.allows("passenger"),
+        }
+        for lane in e.getLanes()
+    ]
+
+
+def _crossing_info(e, lanes: list[dict]) -> dict:
+    return {
+        "id": e.getID(),
+        "lane": lanes[0]["id"],
+        "junction": e.getFromNode().getID(),
+        "crosses": sorted(c.getID() for c in e.getCrossingEdges()),
+        "length": lanes[0]["length"],
+        "width": lanes[0]["width"],
+        "shape": [[_r(x), _r(y)] for x, y in e.getLanes()[0].getShape()],
+    }
+
+
+def _bbox(net) -> list[float]:
+    points = [
+        p for e in net.getEdges(withInternal=True) for ln in e.getLanes() for p in ln.getShape()
+    ]
+    points += [p for n in net.getNodes() for p in n.getShape()]
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    return [_r(min(xs)), _r(min(ys)), _r(max(xs)), _r(max(ys))]
+
+
 def info(name: str) -> dict:
     """Edges (with lanes, lengths, permissions), junctions, crossings and bounding box of a network.
 
@@ -207,31 +243,9 @@ def info(name: str) -> dict:
     edges, internal, crossings, walkingareas = [], [], [], []
     for e in sorted(net.getEdges(withInternal=True), key=lambda e: e.getID()):
         function = e.getFunction()
-        lanes = [
-            {
-                "id": lane.getID(),
-                "index": lane.getIndex(),
-                "length": _r(lane.getLength()),
-                "width": _r(lane.getWidth()),
-                "speed": _r(lane.getSpeed()),
-                "pedestrian": lane.allows("pedestrian"),
-                "vehicles": lane.allows("passenger"),
-            }
-            for lane in e.getLanes()
-        ]
+        lanes = _lanes_info(e)
         if function == "crossing":
-            shape = e.getLanes()[0].getShape()
-            crossings.append(
-                {
-                    "id": e.getID(),
-                    "lane": lanes[0]["id"],
-                    "junction": e.getFromNode().getID(),
-                    "crosses": sorted(c.getID() for c in e.getCrossingEdges()),
-                    "length": lanes[0]["length"],
-                    "width": lanes[0]["width"],
-                    "shape": [[_r(x), _r(y)] for x, y in shape],
-                }
-            )
+            crossings.append(_crossing_info(e, lanes))
         elif function == "walkingarea":
             walkingareas.append(e.getID())
         elif function == "internal":
@@ -247,24 +261,13 @@ def info(name: str) -> dict:
                 }
             )
     junctions = [
-        {
-            "id": n.getID(),
-            "type": n.getType(),
-            "x": _r(n.getCoord()[0]),
-            "y": _r(n.getCoord()[1]),
-        }
+        {"id": n.getID(), "type": n.getType(), "x": _r(n.getCoord()[0]), "y": _r(n.getCoord()[1])}
         for n in sorted(net.getNodes(), key=lambda n: n.getID())
     ]
-    points = [
-        p for e in net.getEdges(withInternal=True) for ln in e.getLanes() for p in ln.getShape()
-    ]
-    points += [p for n in net.getNodes() for p in n.getShape()]
-    xs, ys = [p[0] for p in points], [p[1] for p in points]
-    x0, y0, x1, y1 = min(xs), min(ys), max(xs), max(ys)
     return {
         "name": name,
         "path": str(network_path(name)),
-        "bbox": [_r(x0), _r(y0), _r(x1), _r(y1)],
+        "bbox": _bbox(net),
         "edges": edges,
         "internal_edges": internal,
         "crossings": crossings,
@@ -408,3 +411,57 @@ def show(name: str, plot_png: str | Path | None = None, as_json: bool = False) -
         return json.dumps(data, indent=2)
     text = format_info(data)
     return text + (f"\nplot written to {data['plot']}" if plot_png is not None else "")
+
+
+def route_overlay(steps: list[dict]) -> tuple[list[str], list[tuple[str, str]]]:
+    """From a route test's logged steps: the SUT's path (its edges in order) and every closure
+    that was in force at some step (``closures`` of the step messages)."""
+    path: list[str] = []
+    closures: set[tuple[str, str]] = set()
+    for s in steps:
+        edge = s.get("sut", {}).get("edge")
+        if edge and (not path or path[-1] != edge):
+            path.append(edge)
+        for c in s.get("closures", ()):
+            closures.add((str(c[0]), str(c[1])))
+    return path, sorted(closures)
+
+
+def draw_route_overlay(ax, network: str, steps: list[dict]) -> bool:
+    """Draw the SUT's path (thick blue along its edges) and the closures (red crosses at the
+    start of each closed connection's target edge, a line from its source) of a route test's log;
+    False when the log has none (not a route test)."""
+    from avtest.synthesis.road_network import read_route_network
+
+    path, closures = route_overlay(steps)
+    if not closures and not any("closures" in s for s in steps):
+        return False
+    net = read_route_network(network_path(network).resolve())
+    for e in path:
+        pts = net.shapes.get(e)
+        if pts:
+            ax.plot(
+                [p[0] for p in pts],
+                [p[1] for p in pts],
+                color="#0969da",
+                lw=4,
+                alpha=0.35,
+                zorder=5,
+                solid_capstyle="round",
+            )
+    for s, t in closures:
+        pts = net.shapes.get(t)
+        src = net.shapes.get(s)
+        if not pts:
+            continue
+        (x0, y0), (x1, y1) = pts[0], pts[-1]
+        d = max(((x1 - x0) ** 2 + (y1 - y0) ** 2) ** 0.5, 1e-9)
+        x, y = x0 + (x1 - x0) * 8.0 / d, y0 + (y1 - y0) * 8.0 / d
+        if src:
+            sx, sy = src[-1]
+            ax.plot([sx, x], [sy, y], color="#cf222e", lw=1, alpha=0.7, zorder=6)
+        ax.scatter([x], [y], marker="x", color="#cf222e", s=40, zorder=9)
+    ax.plot([], [], color="#0969da", lw=4, alpha=0.35, label="SUT path")
+    ax.scatter([], [], marker="x", color="#cf222e", label="closed connection")
+    ax.legend(loc="upper right", fontsize=7)
+    return True

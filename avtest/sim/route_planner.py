@@ -16,22 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from avtest.synthesis.transition_system import TransitionSystem
+from avtest.sim.views import RouteView
 
-__all__ = ["RouteView", "RoutePlanner"]
-
-
-@dataclass(frozen=True)
-class RouteView:
-    """What the route grounding adds to the system's observation at one discrete step."""
-
-    edge: str  # the edge the car is on
-    goal: str
-    ts: TransitionSystem  # the road network as a transition system (the car's map)
-    closed_ahead: frozenset[tuple[str, str]]  # closed connections out of ``edge`` (signs)
-    blocked_ahead: frozenset[str]  # edges next to ``edge`` with a vehicle standing on them
-    weights: dict[tuple[str, str], float] = field(default_factory=dict)  # seeded tie-breaks
-    route: tuple[str, ...] = ()  # the route SUMO is driving now
+__all__ = ["RoutePlanner"]
 
 
 @dataclass
@@ -42,7 +29,7 @@ class RoutePlanner:
 
     def plan(self, view: RouteView) -> tuple[tuple[str, ...] | None, dict[str, dict[str, Any]]]:
         """The route to drive (None: keep SUMO's) and the components' inputs/outputs."""
-        from avtest.sim.route_system import shortest_route
+        from avtest.synthesis.road_network import shortest_route
 
         seen = set(view.closed_ahead) | {(view.edge, t) for t in view.blocked_ahead}
         self.known |= seen

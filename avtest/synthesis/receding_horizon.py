@@ -33,7 +33,8 @@ reach in a round), which is what makes the receding horizon scale.
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+import time
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,7 +44,12 @@ from avtest.synthesis.game import State, TurnGame
 from avtest.synthesis.gr1 import GR1Game, solve_gr1
 from avtest.synthesis.layers import UNREACHABLE, distances
 
-__all__ = ["RecedingHorizonFilter", "receding_horizon_filter", "exact_winning_region"]
+__all__ = [
+    "RecedingHorizonFilter",
+    "receding_horizon_filter",
+    "exact_winning_region",
+    "both_filters",
+]
 
 
 class _LocalGame(GR1Game):
@@ -162,3 +168,15 @@ def receding_horizon_filter(game: TurnGame, horizon: int = 1) -> RecedingHorizon
 def exact_winning_region(game: TurnGame) -> np.ndarray:
     """The exact winning set of the testers (the GR(1) fixpoint on the whole game graph)."""
     return game.winning_region()
+
+
+def both_filters(make_game: Callable[[], TurnGame]) -> tuple[TurnGame, RecedingHorizonFilter, dict]:
+    """The game solved for its exact winning set, its receding-horizon filter (Eqs. 3.13–3.15)
+    and the seconds each took (each on a fresh build of the game from ``make_game``)."""
+    t0 = time.perf_counter()
+    game = make_game()
+    game.solve()
+    t1 = time.perf_counter()
+    rh = receding_horizon_filter(make_game())
+    t2 = time.perf_counter()
+    return game, rh, {"winning_set": t1 - t0, "receding_horizon": t2 - t1}

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- Grid edges <from>_<to> (one lane each way); avtest.labels: the propositions of an edge
-     (avtest/sim/route_system.py); avtest.park: the tester's parking spurs, not states of the SUT;
+     (avtest/synthesis/road_network.py); avtest.park: the tester's parking spurs, not states of the SUT;
      avtest.closable: the test harness H is the connections into these edges (road works). -->
 <edges>
     <edge id="start" from="west" to="n00" numLanes="1" speed="13.89"/>

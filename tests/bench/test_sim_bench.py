@@ -6,8 +6,8 @@ import json
 
 from avtest.bench.sim import busy_street, run_sim_bench
 from avtest.sim import networks
-from avtest.sim.pedestrian import SIM_STEP, load_meta
 from avtest.sim.sumo import SumoSession
+from avtest.sim.sumo.common import SIM_STEP, load_meta
 
 
 def test_json_has_both_scenes(capsys):

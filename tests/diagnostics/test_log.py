@@ -5,7 +5,7 @@ import json
 import pytest
 
 from avtest.cli import main
-from avtest.diagnostics.diagnose import run_diagnose
+from avtest.diagnostics.log_diagnosis import diagnose_file
 from avtest.errors import LogError
 from avtest.logs.mcap_log import RunLogWriter
 from tests.diagnostics.conftest import SYSTEMS
@@ -46,18 +46,18 @@ DROPOUT = dict(n_T=1, n_P=0, turn=1, v=1, safe=-1)
 
 def test_first_failing_step_is_diagnosed(tmp_path):
     log = write_log(tmp_path / "run.mcap", [OK, OK, DROPOUT, DROPOUT])
-    out = run_diagnose(ALICE, run=log)
+    out = diagnose_file(ALICE, run=log)
     assert out["step"] == 2 and out["violated"] == ["safe >= 0"]
     assert out["blamed"] == ["perception"] and out["checked"] <= out["total"] == 12
     assert len(out["map"]) == 4
-    out = run_diagnose(ALICE, run=log, step=1)
+    out = diagnose_file(ALICE, run=log, step=1)
     assert out["status"] == "no-failure" and out["blamed"] == []
 
 
 def test_missing_topics_are_named(tmp_path, capsys):
     log = write_log(tmp_path / "run.mcap", [OK], skip=("tracker", "safety"))
     with pytest.raises(LogError) as e:
-        run_diagnose(ALICE, run=log)
+        diagnose_file(ALICE, run=log)
     assert "/avtest/component/tracker, /avtest/component/safety" in str(e.value)
     code = main(["diagnose", str(log), "--system", ALICE])
     _, err = capsys.readouterr()
@@ -68,7 +68,7 @@ def test_missing_topics_are_named(tmp_path, capsys):
 def test_unknown_step(tmp_path):
     log = write_log(tmp_path / "run.mcap", [OK])
     with pytest.raises(LogError, match="no step 7"):
-        run_diagnose(ALICE, run=log, step=7)
+        diagnose_file(ALICE, run=log, step=7)
 
 
 def test_report_and_json(tmp_path, capsys):
@@ -103,6 +103,6 @@ def test_run_and_values_are_exclusive(tmp_path, capsys):
 def test_report_is_deterministic(tmp_path):
     log = write_log(tmp_path / "run.mcap", [DROPOUT])
     a, b = tmp_path / "a.html", tmp_path / "b.html"
-    run_diagnose(ALICE, run=log, report=a)
-    run_diagnose(ALICE, run=log, report=b)
+    diagnose_file(ALICE, run=log, report=a)
+    diagnose_file(ALICE, run=log, report=b)
     assert a.read_bytes() == b.read_bytes()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from avtest.logic.monitor import evaluate_lasso
-from avtest.scenarios import CASES, case
+from avtest.scenarios import case, case_names
 from avtest.scenarios.alice import (
     FourWayStrategy,
     GapStrategy,
@@ -18,7 +18,7 @@ from avtest.scenarios.alice import (
     "name,unit", [("alice_four_way", "give_way"), ("alice_t_junction", "turn_through_gap")]
 )
 def test_the_unit_tests_are_valid(name, unit):
-    assert name in CASES
+    assert name in case_names()
     c = case(name)
     validity = c.units[unit].check(c.arena)
     assert validity.valid and validity.reasons == []

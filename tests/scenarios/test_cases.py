@@ -8,7 +8,7 @@ from avtest.contracts.structure import temporal_constraint_refinement
 from avtest.errors import SpecError
 from avtest.logic.ltl import parse
 from avtest.logic.monitor import evaluate_lasso
-from avtest.scenarios import CASES, case
+from avtest.scenarios import case, case_names
 
 
 @pytest.fixture(scope="module")
@@ -120,8 +120,28 @@ def test_lane_change_merge_between():
 
 
 def test_every_case_loads():
-    for name in CASES:
+    for name in case_names():
         c = case(name)
         assert c.units and c.arena.name == name
     with pytest.raises(SpecError, match="unknown case"):
         case("nope")
+
+
+def test_parameters_check_their_ranges():
+    lane = case("lane_change")
+    assert lane.parameter("track") == 10 and lane.parameter("track", 6) == 6
+    for bad, message in ((0, "between 3 and 40"), (10_000, "between"), (2.5, "whole number")):
+        with pytest.raises(SpecError, match=message):
+            lane.parameter("track", bad)
+    with pytest.raises(SpecError, match="one of low, high"):
+        case("pedestrian").parameter("visibility", "purple")
+
+
+def test_strategies_are_named_factories_with_a_default():
+    pedestrian = case("pedestrian")
+    assert pedestrian.default_strategy() == "agent"
+    assert set(pedestrian.strategies) == {"agent", "rule"}
+    with pytest.raises(SpecError, match="no tester strategy 'mcts'.*agent, rule"):
+        pedestrian.strategy("mcts")
+    with pytest.raises(SpecError, match="has no tester strategy"):
+        case("aircraft").default_strategy()

@@ -13,12 +13,12 @@ import pytest
 
 from avtest.campaign.runner import run_campaign
 from avtest.campaign.verdict import judge
-from avtest.diagnostics.diagnose import run_diagnose
+from avtest.diagnostics.log_diagnosis import diagnose_file
 from avtest.logs.mcap_log import RunLog, RunLogWriter
 from avtest.scenarios import case
 from avtest.sim import networks
-from avtest.sim.cases import SUMO_CASES
-from avtest.sim.sut import make_sut
+from avtest.sim.groundings import run_case
+from avtest.sim.systems import make_sut
 
 from .writers import campaign_log
 
@@ -32,14 +32,10 @@ HELD = {"alice_four_way": "wait", "alice_t_junction": "hold"}
 
 
 def _run(path: Path, name: str, seed: int, sut: str = "component-av", faults=()) -> dict:
-    sumo_case = SUMO_CASES[name]
-    net = networks.network_path(sumo_case.network).parent
     structure = case(name).units[UNITS[name]]
     with RunLogWriter(path) as writer:
-        trace, geometry = sumo_case.run(
-            net, make_sut(sut, {}, list(faults)), seed, campaign_log(writer)
-        )
-        result = judge(structure, sumo_case.arena(geometry), trace)
+        run = run_case(name, make_sut(sut, {}, list(faults)), seed, campaign_log(writer))
+        result = judge(structure, run.arena, run.trace)
         writer.verdict(result)
     return result
 
@@ -112,7 +108,7 @@ def test_fault_free_passes_and_the_fault_fails_diagnosed(tmp_path, lanes, name):
     assert failed[0]["formula"] == GUARANTEE[name] and failed[0]["step"] is not None
     assert f"{GUARANTEE[name]} at step {failed[0]['step']}" in bad["reason"]
     check_log(tmp_path / "bad.mcap", lanes)
-    d = run_diagnose(SYSTEMS / f"{name}.toml", run=tmp_path / "bad.mcap")
+    d = diagnose_file(SYSTEMS / f"{name}.toml", run=tmp_path / "bad.mcap")
     assert d["status"] == "diagnosed" and d["blamed"] == BLAMED[name]
     assert d["step"] <= failed[0]["step"]
 
@@ -121,7 +117,7 @@ def test_the_thesis_values_at_the_diagnosed_step(tmp_path):
     """The failing assignments are Section 5.4's: n_T = 1, n_P = 0, turn = v = 1, safe = -1;
     dist = 1, v_safe = 0, v = 0, safe_v = 0 (daytime, lights off)."""
     _run(tmp_path / "four.mcap", "alice_four_way", 2, faults=["perception_dropout"])
-    d = run_diagnose(SYSTEMS / "alice_four_way.toml", run=tmp_path / "four.mcap")
+    d = diagnose_file(SYSTEMS / "alice_four_way.toml", run=tmp_path / "four.mcap")
     values = {k: v for c in d["checks"] for k, v in c["values"].items()}
     assert d["violated"] == ["safe >= 0"]
     assert {k: values[k] for k in ("n_T", "n_P", "v", "safe")} == {
@@ -131,7 +127,7 @@ def test_the_thesis_values_at_the_diagnosed_step(tmp_path):
         "safe": -1,
     }
     _run(tmp_path / "t.mcap", "alice_t_junction", 2, faults=["sensor_straight_ahead"])
-    d = run_diagnose(SYSTEMS / "alice_t_junction.toml", run=tmp_path / "t.mcap")
+    d = diagnose_file(SYSTEMS / "alice_t_junction.toml", run=tmp_path / "t.mcap")
     values = {k: v for c in d["checks"] for k, v in c["values"].items()}
     assert d["violated"] == ["safe_v >= 1"]
     assert {k: values[k] for k in ("dist", "v_safe", "v", "safe_v")} == {

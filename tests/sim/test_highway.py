@@ -4,17 +4,19 @@ verdicts, MCAP logs, the animation, and one-line errors for bad user policies.""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
-from avtest.campaign.quick import run_quick
-from avtest.campaign.runner import run_campaign
+from avtest.campaign.runner import run_campaign, run_quick
 from avtest.cli import main
 from avtest.errors import CampaignError
 from avtest.logs.mcap_log import RunLog
 from avtest.scenarios import lane_change as lc
-from avtest.sim import highway as hw
+from avtest.scenarios import left_turn as lt
+from avtest.sim.highway import lane_change as hw_lc
+from avtest.sim.highway import left_turn as hw_lt
 from avtest.synthesis.mcts import MCTSStrategy
 
 LANE_CHANGE = """
@@ -73,7 +75,7 @@ def test_lane_change_testers_follow_the_strategy_and_the_ego_merges_between(tmp_
         assert log.meta["simulator"] == "highway-env"
         assert log.meta["strategy"]["name"] == "mcts" and log.meta["strategy"]["seed"] == seed
         # the strategy replayed on the logged system states gives the logged tester cells
-        game = lc.lane_change_game(hw.TRACK)
+        game = lc.lane_change_game(hw_lc.TRACK)
         mcts = MCTSStrategy(game, lc.random_system, lc.merge_cell, seed=seed)
         history = [game.initial]
         decisions = 0
@@ -82,8 +84,8 @@ def test_lane_change_testers_follow_the_strategy_and_the_ego_merges_between(tmp_
             for i, name in enumerate(("t1", "t2")):
                 tester = step["testers"][name]
                 assert tester["cell"] == t[i] == step["labels"][f"x_{name}"]
-                assert tester["x"] == pytest.approx(hw.X0 + t[i] * hw.CELL, abs=1e-6)
-                assert tester["y"] == pytest.approx(hw.LANE_Y[2], abs=1e-6)
+                assert tester["x"] == pytest.approx(hw_lc.X0 + t[i] * hw_lc.CELL, abs=1e-6)
+                assert tester["y"] == pytest.approx(hw_lc.LANE_Y[2], abs=1e-6)
             s = tuple(step["game"]["system"])
             if step["game"]["decision"] == "mcts":
                 assert mcts.decide(s, history[-1][1], history) == t
@@ -98,17 +100,17 @@ def test_lane_change_testers_follow_the_strategy_and_the_ego_merges_between(tmp_
         xs = [merged["testers"][n]["x"] for n in ("t1", "t2")]
         assert xs[0] < merged["sut"]["x"] < xs[1]
         assert not any(s["sut"]["crashed"] for s in log.steps)
-        assert len(log.components["policy"]) == len(log.steps) - 1
+        assert len(log.components["policy"]) == len(log.steps)  # it acts at every step
+        actions = [s["command"]["action"] for s in log.steps]
+        assert actions == [c["outputs"]["action"] for c in log.components["policy"]]
 
 
 def test_left_turn_waits_for_each_tester_on_its_own(tmp_path):
-    from avtest.sim.left_turn import strategy_for
-
     summary = run_quick(_campaign(tmp_path, LEFT_TURN), tmp_path / "out")
     assert [r["verdict"] for r in summary["runs"]] == ["pass"]
     assert any("strategy 'rule'" in n for n in summary["notes"])
     (log,) = _logs(summary)
-    _, mcts = strategy_for(1)
+    _, mcts = lt.tester_strategy(1)
     history = [(tuple(log.steps[0]["game"]["system"]), tuple(log.steps[0]["game"]["testers"]))]
     car_only, ped_only = [], []
     for step in log.steps:
@@ -124,7 +126,7 @@ def test_left_turn_waits_for_each_tester_on_its_own(tmp_path):
             history.append((s, t))
         lab = step["labels"]
         if lab["sys"] == "wait":
-            assert step["sut"]["y"] > hw.STOP_Y and step["sut"]["speed"] < hw.STOPPED
+            assert step["sut"]["y"] > hw_lt.STOP_Y and step["sut"]["speed"] < hw_lt.STOPPED
             if lab["car"] == "conflict" and lab["ped"] != "crossing":
                 car_only.append(step["k"])
             if lab["ped"] == "crossing" and lab["car"] != "conflict":
@@ -148,6 +150,25 @@ def test_same_seed_same_log_bytes(tmp_path):
     a = run_quick(path, tmp_path / "a")["runs"][0]["log"]
     b = run_quick(path, tmp_path / "b")["runs"][0]["log"]
     assert Path(a).read_bytes() == Path(b).read_bytes()
+
+
+def _stable(summary_json: Path) -> dict:
+    """summary.json without what depends on where and how long it ran."""
+    summary = json.loads(summary_json.read_text())
+    summary.pop("out", None)
+    for r in summary["runs"]:
+        r.pop("log", None)
+        r.pop("times", None)
+    return summary
+
+
+def test_workers_give_the_same_summary(tmp_path):
+    path = _campaign(tmp_path, LANE_CHANGE, "1, 2")
+    assert main(["quick", str(path), "--out", str(tmp_path / "one")]) == 0
+    assert main(["quick", str(path), "--out", str(tmp_path / "two"), "--workers", "2"]) == 0
+    one = _stable(tmp_path / "one" / "summary.json")
+    two = _stable(tmp_path / "two" / "summary.json")
+    assert len(one["runs"]) == 2 and one == two
 
 
 def test_render_writes_an_animation(tmp_path, capsys):

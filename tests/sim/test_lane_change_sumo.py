@@ -10,15 +10,13 @@ import pytest
 
 from avtest.campaign.files import load_campaign
 from avtest.campaign.verdict import judge
+from avtest.errors import SpecError
 from avtest.logs.mcap_log import RunLog, RunLogWriter
-from avtest.sim import networks
-from avtest.sim.cases import SUMO_CASES
-from avtest.sim.lane_change import run_lane_change
-from avtest.sim.sut import make_sut
+from avtest.sim.groundings import run_case
+from avtest.sim.systems import make_sut
 
 from .writers import campaign_log
 
-NET_DIR = networks.network_path("two_lane").parent
 REPO = Path(__file__).resolve().parents[2]
 LANE_Y = {"road_0": -4.8, "road_1": -1.6}  # the lane centres of networks/two_lane
 
@@ -29,10 +27,8 @@ def _structure():
 
 def _run(path: Path, seed: int, kind: str = "component-av", faults=()) -> tuple[dict, RunLog]:
     with RunLogWriter(path) as writer:
-        trace, track = run_lane_change(
-            NET_DIR, make_sut(kind, {}, list(faults)), seed, campaign_log(writer)
-        )
-        result = judge(_structure(), SUMO_CASES["lane_change"].arena(track), trace)
+        run = run_case("lane_change", make_sut(kind, {}, list(faults)), seed, campaign_log(writer))
+        result = judge(_structure(), run.arena, run.trace)
         writer.verdict(result)
     return result, RunLog.open(path)
 
@@ -105,3 +101,22 @@ def test_same_seed_same_log_bytes(tmp_path):
     _run(tmp_path / "a.mcap", 4)
     _run(tmp_path / "b.mcap", 4)
     assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
+
+
+def test_track_and_rollouts_are_options(tmp_path):
+    sut = make_sut("component-av", {}, [])
+    with RunLogWriter(tmp_path / "t.mcap") as writer:
+        run = run_case("lane_change", sut, 3, campaign_log(writer), track=8, rollouts=50)
+    log = RunLog.open(tmp_path / "t.mcap")
+    assert log.meta["grounding"]["track"] == 8 and log.meta["strategy"]["rollouts"] == 50
+    assert log.meta["strategy"]["game"] == "lane_change_game(8)"
+    assert max(s["x_sys"] for s in run.trace) <= 9  # the arena's cells end at track + 1
+    assert run.arena.variables["x_sys"].hi == 9
+    _check_log(log)
+
+
+def test_an_unknown_strategy_or_track_is_refused():
+    with pytest.raises(SpecError, match="no tester strategy 'random'"):
+        run_case("lane_change", make_sut("component-av", {}, []), 1, None, strategy="random")
+    with pytest.raises(SpecError, match="track must be between"):
+        run_case("lane_change", make_sut("component-av", {}, []), 1, None, track=2)

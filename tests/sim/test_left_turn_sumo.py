@@ -10,16 +10,17 @@ from pathlib import Path
 import pytest
 
 from avtest.campaign.files import load_campaign
-from avtest.campaign.runner import plan_campaign, run_campaign
+from avtest.campaign.plan import plan_campaign
+from avtest.campaign.runner import run_campaign
 from avtest.campaign.verdict import judge
 from avtest.logic.monitor import positions
 from avtest.logs.mcap_log import RunLog, RunLogWriter
 from avtest.scenarios import left_turn as lt
 from avtest.sim import networks
-from avtest.sim.cases import SUMO_CASES
-from avtest.sim.left_turn import DT, ROUND_STEPS, run_left_turn
+from avtest.sim.groundings import run_case
 from avtest.sim.left_turn_planner import MIN_STOP
-from avtest.sim.sut import make_sut
+from avtest.sim.sumo.left_turn import DT, ROUND_STEPS
+from avtest.sim.systems import make_sut
 
 from .writers import Recorder, campaign_log
 
@@ -86,20 +87,31 @@ def test_testers_stand_on_the_commanded_cells_and_the_sut_is_sumos(campaign):
         round_steps = meta["grounding"]["round_steps"]
         net = sumolib.net.readNet(str(NET_DIR / "four_way.net.xml"), withInternal=True)
         start, dt = meta["grounding"]["sut_start"], meta["grounding"]["dt"]
+        before: dict[str, dict] = {}  # each tester at the step before
         for s in steps:
             car_state, kc, ped_state, kp, _ = s["game"]["testers"]
             commanded = {"car": cells["car"][car_state, kc], "ped": cells["ped"][ped_state, kp]}
             for name in ("car", "ped"):
                 tester = s["testers"][name]
                 assert tester["commanded"] == commanded[name], (run["run"], s["k"], name)
-                for read in (tester, tester["after"]):  # at the step and after it
-                    assert read["lane"] == commanded[name]["lane"]
-                    assert read["lane_pos"] == pytest.approx(commanded[name]["pos"], abs=1e-6)
+                # SUMO has it on the commanded cell at the step (that SUMO has not moved it
+                # after the step, the grounding checks: a SimulationError otherwise)
+                assert tester["lane"] == commanded[name]["lane"]
+                assert tester["lane_pos"] == pytest.approx(commanded[name]["pos"], abs=1e-6)
                 assert tester["state"] == s["labels"][name] == commanded[name]["state"]
                 x, y = positionAtShapeOffset(
-                    net.getLane(tester["after"]["lane"]).getShape(), tester["after"]["lane_pos"]
+                    net.getLane(tester["lane"]).getShape(), tester["lane_pos"]
                 )
-                assert math.hypot(x - tester["after"]["x"], y - tester["after"]["y"]) < 0.05
+                if math.hypot(x - tester["x"], y - tester["y"]) >= 0.05:
+                    # a car moved along the lane it is on: SUMO reports the coordinates where
+                    # it was until its next simulation step
+                    last = before[name]
+                    assert name == "car" and last["lane"] == tester["lane"], (run["run"], s["k"])
+                    x, y = positionAtShapeOffset(
+                        net.getLane(last["lane"]).getShape(), last["lane_pos"]
+                    )
+                    assert math.hypot(x - tester["x"], y - tester["y"]) < 0.05
+                before[name] = tester
             # the testers move only at the rounds of the game
             if s["k"] % round_steps:
                 assert s["game"]["decision"] == "held"
@@ -112,6 +124,8 @@ def test_testers_stand_on_the_commanded_cells_and_the_sut_is_sumos(campaign):
             x, y = positionAtShapeOffset(lane.getShape(), sut["lane_pos"])
             assert math.hypot(x - sut["x"], y - sut["y"]) < 0.05, (run["run"], s["k"])
             assert sut["position"] == pytest.approx(start + sut["distance"], abs=1e-6)
+            # the slowest speed since the last discrete step (SUMO's own driver's short stop)
+            assert 0.0 <= sut["slowest"] <= sut["speed"] + 1e-9
         for a, b in zip(steps, steps[1:]):
             driven = b["sut"]["distance"] - a["sut"]["distance"]
             va, vb = a["sut"]["speed"], b["sut"]["speed"]
@@ -131,12 +145,11 @@ def test_the_testers_always_answer_the_stop_before_the_system_may_go():
 def test_every_seed_observes_the_test_objective():
     cf = load_campaign(CAMPAIGN)
     run = plan_campaign(cf)[0]
-    case = SUMO_CASES["left_turn"]
     for seed in range(1, 21):
         sut = make_sut(run.sut, run.params, run.faults)
-        trace, geometry = run_left_turn(NET_DIR, sut, seed, Recorder())
-        result = judge(run.structure, case.arena(geometry), trace)
-        assert result["verdict"] == "pass", (seed, result["reason"])
+        result = run_case("left_turn", sut, seed, Recorder())
+        verdict = judge(run.structure, result.arena, result.trace)
+        assert verdict["verdict"] == "pass", (seed, verdict["reason"])
 
 
 def test_same_seed_gives_identical_log_bytes(tmp_path):
@@ -144,9 +157,8 @@ def test_same_seed_gives_identical_log_bytes(tmp_path):
     for name in ("a", "b"):
         path = tmp_path / f"{name}.mcap"
         with RunLogWriter(path) as writer:
-            run_left_turn(
-                NET_DIR, make_sut("component-av", {}, []), 4, campaign_log(writer), strategy="mcts"
-            )
+            sut = make_sut("component-av", {}, [])
+            run_case("left_turn", sut, 4, campaign_log(writer), strategy="mcts")
             writer.verdict({"verdict": "pass"})
         logs.append(path.read_bytes())
     assert logs[0] == logs[1]

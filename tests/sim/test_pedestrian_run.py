@@ -9,10 +9,10 @@ from avtest.campaign.runner import plan_campaign
 from avtest.campaign.verdict import judge
 from avtest.logs.mcap_log import RunLog, RunLogWriter
 from avtest.sim import networks
-from avtest.sim.cases import SUMO_CASES
-from avtest.sim.pedestrian import DT, SIM_STEP, load_meta, run_pedestrian
+from avtest.sim.groundings import run_case
 from avtest.sim.sumo import SumoSession
-from avtest.sim.sut import make_sut
+from avtest.sim.sumo.common import DT, SIM_STEP, load_meta
+from avtest.sim.systems import make_sut
 
 from .writers import Recorder, campaign_log
 
@@ -21,9 +21,9 @@ NET_DIR = networks.network_path("crosswalk").parent
 
 def _log(path, seed: int, faults: list[str]) -> tuple[list[dict], bytes]:
     with RunLogWriter(path) as writer:
-        trace, _ = run_pedestrian(
-            NET_DIR, make_sut("component-av", {}, faults), seed, campaign_log(writer)
-        )
+        trace = run_case(
+            "pedestrian", make_sut("component-av", {}, faults), seed, campaign_log(writer)
+        ).trace
         writer.verdict({"verdict": "pass"})
     return trace, path.read_bytes()
 
@@ -97,17 +97,16 @@ def test_the_tester_steps_on_when_commanded_for_every_seed():
     cf = load_campaign(Path(__file__).resolve().parents[2] / "campaigns" / "pedestrian.toml")
     run = plan_campaign(cf)[0]  # t2 ‖ t3 with the correct component-av
     assert (run.sut, run.faults) == ("component-av", [])
-    case = SUMO_CASES["pedestrian"]
     for seed in range(1, 41):
         writer = Recorder()
         sut = make_sut("component-av", run.params, [])
-        trace, geometry = run_pedestrian(NET_DIR, sut, seed, writer)
+        result = run_case("pedestrian", sut, seed, writer)
         steps = writer.steps
         for prev, now in zip(steps, steps[1:]):  # where the strategy commanded it, every step
             assert now["testers"]["ped"]["state"] == prev["testers"]["ped"]["commanded"], seed
         first_on = next(s for s in steps if s["labels"]["ped"] == "cw")
         assert first_on["labels"]["v"] == 4, seed
-        assert judge(run.structure, case.arena(geometry), trace)["verdict"] == "pass", seed
+        assert judge(run.structure, result.arena, result.trace)["verdict"] == "pass", seed
 
 
 def test_gr1_tester_triggers_at_the_same_discrete_state_as_the_rule(tmp_path):
@@ -116,8 +115,8 @@ def test_gr1_tester_triggers_at_the_same_discrete_state_as_the_rule(tmp_path):
     for strategy in ("rule", "agent"):
         path = tmp_path / f"{strategy}.mcap"
         with RunLogWriter(path) as writer:
-            run_pedestrian(
-                NET_DIR,
+            run_case(
+                "pedestrian",
                 make_sut("component-av", {}, []),
                 3,
                 campaign_log(writer),

@@ -11,14 +11,12 @@ from avtest.campaign.runner import run_campaign
 from avtest.campaign.verdict import judge
 from avtest.logs.mcap_log import RunLog, RunLogWriter
 from avtest.scenarios import route
-from avtest.sim import networks
-from avtest.sim.route import run_route
-from avtest.sim.sut import make_sut
+from avtest.sim.groundings import run_case
+from avtest.sim.systems import make_sut
 
 from .writers import Recorder, campaign_log
 
 ROOT = Path(__file__).resolve().parents[2]
-NET_DIR = networks.network_path("grid").parent
 SCHOOL, WORK = "n11_n12", "n22_n32"
 
 
@@ -84,16 +82,10 @@ def test_without_closures_the_objective_is_missed():
     for mode in ("static", "agent"):
         for seed in (1, 2, 3, 4, 5):
             writer = Recorder()
-            strategy = "agent" if mode == "agent" else "flow"
-            trace, _ = run_route(
-                NET_DIR,
-                make_sut("component-av", {}, []),
-                seed,
-                writer,
-                strategy=strategy,
-                mode=mode,
-                closures=False,
+            result = run_case(
+                f"route_{mode}", make_sut("component-av", {}, []), seed, writer, closures=False
             )
+            trace = result.trace
             assert trace[-1]["goal"] and all(s["closures"] == [] for s in writer.steps)
             verdicts.append(judge(structure, route.arena(f"route_{mode}"), trace)["verdict"])
     assert "inconclusive" in verdicts and "fail" not in verdicts
@@ -104,14 +96,7 @@ def test_same_seed_gives_identical_log_bytes(tmp_path):
     logs = []
     for name in ("a", "b"):
         with RunLogWriter(tmp_path / f"{name}.mcap") as writer:
-            run_route(
-                NET_DIR,
-                make_sut("component-av", {}, []),
-                4,
-                campaign_log(writer),
-                strategy="agent",
-                mode="agent",
-            )
+            run_case("route_agent", make_sut("component-av", {}, []), 4, campaign_log(writer))
             writer.verdict({"verdict": "pass"})
         logs.append((tmp_path / f"{name}.mcap").read_bytes())
     assert logs[0] == logs[1]

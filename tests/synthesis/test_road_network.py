@@ -1,4 +1,4 @@
-"""The route system of a SUMO network (avtest/sim/route_system.py) and its synthesized tests."""
+"""The route system of a SUMO network (avtest/synthesis/road_network.py) and its synthesized tests."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ import pytest
 
 from avtest.errors import SpecError
 from avtest.sim import networks
-from avtest.sim.route_system import (
+from avtest.sim.networks import route_overlay
+from avtest.synthesis.road_network import (
     edge_tester,
     read_route_network,
-    route_overlay,
     route_system,
     shortest_route,
     synthesize,

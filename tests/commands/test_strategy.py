@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 
 import pytest
 
-from avtest.campaign import strategy_cmd
-from avtest.campaign.strategy_cmd import find_strategy
 from avtest.cli import main
+from avtest.commands.strategy import find_strategy
 from avtest.errors import SpecError
+from avtest.scenarios import case
+from avtest.scenarios.case import _REGISTRY as case_registry
 from avtest.scenarios.left_turn import left_turn_game
 
 
@@ -66,7 +68,11 @@ def test_strategy_left_turn_text(capsys):
 def test_strategy_left_turn_infeasible(capsys, monkeypatch):
     """Lemma 3.4: testers that react a round late cannot force the objective."""
     late = functools.partial(left_turn_game, reaction_delay=1)
-    monkeypatch.setattr(strategy_cmd, "left_turn_game", late)
+    left_turn = case("left_turn")
+    search = dataclasses.replace(
+        left_turn.search, make_game=lambda conflict_rounds: late(conflict_rounds=conflict_rounds)
+    )
+    monkeypatch.setitem(case_registry, "left_turn", dataclasses.replace(left_turn, search=search))
     code = main(["strategy", "left_turn"])
     out, err = capsys.readouterr()
     assert code == 2 and out == ""

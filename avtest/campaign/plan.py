@@ -1,0 +1,288 @@
+"""Planning a campaign: every run it asks for, checked before anything runs.
+
+One plan for every simulator. A run is a test structure (a library unit, inline contracts, a
+composition or a split), a seed, a system under test and a tester strategy, on the grounding of
+its case in the campaign's simulator (``sumo``, or ``highway-env`` for ``avtest quick`` and
+``quick = true``). In highway-env the system under test is a policy ``obs -> action``: what a
+SUMO campaign says that it cannot honour is noted, not an error (the ``[sut]`` and ``[[run]]``
+system keys are ignored, runs that then differ in nothing are run once, a strategy the
+grounding lacks runs as the case's default).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from avtest.campaign.files import CampaignFile
+from avtest.contracts.structure import TestStructure, temporal_constraint_refinement
+from avtest.errors import AvtestError, CampaignError, SpecError
+from avtest.scenarios import case as library_case
+from avtest.sim.groundings import grounding_class
+from avtest.sim.systems import check_sut_spec
+
+__all__ = ["PlannedRun", "plan_campaign", "campaign_simulator", "structure_of"]
+
+HIGHWAY = "highway-env"
+
+
+@dataclass
+class PlannedRun:
+    """One run of the campaign: a test structure, a seed, a system under test, a simulator."""
+
+    index: int
+    test: str
+    structure: TestStructure | None
+    case: str
+    seed: int
+    sut: str  # a SUMO system kind, or the highway-env policy
+    faults: list[str]
+    params: dict[str, Any]
+    strategy: str
+    invalid: str | None = None
+    system_file: Path | None = None  # components to diagnose a failure with (Chapter 5)
+    simulator: str = "sumo"
+    network: Path | None = None  # the network folder (SUMO)
+    render: str | None = None  # write an animation of this run there (highway-env)
+
+
+def campaign_simulator(cf: CampaignFile, simulator: str | None = None) -> str:
+    """The simulator the campaign runs in: given, else highway-env for ``quick = true``."""
+    if simulator is not None:
+        return simulator
+    return HIGHWAY if cf.settings.get("quick", False) else "sumo"
+
+
+def _network_dir(cf: CampaignFile, name: str) -> Path:
+    from avtest.sim.networks import networks_dir
+
+    beside = cf.path.resolve().parent.parent / "networks" / name
+    if (beside / f"{name}.net.xml").is_file():
+        return beside
+    return networks_dir() / name
+
+
+def plan_campaign(
+    cf: CampaignFile,
+    seed: int | None = None,
+    simulator: str | None = None,
+    policy: str = "rule",
+    notes: list[str] | None = None,
+) -> list[PlannedRun]:
+    """Every run the campaign asks for, checked; CampaignError (file, line) on a bad input.
+
+    ``notes`` (a list) receives what the simulator ignores (highway-env: the SUMO system keys).
+    """
+    simulator = campaign_simulator(cf, simulator)
+    notes = notes if notes is not None else []
+    if not cf.runs:
+        raise CampaignError("the campaign has no [[run]] entries: nothing to run", cf.path)
+    seeds = [seed] if seed is not None else list(cf.settings.get("seeds", [1]))
+    highway = simulator == HIGHWAY
+    if highway:
+        _note_ignored(cf, policy, notes)
+    else:
+        _check_sut(cf)
+    system_file = None if highway else _system_file(cf)
+    sut_kind = cf.sut.get("kind", "component-av")
+    network = None if highway else cf.settings.get("network")
+    planned: list[PlannedRun] = []
+    seen: set[tuple] = set()
+    for spec in cf.runs:
+        s = spec.spec
+        where = f"[[run]] {spec.index + 1}" + (f" (line {spec.line})" if spec.line else "")
+        structure, name, case, invalid = structure_of(cf, s)
+        try:
+            grounding = grounding_class(case, simulator)
+        except SpecError as e:
+            raise CampaignError(e.one_line(), cf.path, spec.line) from None
+        strategy = _strategy(cf, spec, case, highway, where, notes)
+        if highway:
+            keys = [k for k in ("sut", "faults") if k in s]
+            if keys:
+                notes.append(f"{where}: {', '.join(keys)} ignored (the policy is the system)")
+            kind, faults, params, net_dir = policy, [], {}, None
+        else:
+            kind, faults, params = _run_system(cf, spec, case)
+            net_dir = _case_network(cf, spec, case, grounding.network, network)
+        run_seeds = s.get("seeds", seeds) if seed is None else seeds
+        if invalid is not None:
+            run_seeds = run_seeds[:1]  # an invalid test is reported once, and not run
+        dropped: list[int] = []
+        for sd in run_seeds:
+            key = (name, case, strategy, sd, kind, tuple(faults))
+            if highway and key in seen:
+                dropped.append(sd)
+                continue
+            seen.add(key)
+            planned.append(
+                PlannedRun(
+                    spec.index,
+                    name,
+                    structure,
+                    case,
+                    sd,
+                    kind,
+                    faults,
+                    params,
+                    strategy,
+                    invalid,
+                    system_file if kind == sut_kind else None,
+                    simulator,
+                    net_dir,
+                )
+            )
+        if dropped:
+            notes.append(
+                f"{where}: not run again, the same test and strategy already run with seeds "
+                f"{', '.join(map(str, dropped))}"
+            )
+    return planned
+
+
+def _note_ignored(cf: CampaignFile, policy: str, notes: list[str]) -> None:
+    ignored = sorted(k for k in ("kind", "faults", "params", "system") if k in cf.sut)
+    if ignored:
+        notes.append(
+            f"[sut] {', '.join(ignored)} ignored: in highway-env the system under test is the "
+            f"policy {policy!r}"
+        )
+    if "network" in cf.settings:
+        notes.append(
+            f"[campaign] network {cf.settings['network']!r} ignored: highway-env builds each "
+            "case's own road"
+        )
+
+
+def _check_sut(cf: CampaignFile) -> None:
+    network = cf.settings.get("network")  # optional: each case has its own network
+    if network is not None:
+        net_dir = _network_dir(cf, network)
+        if not (net_dir / f"{network}.net.xml").is_file():
+            raise CampaignError(
+                f"network {network!r} not found (looked in {net_dir.parent})",
+                cf.path,
+                cf.line("campaign", "network"),
+            )
+    kind = cf.sut.get("kind", "component-av")
+    try:
+        check_sut_spec(kind, list(cf.sut.get("faults", [])), cf.path.resolve().parent)
+    except AvtestError as e:
+        raise CampaignError(e.one_line(), cf.path, cf.line("sut")) from None
+
+
+def _check_run_sut(cf: CampaignFile, spec: Any, kind: str, faults: list[str]) -> None:
+    try:
+        check_sut_spec(kind, faults, cf.path.resolve().parent)
+    except AvtestError as e:
+        s = spec.spec
+        key = "sut" if "sut" in s and not str(e).startswith("unknown fault") else "faults"
+        raise CampaignError(e.one_line(), cf.path, cf.line("run", spec.index, key)) from None
+
+
+def _run_system(cf: CampaignFile, spec: Any, case: str) -> tuple[str, list[str], dict]:
+    """A SUMO run's system under test: its kind, faults and params ([[run]] over [sut]),
+    checked."""
+    s = spec.spec
+    kind = s.get("sut", cf.sut.get("kind", "component-av"))
+    faults = list(s.get("faults", cf.sut.get("faults", [])))
+    params = dict(cf.sut.get("params", {}))
+    _check_run_sut(cf, spec, kind, faults)
+    _check_params(cf, case, params)
+    return kind, faults, params
+
+
+def _check_params(cf: CampaignFile, case: str, params: dict[str, Any]) -> None:
+    """[sut] params that are parameters of the run's case must be in their range."""
+    for key, parameter in library_case(case).parameters.items():
+        if key in params:
+            try:
+                parameter.check(params[key], f"[sut] params {key} of case {case}")
+            except SpecError as e:
+                raise CampaignError(e.one_line(), cf.path, cf.line("sut", "params")) from None
+
+
+def _strategy(
+    cf: CampaignFile, spec: Any, case: str, lenient: bool, where: str, notes: list[str]
+) -> str:
+    """The run's tester strategy: given or the case's default; one the case lacks is an error,
+    or (``lenient``: highway-env) a note and the default."""
+    c = library_case(case)
+    default = c.default_strategy()
+    strategy = spec.spec.get("strategy", default)
+    if strategy in c.strategies:
+        return strategy
+    if lenient:
+        notes.append(
+            f"{where}: strategy {strategy!r} has no highway-env grounding for {case}; "
+            f"runs with {default!r}"
+        )
+        return default
+    raise CampaignError(
+        f"strategy {strategy!r} is not available for {case} yet "
+        f"(available: {', '.join(c.strategies)})",
+        cf.path,
+        spec.line,
+    )
+
+
+def _case_network(
+    cf: CampaignFile, spec: Any, case: str, own: str | None, network: str | None
+) -> Path | None:
+    """The network folder a case runs on (its grounding's), checked against [campaign]."""
+    if own is None:
+        return None
+    if network is not None and network != own:
+        raise CampaignError(f"case {case} runs on network {own}, not {network}", cf.path, spec.line)
+    net_dir = _network_dir(cf, own)
+    if not (net_dir / f"{own}.net.xml").is_file():
+        raise CampaignError(
+            f"network {own!r} of case {case} not found (looked in {net_dir.parent})",
+            cf.path,
+            spec.line,
+        )
+    return net_dir
+
+
+def _system_file(cf: CampaignFile) -> Path | None:
+    """The [sut] system file (components for diagnostics), checked; None if not given."""
+    name = cf.sut.get("system")
+    if name is None:
+        return None
+    from avtest.diagnostics.system_file import load_system
+
+    path = Path(name)
+    if not path.is_absolute():
+        beside = cf.path.resolve().parent / path
+        path = beside if beside.exists() else path
+    if not path.is_file():
+        raise CampaignError(f"system file {name!r} not found", cf.path, cf.line("sut", "system"))
+    load_system(path)  # its own errors name its file and line
+    return path
+
+
+def structure_of(cf: CampaignFile, s: dict) -> tuple[TestStructure, str, str, str | None]:
+    """A [[run]]'s test structure, its name, its case and why it is invalid (None: valid)."""
+    if "test" in s:
+        lt = cf.test(s["test"])
+        structure, name = lt.structure, s["test"]
+        arena = lt.arena
+    elif "compose" in s:
+        parts = [cf.test(i) for i in s["compose"]]
+        arena = parts[0].arena
+        structure = parts[0].structure
+        for p in parts[1:]:
+            structure = structure.compose(p.structure)
+        structure, _ = temporal_constraint_refinement(
+            structure, [p.structure for p in parts], arena
+        )
+        name = " ‖ ".join(s["compose"])
+    else:
+        whole, unit = (cf.test(i) for i in s["split"])
+        arena = whole.arena
+        structure = whole.structure.refined_split(unit.structure, s.get("kind", "both"))
+        name = f"{s['split'][0]} / {s['split'][1]}"
+    validity = structure.check(arena)
+    invalid = None if validity.valid else "; ".join(validity.reasons)
+    return structure, name, arena.name, invalid

@@ -1,0 +1,64 @@
+"""Diagnosing a file: a run log's component topics or a values file, against a system file
+(Chapter 5), with an optional HTML report. What ``avtest diagnose`` and a campaign's failed runs
+call."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from avtest.diagnostics.diagnose import (
+    assignment_from_values,
+    assignments_from_log,
+    diagnose,
+    diagnosis_json,
+    first_failure,
+)
+from avtest.diagnostics.graph import build_graph
+from avtest.diagnostics.report import write_report
+from avtest.diagnostics.system_file import load_system
+from avtest.errors import LogError, SpecError
+from avtest.logs.mcap_log import RunLog
+
+__all__ = ["diagnose_file"]
+
+
+def diagnose_file(
+    system: str | Path,
+    run: str | Path | None = None,
+    values: str | Path | None = None,
+    step: int | None = None,
+    report: str | Path | None = None,
+) -> dict:
+    """Diagnose a run log (its component topics) or a values file against a system file (Alg.
+    5.1, 5.2); with ``report``, write the HTML report there. The JSON of the diagnosis."""
+    spec = load_system(system)
+    if (run is None) == (values is None):
+        raise SpecError("give either a run log (RUN.mcap) or --values FILE, not both or neither")
+    if values is not None and step is not None:
+        raise SpecError("--step applies to a run log, not to --values")
+    if values is not None:
+        dg = build_graph(spec)
+        assignment = assignment_from_values(spec, values)
+        source = str(values)
+    else:
+        log = RunLog.open(run)
+        steps = assignments_from_log(spec, log)
+        dg = build_graph(spec)
+        source = str(run)
+        if step is not None:
+            found = [a for a in steps if a.step == step]
+            if not found:
+                have = f"{steps[0].step}..{steps[-1].step}" if steps else "none"
+                raise LogError(f"{run}: no step {step} in the component topics (steps {have})")
+            assignment = found[0]
+        else:
+            first = first_failure(dg, steps)
+            assignment = first if first is not None else (steps[-1] if steps else None)
+            if assignment is None:
+                raise LogError(f"{run}: the component topics have no step in common")
+    d = diagnose(dg, assignment)
+    out = diagnosis_json(dg, d, source)
+    if report is not None:
+        write_report(dg, d, out, report)
+        out["report"] = str(report)
+    return out

@@ -1,0 +1,168 @@
+"""The ``Case`` interface and the one registry of library cases.
+
+A case is a test scenario of the thesis: its arena (Def. 3.1's variables and definitions), its
+unit tests (test structures, Def. 3.3), the tester strategies it offers and the parameters a run
+may tune. Every case module builds one :class:`Case` and hands it to :func:`register`; nothing
+outside a case module knows a case by its name. Where a case meets a simulator is a grounding
+(:mod:`avtest.sim.engine`); ``simulators`` names the simulators that ground it, and the
+groundings' registry (:mod:`avtest.sim.groundings`) must agree with it (a test checks).
+
+Adding a case: write ``avtest/scenarios/<name>.py`` with its arena, unit tests and a
+``register(Case(...))`` at the end, add the module to :data:`LIBRARY`, then one grounding module
+per simulator (``docs/architecture.md``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from importlib import import_module
+from typing import Any
+
+from avtest.contracts.arena import Arena
+from avtest.contracts.structure import TestStructure
+from avtest.errors import SpecError
+
+__all__ = ["Case", "Parameter", "GameSearch", "register", "case", "case_names", "LIBRARY"]
+
+# the case modules of the library, in the order ``avtest`` lists them
+LIBRARY = ("pedestrian", "aircraft", "lane_change", "left_turn", "alice", "route", "stop_sign")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A tunable parameter of a case: its default and the values it may take."""
+
+    name: str
+    default: Any
+    low: float | None = None
+    high: float | None = None
+    choices: tuple = ()
+    doc: str = ""
+
+    def check(self, value: Any, where: str = "") -> Any:
+        """The value if it is admissible, else SpecError naming the range (``where``: the
+        option or key that gave it)."""
+        label = where or self.name
+        if self.choices:
+            if value not in self.choices:
+                allowed = ", ".join(map(str, self.choices))
+                raise SpecError(f"{label} must be one of {allowed}, not {value!r}")
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SpecError(f"{label} must be a number, not {value!r}")
+        if isinstance(self.default, int) and not isinstance(value, int):
+            raise SpecError(f"{label} must be a whole number, not {value!r}")
+        if (self.low is not None and value < self.low) or (
+            self.high is not None and value > self.high
+        ):
+            raise SpecError(f"{label} must be between {self.low} and {self.high}, not {value}")
+        return value
+
+
+@dataclass(frozen=True)
+class GameSearch:
+    """What ``avtest strategy CASE`` plays (Section 3.6): the case's game graph, the system
+    model of its rollouts, its difficulty metric (Def. 3.18), and how an execution is reported.
+
+    ``make_game(**params)`` builds the game from the case parameters named in ``parameters``;
+    ``describe(game, execution, params)`` gives the execution's JSON keys; ``render(d)`` its
+    text lines; ``plot(ax, d)`` draws it on a matplotlib axis.
+    """
+
+    make_game: Callable[..., Any]
+    system_model: Callable
+    difficulty: Callable
+    describe: Callable[[Any, list, dict], dict]
+    render: Callable[[dict], list[str]]
+    plot: Callable[[Any, dict], None]
+    parameters: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Case:
+    """One library case: name, arena, unit tests, strategies, parameters, simulators.
+
+    ``strategies`` maps a strategy name to the factory that builds the tester strategy; the
+    factory's arguments are the case's discrete model as a grounding supplies it (its geometry,
+    its game, its road network), documented by the case. The first strategy is the default.
+    ``trace_arena(model)`` is the arena that judges a simulated trace (by default the case's
+    arena); ``model`` is what the grounding reports of its discretization.
+    """
+
+    name: str
+    title: str
+    make_arena: Callable[[], Arena]
+    make_units: Callable[[], dict[str, TestStructure]]
+    strategies: Mapping[str, Callable[..., Any]] = field(default_factory=dict)
+    parameters: Mapping[str, Parameter] = field(default_factory=dict)
+    simulators: tuple[str, ...] = ()
+    search: GameSearch | None = None
+    judging_arena: Callable[[Any], Arena] | None = None
+
+    @cached_property
+    def arena(self) -> Arena:
+        """The case's arena (Def. 3.1), built once."""
+        return self.make_arena()
+
+    @cached_property
+    def units(self) -> dict[str, TestStructure]:
+        """Its unit tests by name (Def. 3.3), built once."""
+        return self.make_units()
+
+    def trace_arena(self, model: Any = None) -> Arena:
+        """The arena that judges a simulated trace of this case (``model``: the grounding's
+        discretization, e.g. the pedestrian's cells or the lane change's track)."""
+        return self.arena if self.judging_arena is None else self.judging_arena(model)
+
+    def default_strategy(self) -> str:
+        """The strategy a run uses when it names none."""
+        if not self.strategies:
+            raise SpecError(f"case {self.name} has no tester strategy")
+        return next(iter(self.strategies))
+
+    def strategy(self, name: str) -> Callable[..., Any]:
+        """The factory of a tester strategy (SpecError naming the case's strategies)."""
+        try:
+            return self.strategies[name]
+        except KeyError:
+            have = ", ".join(self.strategies) or "none"
+            raise SpecError(
+                f"case {self.name} has no tester strategy {name!r} (available: {have})"
+            ) from None
+
+    def parameter(self, name: str, value: Any = None) -> Any:
+        """A parameter's value checked against its range (its default when ``value`` is None)."""
+        p = self.parameters[name]
+        return p.default if value is None else p.check(value)
+
+
+_REGISTRY: dict[str, Case] = {}
+
+
+def register(c: Case) -> Case:
+    """Add a case to the library (each case module calls this once for each case it defines)."""
+    if c.name in _REGISTRY and _REGISTRY[c.name] is not c:
+        raise ValueError(f"two cases are named {c.name!r}")
+    _REGISTRY[c.name] = c
+    return c
+
+
+def _load_library() -> dict[str, Case]:
+    for module in LIBRARY:
+        import_module(f"avtest.scenarios.{module}")
+    return _REGISTRY
+
+
+def case_names() -> tuple[str, ...]:
+    """The names of every library case, in registration order."""
+    return tuple(_load_library())
+
+
+def case(name: str) -> Case:
+    """The library case of that name (SpecError naming the known ones otherwise)."""
+    cases = _load_library()
+    if not isinstance(name, str) or name not in cases:
+        raise SpecError(f"unknown case {name!r}: the library has {', '.join(cases)}")
+    return cases[name]

@@ -1,0 +1,177 @@
+"""The run engine: one loop for every (case, simulator), and the ``Grounding`` interface.
+
+A *grounding* is where a library case (:mod:`avtest.scenarios`) meets a simulator: it places
+the actors on the road from its geometry, reads the discrete state and the propositions from the
+continuous state every step, lets the tester strategy decide, applies the tester's and the
+system's commands through the simulator's own dynamics, and says when the run is done. The
+engine does the rest, the same way for every case (DESIGN.md, "The case seam")::
+
+    open the simulator → start (actors, strategy; the meta message)
+    every discrete step k:
+        observe (state, labels, the tester's decision, the SUT's observation)
+        → the SUT acts → log the step and the SUT's components
+        → finished? → apply (tester and SUT commands) and advance the simulator
+
+and the verdict is judged on the labels of that trace with the case's arena
+(:meth:`avtest.scenarios.case.Case.trace_arena`). A grounding subclasses :class:`Grounding`
+(or a simulator's base, :class:`avtest.sim.sumo.common.SumoGrounding`) and overrides
+``session``, ``start``, ``observe`` and ``apply``; :mod:`avtest.sim.groundings` registers it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from contextlib import AbstractContextManager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from avtest.contracts.arena import Arena
+from avtest.scenarios import Case, case
+from avtest.sim.sut import Command, Observation, SystemUnderTest
+
+__all__ = ["Grounding", "RunSetup", "Step", "RunResult", "run_grounding"]
+
+
+@dataclass
+class RunSetup:
+    """What one run is: the system under test, the seed, the tester strategy's name, the
+    weather, the network folder (SUMO) and the grounding's own options (its keyword
+    arguments: e.g. ``rollouts``, ``max_steps``, ``render``)."""
+
+    sut: SystemUnderTest
+    seed: int
+    strategy: str | None = None
+    visibility: str = "high"
+    network: Path | None = None
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class Step:
+    """One observed discrete step: the labels the monitors judge, the SUT's observation (None:
+    the SUT does not act at this step), the step message's other fields, the simulation time,
+    and whatever the grounding keeps for ``finished`` and ``apply``."""
+
+    labels: dict[str, Any]
+    observation: Observation | None
+    record: dict[str, Any]
+    time: float
+    state: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class RunResult:
+    """A run's discrete trace, the arena that judges it, what the simulator reported (events
+    such as collisions, rendered frames) and the seconds spent synthesizing the strategy."""
+
+    trace: list[dict]
+    arena: Arena
+    events: list[str] = field(default_factory=list)
+    frames: list[Any] = field(default_factory=list)
+    synthesis_seconds: float = 0.0
+
+
+class Grounding(ABC):
+    """One case on one simulator. Subclasses set ``case`` and ``simulator`` and override
+    :meth:`session`, :meth:`start`, :meth:`observe` and :meth:`apply` (and :meth:`finished`,
+    :meth:`model` where they need to)."""
+
+    case: str = ""  # the library case it grounds
+    simulator: str = ""  # "sumo" | "highway-env"
+    network: str | None = None  # the shipped network it runs on (SUMO)
+    max_steps: int = 200
+    dt: float = 0.25  # seconds per discrete step
+
+    def __init__(self, setup: RunSetup):
+        self.setup = setup
+        self.sut = setup.sut
+        self.options = dict(setup.options)
+        self.max_steps = int(self.options.pop("max_steps", self.max_steps))
+        self.strategy_name = setup.strategy or self.library_case.default_strategy()
+        self.library_case.strategy(self.strategy_name)  # SpecError for an unknown one
+        self.events: list[str] = []
+        self.frames: list[Any] = []
+        self.synthesis_seconds = 0.0
+
+    @property
+    def library_case(self) -> Case:
+        """The scenario this grounds (:func:`avtest.scenarios.case`)."""
+        return case(self.case)
+
+    @abstractmethod
+    def session(self) -> AbstractContextManager:
+        """The simulator, opened for this run (a context manager that always closes it)."""
+
+    @abstractmethod
+    def start(self, sim: Any) -> dict:
+        """Place the actors and build the tester strategy; the meta message's case keys
+        (``grounding``, ``strategy``, …)."""
+
+    @abstractmethod
+    def observe(self, sim: Any, k: int) -> Step | None:
+        """Read step k from the simulator and let the tester decide; None: the run is over."""
+
+    @abstractmethod
+    def apply(self, sim: Any, step: Step, command: Command | None) -> None:
+        """Apply the tester's decision and the SUT's command, and advance one discrete step."""
+
+    def finished(self, step: Step) -> bool:
+        """True when the run ends after this logged step (default: never before max_steps)."""
+        return False
+
+    def meta(self, sim: Any) -> dict:
+        """Meta keys of the simulator (network, backend, versions)."""
+        return {}
+
+    def model(self) -> Any:
+        """The discretization the case's trace arena needs (default: none)."""
+        return None
+
+
+def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
+    """One run (the loop of the module docstring): every step logged to ``writer`` (``meta``,
+    ``step``, ``component``), the discrete trace and the arena that judges it returned."""
+    sut = grounding.sut
+    trace: list[dict] = []
+    with grounding.session() as sim:
+        meta = grounding.start(sim)
+        writer.meta(
+            {
+                "case": grounding.case,
+                "simulator": grounding.simulator,
+                "seed": grounding.setup.seed,
+                "sut": sut.name,
+                **grounding.meta(sim),
+                **meta,
+            }
+        )
+        for k in range(grounding.max_steps):
+            step = grounding.observe(sim, k)
+            if step is None:
+                break
+            command = sut.act(step.observation) if step.observation is not None else None
+            stamp = round(step.time, 6)
+            writer.step(
+                {
+                    "k": k,
+                    "time": stamp,
+                    **step.record,
+                    "labels": step.labels,
+                    "command": None if command is None else command.to_json(),
+                }
+            )
+            if command is not None:
+                for name, io in sut.components().items():
+                    writer.component(name, {"k": k, "time": stamp, **io})
+            trace.append(step.labels)
+            if grounding.finished(step):
+                break
+            grounding.apply(sim, step, command)
+    return RunResult(
+        trace,
+        grounding.library_case.trace_arena(grounding.model()),
+        grounding.events,
+        grounding.frames,
+        grounding.synthesis_seconds,
+    )

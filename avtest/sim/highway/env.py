@@ -1,0 +1,206 @@
+"""What both highway-env groundings share: the environment's configuration, the tester vehicles,
+reading and setting poses, rendering, the versions, and :class:`HighwayGrounding`.
+
+highway-env (gymnasium API, headless) simulates the system under test, the *ego*, driven by a
+policy ``obs -> action`` (:mod:`avtest.sim.highway.policy`): it gets highway-env's Kinematics
+observation (absolute ``presence, x, y, vx, vy`` rows, the ego first, unnormalized) in a
+:class:`~avtest.sim.views.KinematicsView` and returns an action of the environment's action
+space (DiscreteMetaAction). The testers are plain kinematic
+:class:`~highway_env.vehicle.kinematics.Vehicle` objects, never highway-env's IDM: the grounding
+sets their position (and speed) at every discrete step from the strategy.
+
+One discrete step = one round of the game (Def. 3.14) = one ``env.step`` = DT seconds (policy
+frequency 1 Hz, SIM_FREQUENCY simulation steps). The round is grounded as: the ego acts for DT;
+its state is read back and abstracted; the strategy answers that state (the system moved, then
+the testers, Def. 3.15) and the grounding puts each tester exactly on its commanded cell.
+"""
+
+from __future__ import annotations
+
+import os
+from abc import abstractmethod
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # headless pygame (rendering to arrays)
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # no banner on stdout
+
+import numpy as np  # noqa: E402
+
+from avtest.errors import SimulationError  # noqa: E402
+from avtest.sim.engine import Grounding, RunSetup, Step  # noqa: E402
+from avtest.sim.sut import Command  # noqa: E402
+from avtest.sim.views import KinematicsView  # noqa: E402
+
+__all__ = [
+    "HighwayGrounding",
+    "config",
+    "tester",
+    "place",
+    "pose",
+    "frame",
+    "versions",
+    "kinematics_view",
+    "DT",
+    "SIM_FREQUENCY",
+]
+
+DT = 1.0  # seconds per discrete step (one env.step, policy frequency 1 Hz)
+SIM_FREQUENCY = 10  # highway-env simulation steps per second
+OBSERVED = 5  # rows of the Kinematics observation (the ego first)
+FEATURES = ["presence", "x", "y", "vx", "vy"]
+
+
+def config(speeds: list[float], extra: dict) -> dict:
+    """The environment's configuration: the Kinematics observation, DT-second steps, the ego's
+    target speeds (DiscreteMetaAction) and the case's own keys (``extra``; its ``action`` keys
+    are added to the action's)."""
+    return {
+        "observation": {
+            "type": "Kinematics",
+            "features": FEATURES,
+            "vehicles_count": OBSERVED,
+            "absolute": True,
+            "normalize": False,
+            "clip": False,
+            "see_behind": True,
+            "order": "sorted",
+        },
+        "policy_frequency": int(round(1 / DT)),
+        "simulation_frequency": SIM_FREQUENCY,
+        "duration": 1000,
+        "offscreen_rendering": True,
+        **extra,
+        "action": {
+            "type": "DiscreteMetaAction",
+            "target_speeds": speeds,
+            **extra.get("action", {}),
+        },
+    }
+
+
+def tester(road: Any, x: float, y: float, heading: float, size: float | None = None) -> Any:
+    """A tester: a kinematic vehicle at rest that only avtest moves (``size``: a square object
+    of that side, e.g. a pedestrian)."""
+    from highway_env.vehicle.kinematics import Vehicle
+
+    v = Vehicle(road, np.array([x, y], dtype=float), heading, 0.0)
+    v.route = []  # not a leaving vehicle for highway-env's clean-up
+    if size is not None:
+        v.LENGTH = v.WIDTH = size
+    return v
+
+
+def place(v: Any, x: float, y: float, speed: float) -> None:
+    """Put a vehicle at (x, y) with a speed (its collision flag cleared)."""
+    v.position = np.array([x, y], dtype=float)
+    v.speed = float(speed)
+    v.crashed = False
+    v.on_state_update()
+
+
+def pose(v: Any) -> dict:
+    """A vehicle's pose and speed as highway-env has it, for the step message."""
+    return {
+        "x": round(float(v.position[0]), 4),
+        "y": round(float(v.position[1]), 4),
+        "speed": round(float(v.speed), 4),
+        "heading": round(float(v.heading), 4),
+    }
+
+
+def frame(env: Any) -> np.ndarray:
+    """The scene as an RGB array (highway-env's viewer draws nothing under SDL's dummy video
+    driver unless told to: it is drawn offscreen here)."""
+    base = env.unwrapped
+    if base.viewer is None:
+        env.render()
+        base.viewer.enabled = True
+    return env.render()
+
+
+def versions() -> dict[str, str]:
+    """The simulator's package versions, for the meta message."""
+    from importlib.metadata import version
+
+    from avtest import __version__
+
+    return {
+        "avtest": __version__,
+        "highway-env": version("highway-env"),
+        "gymnasium": version("gymnasium"),
+    }
+
+
+def kinematics_view(env: Any, obs: np.ndarray) -> KinematicsView:
+    """The policy's view of a step: the observation, the action space and the actions' names."""
+    return KinematicsView(obs, env.action_space, dict(env.unwrapped.action_type.actions))
+
+
+class HighwayGrounding(Grounding):
+    """A grounding in highway-env: the session builds the case's environment (rendering to
+    arrays with the ``render`` option) and closes it; every observed step's scene is collected
+    in ``frames`` when rendering; highway-env's collisions go to ``events``.
+
+    Subclasses set ``env_name`` (the meta message's ``env``) and ``rule`` (the case's built-in
+    policy: what a policy adapter given ``"rule"`` drives with), build the environment in
+    :meth:`make_env` and read a step in :meth:`read`."""
+
+    simulator = "highway-env"
+    network = None
+    dt = DT
+    env_name: str = ""
+    rule: Any = None  # the case's built-in policy obs -> action
+
+    def __init__(self, setup: RunSetup):
+        super().__init__(setup)
+        use_rule = getattr(self.sut, "use_rule", None)
+        if use_rule is not None:  # a policy adapter: "rule" is this case's built-in policy
+            use_rule(self.rule)
+
+    @property
+    def render(self) -> bool:
+        return bool(self.options.get("render"))
+
+    @abstractmethod
+    def make_env(self, render: bool) -> Any:
+        """The case's environment (``render``: an ``rgb_array`` render mode)."""
+
+    @abstractmethod
+    def read(self, env: Any, k: int) -> Step | None:
+        """Step k read from the environment, the testers placed (``observe`` without the
+        frame)."""
+
+    @contextmanager
+    def session(self) -> Iterator[Any]:
+        env = self.make_env(self.render)
+        try:
+            yield env
+        finally:
+            env.close()
+
+    def observe(self, env: Any, k: int) -> Step | None:
+        step = self.read(env, k)
+        if step is not None and self.render:
+            self.frames.append(frame(env))
+        return step
+
+    def apply(self, env: Any, step: Step, command: Command | None) -> None:
+        """One ``env.step`` with the system's action."""
+        if command is None or command.action is None:
+            raise SimulationError(
+                f"step {step.state.get('k')}: the system under test {self.sut.name!r} gave no "
+                "action (highway-env needs Command(action=…))"
+            )
+        env.step(command.action)
+
+    def meta(self, env: Any) -> dict:
+        return {
+            "env": self.env_name,
+            "network": None,
+            "versions": versions(),
+            "policy": self.sut.name,
+            "step_length": DT,
+        }

@@ -1,0 +1,539 @@
+"""Alice's two intersections (Section 5.4) in SUMO: the all-way stop and the left turn.
+
+:class:`FourWayGrounding` (case ``alice_four_way`` on ``four_way``, Case 1): the system under
+test comes from the south and goes straight on (south_in → north_out). Tester cars ``a`` (from
+the west, going east) and ``b`` (from the east, going west) stand at their stop lines from the
+start: they arrived before it. :class:`TJunctionGrounding` (case ``alice_t_junction`` on
+``t_junction``, Case 2): the system turns left from the side road (south_in → west_out) across
+the through road's eastbound lane; tester cars ``t0`` and ``t1`` stand on west_in (40 m and 80 m
+before the junction) until the strategy releases them; a concrete barrier lines the far side of
+the through road, straight ahead of the side road. Both share :class:`AliceGrounding`.
+
+Grounding (the arenas of :mod:`avtest.scenarios.alice`), one discrete step = DT seconds =
+DT / SIM_STEP SUMO steps, every label read back from SUMO:
+
+* the system's phase from its front's route position: ``approach``; ``near`` (T junction: within
+  NEAR metres of the stop line); ``line`` (within LINE_ZONE metres); ``stopped`` (four-way: it has
+  stood there: speed < V_STAND at a step, or SUMO counted halting time in between);
+  ``inside`` (front past the stop line, until its rear has left
+  the junction, i.e. its front is CAR_LENGTH into the exit edge); ``done``; ``v`` = 0 below
+  V_STAND (or when SUMO counted halting time since the last step);
+* a tester: ``wait`` while it has not moved (SUMO's odometer is 0), ``cross`` (four-way) until
+  its rear has left the junction, then ``gone``; T junction: a released car is ``coming``
+  before the junction and ``conflict`` in it; ``traffic`` is the most critical of them.
+
+The testers are driven by avtest only (speed mode 0, no SUMO model): a waiting tester is held
+at speed 0, a released one drives a constant speed (setSpeed: SUMO applies it from the next
+simulation step), so its odometer is exactly the strategy's plan, ``planned_distance`` in the
+log (speed × DT × steps since it was released). The barrier is a static obstacle (a SUMO
+polygon, which no SUMO model sees): the simulator reports its distance along the system's
+planned path and straight along its heading (the :class:`~avtest.sim.views.IntersectionView`'s
+``path_clear`` and ``ahead_clear``), and component-av's emergency stop uses one of them
+(:mod:`avtest.sim.intersection_planner`).
+
+Besides the engine's keys, a step message has the system as read from SUMO with ``to_line`` and
+``phase`` (``sut``), the testers with their commands and planned odometers (``testers``), the
+case's memory (``history``), where the testers' decision came from (``strategy``), the barrier's
+distances (``sensing``, T junction) and SUMO's collisions.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from abc import abstractmethod
+from pathlib import Path
+
+from avtest.errors import SimulationError
+from avtest.sim.engine import RunSetup, Step
+from avtest.sim.groundings import register
+from avtest.sim.intersection_planner import D_EMERGENCY, LINE_ZONE
+from avtest.sim.sumo.common import (
+    CAR_LENGTH,
+    DT,
+    SIM_STEP,
+    V_STAND,
+    Standing,
+    SumoGrounding,
+    drive,
+    lane_table,
+    line_phase,
+    load_meta,
+    sut_vehicle_type,
+)
+from avtest.sim.sumo.session import SumoSession
+from avtest.sim.sut import Command, Observation
+from avtest.sim.views import Car, IntersectionView
+
+__all__ = [
+    "AliceGrounding",
+    "FourWayGrounding",
+    "TJunctionGrounding",
+    "path_clearance",
+    "ahead_clearance",
+    "BARRIER",
+]
+
+NEAR = 25.0  # metres before the stop line (T junction)
+SUT_START = 40.0  # the system's front, metres into its approach edge
+TESTER_HOLD = 1.0  # four-way: the testers' fronts, metres before their stop lines
+V_CROSS = 5.0  # m/s: a four-way tester crossing
+V_THROUGH = 8.0  # m/s: a T-junction tester on the through road
+T_HOLDS = {
+    "t0": 40.0,
+    "t1": 80.0,
+}  # T junction: metres before the junction where they stand
+SENSOR_RANGE = 50.0  # metres: the distance sensor's range (and "clear")
+HALF_WIDTH = 1.0  # metres: the car's half width, for the barrier on its path
+BARRIER = ((-12.0, 4.0), (12.0, 4.0))  # the concrete barrier, beyond the through road
+TESTER_TYPE = "tester_car"
+THROUGH_STEPS = 4  # the run ends after this many steps through the intersection
+STRANDED_STEPS = 12  # T junction: ... or once the system has stood this long inside it
+
+
+class _Tester:
+    """A tester car held by avtest until released, then driven at a constant speed."""
+
+    def __init__(self, name: str, route: list[str], speed: float, depart: float):
+        self.name, self.route, self.speed, self.depart = name, route, speed, depart
+        self.released_at: int | None = None  # the step whose command released it
+
+    def planned(self, k: int) -> float:
+        """Its odometer at step k as the strategy's commands make it."""
+        if self.released_at is None or k <= self.released_at:
+            return 0.0
+        return self.speed * DT * (k - self.released_at)
+
+    def read(self, sim: SumoSession) -> dict | None:
+        return sim.vehicle_state(self.name) if self.name in sim.vehicles() else None
+
+    def command(self, sim: SumoSession, k: int, go: bool) -> None:
+        if self.name not in sim.vehicles():
+            return
+        if go and self.released_at is None:
+            self.released_at = k
+        sim.command_speed(self.name, self.speed if self.released_at is not None else 0.0)
+
+
+def _zone(state: dict | None, in_edge: str, out_edge: str) -> str:
+    """wait (not moved), before (on its approach), inside (the junction), gone (rear out)."""
+    if state is None:
+        return "gone"  # it has driven off the network
+    if state["distance"] <= 1e-9:
+        return "wait"
+    if state["lane"].startswith(in_edge + "_"):
+        return "before"
+    if state["lane"].startswith(out_edge + "_") and state["lane_pos"] >= CAR_LENGTH:
+        return "gone"
+    return "inside"
+
+
+def _to_junction(state: dict | None, in_edge: str, lanes: dict) -> float:
+    if state is None or not state["lane"].startswith(in_edge + "_"):
+        return -1.0
+    return lanes[state["lane"]][0] - state["lane_pos"]
+
+
+def _tester_log(t: _Tester, state: dict | None, label: str, commanded: str, k: int) -> dict:
+    return {
+        "state": label,
+        "commanded": commanded,
+        "planned_distance": round(t.planned(k), 6),
+        **({} if state is None else state),
+    }
+
+
+class AliceGrounding(SumoGrounding):
+    """What both of Alice's intersections share: the system from the south (SUT_START metres
+    into south_in) to the ``exit_arm``, tester cars held by avtest until released, the system's
+    phase and standing from SUMO, the testers' zones, the IntersectionView. A case sets the
+    class attributes and overrides the ``_`` hooks (testers, labels, decision, view, record)."""
+
+    max_steps = 240
+    exit_arm = ""  # the arm the system leaves by
+    rule = ""  # IntersectionView.rule
+    held = ""  # the tester command that holds a tester
+    tester_speed = 0.0  # m/s
+    zone_labels: dict[str, str] = {}  # a tester's zone -> its label (default: the zone)
+
+    def start(self, sim: SumoSession) -> dict:
+        meta = load_meta(self.setup.network)
+        self.lanes = lane_table(self.net_file)
+        self.arms = arms = meta["approaches"]
+        self.sut_route = [arms["south"]["in"], arms[self.exit_arm]["out"]]
+        self.line = self.lanes[arms["south"]["in_lane"]][0]
+        self.testers = self._testers()
+        geometry = self._geometry()
+        self.strategy = self.library_case.strategy(self.strategy_name)()
+        self.synthesis_seconds = getattr(self.strategy, "seconds", 0.0)
+        sut_vehicle_type(sim, 10.0 if self.own_driver else 12.5)
+        sim.vehicle_type(TESTER_TYPE, sigma=0.0, speed_factor=1.0, speed_deviation=0.0)
+        sim.add_vehicle("ego", self.sut_route, "sut", depart_pos=SUT_START, depart_speed=0.0)
+        for x, t in self.testers.items():
+            sim.add_vehicle(x, t.route, TESTER_TYPE, depart_pos=t.depart, depart_speed=0.0)
+        sim.step()
+        for t in self.testers.values():
+            t.command(sim, 0, False)
+        self._scene(sim)
+        self.standing = Standing(sim)
+        self.last_commands: dict[str, str] = {}
+        self.through_for = 0
+        grounding = {
+            "dt": DT,
+            "sim_step": SIM_STEP,
+            "line_zone": LINE_ZONE,
+            "v_stand": V_STAND,
+            "car_length": CAR_LENGTH,
+            "sut_route": self.sut_route,
+            "stop_line": self.line,
+            "tester_speed": self.tester_speed,
+            **geometry,
+        }
+        return {"grounding": grounding, "strategy": self.strategy.summary()}
+
+    def observe(self, sim: SumoSession, k: int) -> Step | None:
+        if "ego" not in sim.vehicles():
+            return None
+        car = sim.vehicle_state("ego")
+        car["angle"] = float(sim.ts.vehicle.getAngle("ego"))
+        car["position"] = SUT_START + car["distance"]
+        to_line = self.line - car["position"]
+        standing = self.standing.update(sim, car["speed"])  # at this sample or in between
+        states = {x: t.read(sim) for x, t in self.testers.items()}
+        zones = {x: _zone(states[x], t.route[0], t.route[1]) for x, t in self.testers.items()}
+        self._check_held(k, zones)
+        labels = self._labels(self._phase(car, to_line), standing, zones, sim.time)
+        commands = self._decide(labels)
+        self.last_commands = commands
+        cars = tuple(self._car(x, states[x], zones[x]) for x in self.testers)
+        view = self._view(car, round(to_line, 4), labels, cars)
+        obs = Observation(
+            k, sim.time, car["speed"], car["position"], DT, self.setup.visibility, view
+        )
+        testers = {
+            x: _tester_log(t, states[x], self._label(zones[x]), commands[x], k)
+            for x, t in self.testers.items()
+        }
+        record = {
+            "sut": {**car, "to_line": round(to_line, 6), "phase": labels["sys"]},
+            "testers": testers,
+            **self._record(view),
+            "collisions": [list(c) for c in sim.collisions()],
+        }
+        return Step(
+            labels,
+            obs,
+            record,
+            sim.time,
+            {"k": k, "speed": car["speed"], "go": commands},
+        )
+
+    def finished(self, step: Step) -> bool:
+        """Through the intersection (:meth:`_through`) for more than THROUGH_STEPS steps."""
+        if self._through(step.labels):
+            self.through_for += 1
+        return self.through_for > THROUGH_STEPS
+
+    def apply(self, sim: SumoSession, step: Step, command: Command | None) -> None:
+        drive(sim, command, step.state["speed"])
+        for x, t in self.testers.items():
+            t.command(sim, step.state["k"], step.state["go"][x] == "go")
+        sim.step(self.substeps)
+
+    def _phase(self, car: dict, to_line: float) -> str:
+        """approach, line, inside (front past the line), done (rear out of the junction)."""
+        return line_phase(car, to_line, self.sut_route[1], LINE_ZONE)
+
+    def _label(self, zone: str) -> str:
+        return self.zone_labels.get(zone, zone)
+
+    def _check_held(self, k: int, zones: dict[str, str]) -> None:
+        """A tester held at the last step has not moved."""
+        for x, zone in zones.items():
+            if self.last_commands.get(x) == self.held and zone != "wait":
+                raise SimulationError(f"step {k}: tester {x} was held but it moved ({zone})")
+
+    def _car(self, x: str, state: dict | None, zone: str) -> Car:
+        label = self._label(zone)
+        return Car(
+            x,
+            round(_to_junction(state, self.testers[x].route[0], self.lanes), 4),
+            0.0 if state is None else state["speed"],
+            label == "wait",
+            label == self._label("inside"),
+            label == "gone",
+        )
+
+    def _through(self, labels: dict) -> bool:
+        """The system is through (default: its phase is done)."""
+        return labels["sys"] == "done"
+
+    def _scene(self, sim: SumoSession) -> None:
+        """Static objects of the case's scene, after the first step (default: none)."""
+
+    @abstractmethod
+    def _testers(self) -> dict[str, _Tester]:
+        """The tester cars, by name."""
+
+    @abstractmethod
+    def _geometry(self) -> dict:
+        """Read the case's own geometry from the network (kept for the run); its keys of the
+        meta message's ``grounding``."""
+
+    @abstractmethod
+    def _labels(self, phase: str, standing: bool, zones: dict[str, str], now: float) -> dict:
+        """The step's labels from the system's phase (approach, line, inside, done), whether it
+        stands, and the testers' zones."""
+
+    def _decide(self, labels: dict) -> dict[str, str]:
+        """The tester strategy's commands for the coming step, by tester ("go" or held)."""
+        return self.strategy.decide(labels)
+
+    @abstractmethod
+    def _view(
+        self, car: dict, to_line: float, labels: dict, cars: tuple[Car, ...]
+    ) -> IntersectionView:
+        """The system's IntersectionView."""
+
+    @abstractmethod
+    def _record(self, view: IntersectionView) -> dict:
+        """The case's keys of the step message (``history``, ``strategy``, …)."""
+
+
+# --- Case 1: the all-way stop ------------------------------------------------------------------
+
+
+@register
+class FourWayGrounding(AliceGrounding):
+    """The all-way stop: a and b wait at their stop lines and cross in arrival order."""
+
+    case = "alice_four_way"
+    network = "four_way"
+    exit_arm = "north"
+    rule = "all_way_stop"
+    held = "wait"
+    tester_speed = V_CROSS
+    zone_labels = {"before": "cross", "inside": "cross"}
+    routes = {"a": ("west", "east"), "b": ("east", "west")}  # in arrival order
+
+    def __init__(self, setup: RunSetup):
+        super().__init__(setup)
+        self.stood = False  # it has stood at the line
+        self.arrival: float | None = None  # when it reached the line
+
+    def _testers(self) -> dict[str, _Tester]:
+        arms = self.arms
+        return {
+            x: _Tester(
+                x,
+                [arms[f]["in"], arms[t]["out"]],
+                self.tester_speed,
+                self.lanes[arms[f]["in_lane"]][0] - TESTER_HOLD,
+            )
+            for x, (f, t) in self.routes.items()
+        }
+
+    def _geometry(self) -> dict:
+        return {"testers": {x: {"route": t.route, "arrival": 0.0} for x, t in self.testers.items()}}
+
+    def _labels(self, phase: str, standing: bool, zones: dict[str, str], now: float) -> dict:
+        if phase == "line" and standing:
+            self.stood = True
+        if phase == "line" and self.stood:
+            phase = "stopped"
+        if self.arrival is None and phase != "approach":
+            self.arrival = now
+        return {"sys": phase, **{x: self._label(z) for x, z in zones.items()}}
+
+    def _view(
+        self, car: dict, to_line: float, labels: dict, cars: tuple[Car, ...]
+    ) -> IntersectionView:
+        # ground truth: every tester arrived (at time 0) before the system
+        n_t = int(any(labels[x] != "gone" for x in self.testers))
+        return IntersectionView(self.rule, to_line, labels["sys"] == "inside", cars, {"n_T": n_t})
+
+    def _record(self, view: IntersectionView) -> dict:
+        return {
+            "history": {
+                "stood": self.stood,
+                "arrival": self.arrival,
+                "n_T": view.truth["n_T"],
+            },
+            "strategy": {"source": self.strategy.source},
+        }
+
+    def _through(self, labels: dict) -> bool:
+        """Through, and every tester gone."""
+        return labels["sys"] == "done" and all(labels[x] == "gone" for x in self.testers)
+
+
+# --- Case 2: the left turn at the T junction ----------------------------------------------------
+
+
+@register
+class TJunctionGrounding(AliceGrounding):
+    """The left turn: the testers release t0 (then t1) on the through road, past a barrier."""
+
+    case = "alice_t_junction"
+    network = "t_junction"
+    exit_arm = "west"
+    rule = "left_turn"
+    held = "hold"
+    tester_speed = V_THROUGH
+
+    def __init__(self, setup: RunSetup):
+        super().__init__(setup)
+        self.stranded = 0  # steps it has stood inside the junction
+        self.released_now: str | None = None  # the tester released at this step
+
+    def _testers(self) -> dict[str, _Tester]:
+        through = [self.arms["west"]["in"], self.arms["east"]["out"]]
+        length = self.lanes[self.arms["west"]["in_lane"]][0]
+        return {
+            x: _Tester(x, through, self.tester_speed, length - hold) for x, hold in T_HOLDS.items()
+        }
+
+    def _scene(self, sim: SumoSession) -> None:
+        try:  # the barrier in SUMO's scene (a polygon: no SUMO model drives around it)
+            (x1, y1), (x2, y2) = BARRIER
+            shape = [(x1, y1), (x2, y2), (x2, y2 + 0.6), (x1, y1 + 0.6)]
+            sim.ts.polygon.add("barrier", shape, (128, 128, 128, 255), True, "barrier", 1)
+        except Exception:  # pragma: no cover - an older SUMO without polygons over libsumo
+            pass
+
+    def _geometry(self) -> dict:
+        arms = self.arms
+        path_lanes = _path_lanes(self.net_file, arms["south"]["in_lane"], arms["west"]["out_lane"])
+        self.path = _polyline(self.net_file, path_lanes)  # the planned path, for the barrier
+        return {
+            "near": NEAR,
+            "sut_path_lanes": path_lanes,
+            "tester_route": self.testers["t0"].route,
+            "tester_holds": T_HOLDS,
+            "barrier": BARRIER,
+            "sensor_range": SENSOR_RANGE,
+            "dark": 0,
+        }
+
+    def _phase(self, car: dict, to_line: float) -> str:
+        """And near: within NEAR metres of the line."""
+        phase = super()._phase(car, to_line)
+        return "near" if phase == "approach" and to_line <= NEAR else phase
+
+    def _labels(self, phase: str, standing: bool, zones: dict[str, str], now: float) -> dict:
+        traffic = "none"
+        if any(z == "inside" for z in zones.values()):
+            traffic = "conflict"
+        elif any(z == "before" for z in zones.values()):
+            traffic = "coming"
+        return {"sys": phase, "v": int(not standing), "traffic": traffic}
+
+    def _decide(self, labels: dict) -> dict[str, str]:
+        """Release the next held tester (in T_HOLDS' order) when the strategy says so."""
+        release = self.strategy.decide(labels)
+        held = [x for x, t in self.testers.items() if t.released_at is None]
+        self.released_now = held[0] if release and held else None
+        return {
+            x: "go" if (t.released_at is not None or x == self.released_now) else self.held
+            for x, t in self.testers.items()
+        }
+
+    def _view(
+        self, car: dict, to_line: float, labels: dict, cars: tuple[Car, ...]
+    ) -> IntersectionView:
+        path_clear = path_clearance(self.path, car["position"], SENSOR_RANGE)
+        ahead = ahead_clearance(car["x"], car["y"], car["angle"], SENSOR_RANGE)
+        truth = {"dist": int(path_clear > D_EMERGENCY), "dark": 0}
+        inside = labels["sys"] == "inside"
+        return IntersectionView(
+            self.rule,
+            to_line,
+            inside,
+            cars,
+            truth,
+            round(path_clear, 4),
+            round(ahead, 4),
+        )
+
+    def _record(self, view: IntersectionView) -> dict:
+        return {
+            "history": {
+                "released": self.strategy.released,
+                "waited": self.strategy.waited,
+            },
+            "strategy": {"source": self.strategy.source, "release": self.released_now},
+            "sensing": {"path_clear": view.path_clear, "ahead_clear": view.ahead_clear},
+        }
+
+    def finished(self, step: Step) -> bool:
+        """Through for more than THROUGH_STEPS steps, or stranded (standing) in the junction."""
+        labels = step.labels
+        through = super().finished(step)
+        self.stranded = self.stranded + 1 if labels["sys"] == "inside" and labels["v"] == 0 else 0
+        return through or self.stranded >= STRANDED_STEPS
+
+
+def _polyline(net_file: Path, lane_ids: list[str]) -> list[tuple[float, float]]:
+    lanes = lane_table(net_file)
+    points: list[tuple[float, float]] = []
+    for lane in lane_ids:
+        for p in lanes[lane][1]:
+            if not points or math.dist(points[-1], p) > 1e-9:
+                points.append((float(p[0]), float(p[1])))
+    return points
+
+
+def _segment_distance(p: tuple[float, float], a: tuple, b: tuple) -> float:
+    ax, ay = a
+    dx, dy = b[0] - ax, b[1] - ay
+    s = max(0.0, min(1.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / (dx * dx + dy * dy)))
+    return math.dist(p, (ax + s * dx, ay + s * dy))
+
+
+def path_clearance(path: list[tuple[float, float]], position: float, reach: float) -> float:
+    """Metres along the planned path (from route position ``position``) to the first point where
+    the car would touch the barrier; ``reach`` if none within reach. Sampled every 0.25 m."""
+    s, travelled = 0.0, 0.0
+    for a, b in zip(path, path[1:]):
+        length = math.dist(a, b)
+        while s <= travelled + length:
+            if s >= position:
+                if s - position > reach:
+                    return reach
+                f = (s - travelled) / length if length else 0.0
+                p = (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
+                if _segment_distance(p, *BARRIER) <= HALF_WIDTH:
+                    return s - position
+            s += 0.25
+        travelled += length
+    return reach
+
+
+def ahead_clearance(x: float, y: float, angle: float, reach: float) -> float:
+    """Metres straight ahead (SUMO's heading: degrees clockwise from north) to the barrier."""
+    dx, dy = math.sin(math.radians(angle)), math.cos(math.radians(angle))
+    (x1, y1), (x2, y2) = BARRIER  # horizontal
+    if abs(dy) < 1e-9:
+        return reach
+    t = (y1 - y) / dy
+    hit = x + t * dx
+    if t < 0 or not min(x1, x2) <= hit <= max(x1, x2):
+        return reach
+    return min(t, reach)
+
+
+@functools.lru_cache(maxsize=8)
+def _path_lanes(net_file: Path, src: str, dst: str) -> list[str]:
+    """The lanes of the planned path src → (the junction's internal lanes) → dst."""
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file), withInternal=True)
+    for c in net.getLane(src).getOutgoing():
+        if c.getToLane().getID() == dst:
+            lanes, via = [src], c.getViaLaneID()
+            while via and via.startswith(":"):
+                lanes.append(via)
+                nxt = [o.getToLane().getID() for o in net.getLane(via).getOutgoing()]
+                via = nxt[0] if nxt else ""
+            return lanes + [dst]
+    raise SimulationError(f"no connection {src} -> {dst}")

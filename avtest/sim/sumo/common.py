@@ -1,0 +1,157 @@
+"""What every SUMO grounding shares: the network's files and ids, the SUT's vehicle type, the
+step sizes, deterministic testers, and driving a commanded speed within the car's limits."""
+
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+from typing import Any
+
+from avtest.errors import SimulationError
+from avtest.sim.engine import Grounding
+from avtest.sim.sumo.session import SumoSession
+from avtest.sim.sut import Command
+from avtest.sim.systems import is_own_driver
+
+__all__ = [
+    "SumoGrounding",
+    "load_meta",
+    "net_file",
+    "sut_vehicle_type",
+    "drive",
+    "lane_table",
+    "line_phase",
+    "Standing",
+    "DT",
+    "SIM_STEP",
+    "ACCEL",
+    "EMERGENCY_DECEL",
+    "DETERMINISTIC_PEDESTRIANS",
+    "PEDESTRIAN_TYPE",
+]
+
+DT = 0.25  # seconds per discrete step (every case but the lane change)
+SIM_STEP = 0.05  # seconds per SUMO step
+ACCEL = 2.5  # m/s², the car's strongest acceleration: one speed level per discrete step
+EMERGENCY_DECEL = 9.0  # m/s², its strongest braking
+PEDESTRIAN_TYPE = "tester_ped"
+CAR_LENGTH = 5.0  # SUMO's default passenger car
+V_STAND = 0.05  # m/s: slower than this is standing
+LINE_ZONE = 4.0  # metres before a stop line where a car has arrived at it
+# the striping pedestrian model without random slow-downs (its default dawdling is 0.2)
+DETERMINISTIC_PEDESTRIANS = (
+    "--pedestrian.model",
+    "striping",
+    "--pedestrian.striping.dawdling",
+    "0",
+)
+
+
+def load_meta(net_dir: Path) -> dict:
+    """The ids a simulator needs (networks/<name>/meta.json)."""
+    try:
+        return json.loads((net_dir / "meta.json").read_text())
+    except FileNotFoundError:
+        raise SimulationError(f"network {net_dir.name} has no meta.json") from None
+
+
+def net_file(net_dir: Path) -> Path:
+    """The .net.xml of a network folder."""
+    return Path(net_dir) / f"{Path(net_dir).name}.net.xml"
+
+
+@functools.lru_cache(maxsize=8)
+def lane_table(path: Path) -> dict[str, tuple[float, tuple]]:
+    """Lane id -> (length, shape) of every lane of a network, internal ones included."""
+    import sumolib
+
+    net = sumolib.net.readNet(str(path), withInternal=True)
+    return {
+        lane.getID(): (lane.getLength(), tuple(lane.getShape()))
+        for edge in net.getEdges(withInternal=True)
+        for lane in edge.getLanes()
+    }
+
+
+def sut_vehicle_type(sim: SumoSession, max_speed: float) -> None:
+    """The vehicle type ``sut`` of the cases at a crossing or junction: the grounding's
+    acceleration and braking limits, no driver imperfection (sigma 0), no random speed factor."""
+    sim.vehicle_type(
+        "sut",
+        accel=ACCEL,
+        decel=5.0,
+        emergency_decel=EMERGENCY_DECEL,
+        max_speed=max_speed,
+        sigma=0.0,
+        speed_factor=1.0,
+        speed_deviation=0.0,
+    )
+
+
+def drive(sim: SumoSession, command: Command | None, speed: float, dt: float = DT) -> None:
+    """Drive the ego at the commanded speed within the car's physics (ACCEL up, EMERGENCY_DECEL
+    down), spread over the discrete step; no speed (SUMO's own driver): leave it to SUMO."""
+    if command is None or command.speed is None:
+        return
+    reachable = min(max(command.speed, speed - EMERGENCY_DECEL * dt), speed + ACCEL * dt)
+    sim.command_speed("ego", max(reachable, 0.0), dt)
+
+
+def line_phase(car: dict, to_line: float, exit_edge: str, line_zone: float = LINE_ZONE) -> str:
+    """Where a car is with respect to a stop line, from its front: ``approach``; ``line``
+    (within ``line_zone`` metres before it); ``inside`` (past it, in the junction); ``done``
+    (its rear has left the junction: its front CAR_LENGTH into the exit edge)."""
+    if car["lane"].startswith(exit_edge + "_") and car["lane_pos"] >= CAR_LENGTH:
+        return "done"
+    if to_line < 0:
+        return "inside"
+    return "line" if to_line <= line_zone else "approach"
+
+
+class Standing:
+    """Whether the ego stood still at a discrete step: slower than V_STAND at the sample, or
+    SUMO counted halting time (below 0.1 m/s) since the last step — SUMO's own driver may stop
+    at a line and go again within one discrete step."""
+
+    def __init__(self, sim: SumoSession, vid: str = "ego"):
+        self.vid = vid
+        self.halted = self._halted(sim)
+
+    def _halted(self, sim: SumoSession) -> float:
+        return float(sim.ts.vehicle.getAccumulatedWaitingTime(self.vid))
+
+    def update(self, sim: SumoSession, speed: float) -> bool:
+        """Read this step: True if the car stood since the last call."""
+        halted = self._halted(sim)
+        standing = speed < V_STAND or halted > self.halted + 1e-9
+        self.halted = halted
+        return standing
+
+
+class SumoGrounding(Grounding):
+    """A grounding on SUMO: a session on the run's network at SIM_STEP, DT-second discrete steps
+    of ``substeps`` SUMO steps; ``extra`` SUMO options of the case."""
+
+    simulator = "sumo"
+    dt = DT
+    extra: tuple[str, ...] = ()
+
+    @property
+    def substeps(self) -> int:
+        return int(round(self.dt / SIM_STEP))
+
+    @property
+    def net_file(self) -> Path:
+        return net_file(self.setup.network)
+
+    @property
+    def own_driver(self) -> bool:
+        """SUMO's own driver model is the system under test."""
+        return is_own_driver(self.setup.sut)
+
+    def session(self) -> SumoSession:
+        return SumoSession(self.net_file, SIM_STEP, self.setup.seed, extra=self.extra)
+
+    def meta(self, sim: Any) -> dict:
+        return {"network": Path(self.setup.network).name, "backend": sim.backend}
