@@ -111,6 +111,7 @@ def _simulate(pr: PlannedRun, base: Path, writer: RunTagger, times: dict) -> dic
         str(pr.params.get("visibility", "high")),
         pr.network,
         {"render": True} if pr.render else {},
+        pr.scenario,
     )
     result = run_grounding(grounding_class(pr.case, pr.simulator)(setup), writer)
     t1 = time.perf_counter()
@@ -119,6 +120,7 @@ def _simulate(pr: PlannedRun, base: Path, writer: RunTagger, times: dict) -> dic
     times["synthesis"] = float(result.synthesis_seconds)
     times["simulation"] = max(0.0, t1 - t0 - times["synthesis"])
     verdict = judge(pr.structure, result.arena, result.trace)
+    verdict["scenario"] = result.scenario
     times["judging"] = time.perf_counter() - t1
     if result.events:
         verdict["reason"] += " (" + "; ".join(result.events) + ")"
@@ -174,6 +176,8 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
         "diagnosis": diagnosis,
         "times": times,
     }
+    if result.get("scenario"):
+        out["scenario"] = result["scenario"]
     if "animation" in result:
         out["animation"] = result["animation"]
     return out
@@ -184,7 +188,7 @@ def _close(writer: RunLogWriter, tagged: RunTagger, pr: PlannedRun, result: dict
     try:
         if not tagged.meta_written:
             tagged.meta({"case": pr.case, "simulator": pr.simulator})
-        writer.verdict({k: v for k, v in result.items() if k != "animation"})
+        writer.verdict({k: v for k, v in result.items() if k not in ("animation", "scenario")})
         writer.close()
         return name
     except Exception:

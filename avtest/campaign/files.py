@@ -23,10 +23,21 @@ from avtest.tomlfile import read_toml
 __all__ = ["CampaignFile", "LoadedTest", "RunSpec", "load_campaign", "STRATEGIES"]
 
 STRATEGIES = ("rule", "flow", "agent", "mcts")
-_TOP_KEYS = {"campaign", "sut", "tests", "run"}
+_TOP_KEYS = {"campaign", "sut", "tests", "run", "scenario"}
 _CAMPAIGN_KEYS = {"name", "network", "seeds", "description", "quick"}
 _SUT_KEYS = {"kind", "faults", "params", "system"}
-_RUN_KEYS = {"compose", "test", "split", "kind", "strategy", "faults", "seeds", "name", "sut"}
+_RUN_KEYS = {
+    "compose",
+    "test",
+    "split",
+    "kind",
+    "strategy",
+    "faults",
+    "seeds",
+    "name",
+    "sut",
+    "scenario",
+}
 
 
 @dataclass
@@ -118,6 +129,11 @@ def load_campaign(path: str | Path) -> CampaignFile:
         isinstance(sut["faults"], list) and all(isinstance(f, str) for f in sut["faults"])
     ):
         raise fail("[sut] faults must be a list of fault names", "sut", "faults")
+
+    scenario = data.get("scenario", {})
+    if not isinstance(scenario, dict):
+        raise fail("[scenario] must be a table of parameter = value or [low, high]", "scenario")
+    settings = {**settings, "scenario": scenario}
 
     raw_tests = data.get("tests", {})
     if not isinstance(raw_tests, dict):
@@ -309,5 +325,7 @@ def _check_run(spec: Any, tests: dict[str, LoadedTest], fail) -> None:
         raise fail(
             f"unknown strategy {spec['strategy']!r}: use {', '.join(STRATEGIES)}", "strategy"
         )
+    if "scenario" in spec and not isinstance(spec["scenario"], dict):
+        raise fail("scenario must be a table of parameter = value or [low, high]", "scenario")
     if "kind" in spec and spec["kind"] not in KINDS:
         raise fail(f"unknown split kind {spec['kind']!r}: use {', '.join(KINDS)}", "kind")

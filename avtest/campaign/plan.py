@@ -11,7 +11,7 @@ grounding lacks runs as the case's default).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +45,7 @@ class PlannedRun:
     simulator: str = "sumo"
     network: Path | None = None  # the network folder (SUMO)
     render: str | None = None  # write an animation of this run there (highway-env)
+    scenario: dict[str, Any] = field(default_factory=dict)  # parameters fixed or narrowed
 
 
 def campaign_simulator(cf: CampaignFile, simulator: str | None = None) -> str:
@@ -106,6 +107,7 @@ def plan_campaign(
         else:
             kind, faults, params = _run_system(cf, spec, case)
             net_dir = _case_network(cf, spec, case, grounding.network, network)
+        scenario = _scenario(cf, spec, case)
         run_seeds = s.get("seeds", seeds) if seed is None else seeds
         if invalid is not None:
             run_seeds = run_seeds[:1]  # an invalid test is reported once, and not run
@@ -131,6 +133,7 @@ def plan_campaign(
                     system_file if kind == sut_kind else None,
                     simulator,
                     net_dir,
+                    scenario=scenario,
                 )
             )
         if dropped:
@@ -138,6 +141,7 @@ def plan_campaign(
                 f"{where}: not run again, the same test and strategy already run with seeds "
                 f"{', '.join(map(str, dropped))}"
             )
+    _check_scenario_keys(cf, {pr.case for pr in planned})
     return planned
 
 
@@ -179,6 +183,38 @@ def _check_run_sut(cf: CampaignFile, spec: Any, kind: str, faults: list[str]) ->
         s = spec.spec
         key = "sut" if "sut" in s and not str(e).startswith("unknown fault") else "faults"
         raise CampaignError(e.one_line(), cf.path, cf.line("run", spec.index, key)) from None
+
+
+def _scenario(cf: CampaignFile, spec: Any, case: str) -> dict[str, Any]:
+    """The scenario parameters a run fixes or narrows ([[run]] scenario over [scenario]),
+    checked against the case's (a [scenario] key the case does not sample is left to the
+    cases that do)."""
+    common = dict(cf.settings.get("scenario", {}))
+    own = dict(spec.spec.get("scenario", {}))
+    c = library_case(case)
+    sampled = {n for n, p in c.parameters.items() if p.sampled}
+    given = {k: v for k, v in common.items() if k in sampled}
+    given.update(own)
+    for key, value in given.items():  # names and ranges, one at a time for the line
+        try:
+            c.sample(0, {key: value})
+        except SpecError as e:
+            where = ("run", spec.index, "scenario") if key in own else ("scenario", key)
+            raise CampaignError(e.one_line(), cf.path, cf.line(*where) or spec.line) from None
+    return given
+
+
+def _check_scenario_keys(cf: CampaignFile, cases: set[str]) -> None:
+    """Every [scenario] key is a parameter that some case of the campaign samples."""
+    sampled = {n for c in cases for n, p in library_case(c).parameters.items() if p.sampled}
+    for key in cf.settings.get("scenario", {}):
+        if key not in sampled:
+            raise CampaignError(
+                f"[scenario] {key!r} is no scenario parameter of this campaign's cases "
+                f"(they sample: {', '.join(sorted(sampled)) or 'none'})",
+                cf.path,
+                cf.line("scenario", key),
+            )
 
 
 def _run_system(cf: CampaignFile, spec: Any, case: str) -> tuple[str, list[str], dict]:

@@ -234,6 +234,15 @@ def _notes_html(summary: dict) -> str:
     return head + (f"<p>Notes:</p><ul>{notes}</ul>" if notes else "")
 
 
+def _scenario_html(run: dict) -> str:
+    """The scenario parameters the run's seed sampled (or the campaign fixed)."""
+    scenario = run.get("scenario")
+    if not scenario:
+        return ""
+    items = ", ".join(f"{html.escape(k)} = {html.escape(str(v))}" for k, v in scenario.items())
+    return f"<p><b>Scenario</b>: {items}</p>"
+
+
 def write_report(summary: dict, folder: Path) -> Path:
     """Write report.html into the results folder (logs are read back from runs/)."""
     rows = []
@@ -288,7 +297,8 @@ def write_report(summary: dict, folder: Path) -> Path:
         details.append(
             f"<h2 id='run{i}'>Run {i}: {html.escape(r['test'])}, seed {r['seed']}, "
             f"<span style='color:{colour}'>{r['verdict']}</span></h2>"
-            f"<p>{html.escape(r['reason'])}</p>{diag}{img}{structure}<ul>{monitors}</ul>"
+            f"<p>{html.escape(r['reason'])}</p>{_scenario_html(r)}{diag}{img}{structure}"
+            f"<ul>{monitors}</ul>"
         )
     counts = ", ".join(f"{v}: {n}" for v, n in summary["counts"].items() if n)
     overview = _overview_html(summary)

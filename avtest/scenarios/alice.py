@@ -29,7 +29,7 @@ from functools import cache
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Enum, IntRange
 from avtest.contracts.structure import TestStructure
-from avtest.scenarios.case import Case, register
+from avtest.scenarios.case import Case, Parameter, register
 from avtest.synthesis.game import TurnGame
 
 __all__ = [
@@ -371,6 +371,15 @@ class GapStrategy:
         }
 
 
+SUT_START = Parameter(
+    "sut_start",
+    40.0,
+    25.0,
+    60.0,
+    sampled=True,
+    doc="metres into its approach where the system's front starts (at rest)",
+)
+
 # the two library cases: factories of the tester strategy take no discrete model (the games
 # are fixed); the strategy's decide(labels) answers the grounding's labels of each step
 four_way = register(
@@ -380,6 +389,7 @@ four_way = register(
         make_arena=four_way_arena,
         make_units=four_way_units,
         strategies={"agent": FourWayStrategy},
+        parameters={"sut_start": SUT_START},
         simulators=("sumo",),
     )
 )
@@ -390,6 +400,7 @@ t_junction = register(
         make_arena=t_junction_arena,
         make_units=t_junction_units,
         strategies={"agent": GapStrategy},
+        parameters={"sut_start": SUT_START},
         simulators=("sumo",),
     )
 )

@@ -14,6 +14,7 @@ per simulator (``docs/architecture.md``).
 
 from __future__ import annotations
 
+import random
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -32,7 +33,11 @@ LIBRARY = ("pedestrian", "aircraft", "lane_change", "left_turn", "alice", "route
 
 @dataclass(frozen=True)
 class Parameter:
-    """A tunable parameter of a case: its default and the values it may take."""
+    """A tunable parameter of a case: its default and the values it may take.
+
+    A ``sampled`` parameter is part of the scenario: each seed of a run draws it uniformly from
+    [low, high] (or from ``choices``) unless the campaign fixes it or narrows its range.
+    """
 
     name: str
     default: Any
@@ -40,6 +45,7 @@ class Parameter:
     high: float | None = None
     choices: tuple = ()
     doc: str = ""
+    sampled: bool = False
 
     def check(self, value: Any, where: str = "") -> Any:
         """The value if it is admissible, else SpecError naming the range (``where``: the
@@ -59,6 +65,30 @@ class Parameter:
         ):
             raise SpecError(f"{label} must be between {self.low} and {self.high}, not {value}")
         return value
+
+    def draw(self, rng: random.Random, given: Any = None) -> Any:
+        """This parameter's value for one run: ``given`` fixed (a value) or a narrower range
+        (``[low, high]``, or a list of choices), else drawn from its own range; numbers are
+        rounded to the millimetre. One draw is taken from ``rng`` whatever is given, so fixing
+        one parameter does not change the others' values."""
+        u = rng.random()
+        label = f"scenario {self.name}"
+        if isinstance(given, list):
+            if self.choices:
+                for v in given:
+                    self.check(v, label)
+                return given[min(int(u * len(given)), len(given) - 1)]
+            if len(given) != 2:
+                raise SpecError(f"{label}: a range is [low, high], not {given!r}")
+            lo, hi = (self.check(v, label) for v in given)
+            if lo > hi:
+                raise SpecError(f"{label}: the range [{lo}, {hi}] is empty")
+            return round(lo + (hi - lo) * u, 3)
+        if given is not None:
+            return self.check(given, label)
+        if self.choices:
+            return self.choices[min(int(u * len(self.choices)), len(self.choices) - 1)]
+        return round(self.low + (self.high - self.low) * u, 3)
 
 
 @dataclass(frozen=True)
@@ -131,6 +161,21 @@ class Case:
             raise SpecError(
                 f"case {self.name} has no tester strategy {name!r} (available: {have})"
             ) from None
+
+    def sample(self, seed: int, given: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The scenario of one run: every sampled parameter drawn for this seed (the same seed
+        gives the same values), fixed or narrowed by ``given`` (SpecError for a name the case
+        does not sample, or a value out of its range)."""
+        given = dict(given or {})
+        sampled = {n: p for n, p in self.parameters.items() if p.sampled}
+        unknown = sorted(set(given) - set(sampled))
+        if unknown:
+            have = ", ".join(sampled) or "none"
+            raise SpecError(
+                f"case {self.name} has no scenario parameter {unknown[0]!r} (it samples: {have})"
+            )
+        rng = random.Random(f"{self.name}/{seed}")
+        return {n: p.draw(rng, given.get(n)) for n, p in sampled.items()}
 
     def parameter(self, name: str, value: Any = None) -> Any:
         """A parameter's value checked against its range (its default when ``value`` is None)."""

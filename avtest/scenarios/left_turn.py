@@ -349,6 +349,14 @@ CASE = register(
                 "conflict_rounds", CONFLICT_ROUNDS, 1, 8, doc="rounds a tester may block"
             ),
             "rollouts": Parameter("rollouts", 200, 1, 100_000, doc="rollouts per decision"),
+            "sut_start": Parameter(
+                "sut_start",
+                30.0,
+                20.0,
+                45.0,
+                sampled=True,
+                doc="metres before the stop line where the system's front starts",
+            ),
         },
         simulators=("sumo", "highway-env"),
         search=GameSearch(

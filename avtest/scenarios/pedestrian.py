@@ -283,7 +283,23 @@ CASE = register(
         parameters={
             "visibility": Parameter(
                 "visibility", "high", choices=("low", "high"), doc="the weather of the run"
-            )
+            ),
+            "car_start": Parameter(
+                "car_start",
+                5.0,
+                5.0,
+                30.0,
+                sampled=True,
+                doc="metres along its route where the car's front starts (at rest)",
+            ),
+            "ped_start": Parameter(
+                "ped_start",
+                76.0,
+                73.0,
+                77.0,
+                sampled=True,
+                doc="metres along the sidewalk where the pedestrian starts towards the kerb",
+            ),
         },
         simulators=("sumo",),
         judging_arena=lambda geometry: arena(geometry or CHAPTER_3, enforce_dynamics=False),

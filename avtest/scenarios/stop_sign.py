@@ -16,7 +16,7 @@ from __future__ import annotations
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Enum
 from avtest.contracts.structure import TestStructure
-from avtest.scenarios.case import Case, register
+from avtest.scenarios.case import Case, Parameter, register
 
 PHASES = ("approach", "line", "stopped", "inside", "done")
 
@@ -69,6 +69,16 @@ CASE = register(
         make_arena=arena,
         make_units=unit_tests,
         strategies={"none": NoTester},
+        parameters={
+            "sut_start": Parameter(
+                "sut_start",
+                40.0,
+                20.0,
+                60.0,
+                sampled=True,
+                doc="metres into its approach where the car's front starts (at rest)",
+            )
+        },
         simulators=("sumo",),
     )
 )

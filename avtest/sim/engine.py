@@ -36,8 +36,9 @@ __all__ = ["Grounding", "RunSetup", "Step", "RunResult", "run_grounding"]
 @dataclass
 class RunSetup:
     """What one run is: the system under test, the seed, the tester strategy's name, the
-    weather, the network folder (SUMO) and the grounding's own options (its keyword
-    arguments: e.g. ``rollouts``, ``max_steps``, ``render``)."""
+    weather, the network folder (SUMO), the grounding's own options (its keyword arguments:
+    e.g. ``rollouts``, ``max_steps``, ``render``) and the scenario parameters the campaign fixes
+    or narrows (the rest each seed samples: :meth:`avtest.scenarios.case.Case.sample`)."""
 
     sut: SystemUnderTest
     seed: int
@@ -45,6 +46,7 @@ class RunSetup:
     visibility: str = "high"
     network: Path | None = None
     options: dict[str, Any] = field(default_factory=dict)
+    scenario: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -63,13 +65,15 @@ class Step:
 @dataclass
 class RunResult:
     """A run's discrete trace, the arena that judges it, what the simulator reported (events
-    such as collisions, rendered frames) and the seconds spent synthesizing the strategy."""
+    such as collisions, rendered frames), the seconds spent synthesizing the strategy and the
+    scenario it ran (the sampled parameters)."""
 
     trace: list[dict]
     arena: Arena
     events: list[str] = field(default_factory=list)
     frames: list[Any] = field(default_factory=list)
     synthesis_seconds: float = 0.0
+    scenario: dict[str, Any] = field(default_factory=dict)
 
 
 class Grounding(ABC):
@@ -90,6 +94,8 @@ class Grounding(ABC):
         self.max_steps = int(self.options.pop("max_steps", self.max_steps))
         self.strategy_name = setup.strategy or self.library_case.default_strategy()
         self.library_case.strategy(self.strategy_name)  # SpecError for an unknown one
+        # the scenario of this run: the case's sampled parameters for this seed
+        self.scenario = self.library_case.sample(setup.seed, setup.scenario)
         self.events: list[str] = []
         self.frames: list[Any] = []
         self.synthesis_seconds = 0.0
@@ -142,6 +148,7 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
                 "simulator": grounding.simulator,
                 "seed": grounding.setup.seed,
                 "sut": sut.name,
+                "scenario": grounding.scenario,
                 **grounding.meta(sim),
                 **meta,
             }
@@ -174,4 +181,5 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
         grounding.events,
         grounding.frames,
         grounding.synthesis_seconds,
+        grounding.scenario,
     )

@@ -119,11 +119,14 @@ def test_pass_run_from_the_log_alone(demo):
     # it stopped at least one cell before the crossing
     last = steps[-1]["labels"]
     assert last["v"] == 0 and last["x_car"] <= g["crosswalk"] - 1
+    # the cells are anchored at the crossing: the crosswalk's cell begins where it begins
+    assert math.isclose(g["origin"] + g["crosswalk"] * g["cell"], meta["crossing_position"])
     # the logged SUT positions are SUMO's: the road runs along x from 0, and cells follow
     for s in steps:
         sut = s["sut"]
         assert math.isclose(sut["x"], sut["position"], abs_tol=0.05)
-        assert s["labels"]["x_car"] == max(0, math.floor((sut["position"] - 5.0) / g["cell"]))
+        cell = math.floor((sut["position"] - g["origin"]) / g["cell"])
+        assert s["labels"]["x_car"] == max(0, cell)
 
 
 def test_components_are_logged(demo):
@@ -184,3 +187,23 @@ def test_a_sumo_error_marks_the_run_and_the_campaign_goes_on(tmp_path):
     assert first["verdict"] == "error" and "no-such-vehicle" in first["reason"]
     assert second["verdict"] == "pass"
     assert RunLog.open(first["log"]).verdict["verdict"] == "error"
+
+
+def test_scenario_fixes_and_ranges_and_their_errors(tmp_path, capsys):
+    text = _write(tmp_path, '[[run]]\ntest = "t2"\nscenario = { car_start = 20.0 }').read_text()
+    p = tmp_path / "campaigns" / "s.toml"
+    p.write_text(text.replace("[tests]", "[scenario]\nped_start = [74.0, 75.0]\n\n[tests]"))
+    summary = run_campaign(p, tmp_path / "ok")
+    (r,) = summary["runs"]
+    assert r["scenario"]["car_start"] == 20.0 and 74.0 <= r["scenario"]["ped_start"] <= 75.0
+    assert RunLog.open(r["log"]).meta["scenario"] == r["scenario"]
+    capsys.readouterr()
+    for bad, needle in (
+        ("ped_start = [74.0, 99.0]", "between 73.0 and 77.0"),
+        ("wind = 3", "wind"),
+    ):
+        p.write_text(text.replace("[tests]", f"[scenario]\n{bad}\n\n[tests]"))
+        code = main(["run", str(p), "--out", str(tmp_path / "bad")])
+        _, err = capsys.readouterr()
+        assert code == 2 and err.startswith(f"error: {p}:") and needle in err
+        assert not (tmp_path / "bad").exists()

@@ -88,7 +88,8 @@ def check_log(path: Path, lanes) -> RunLog:
                 assert x not in released  # a released tester is never held again
         sut = step["sut"]
         assert _on_sumo_lane(lanes, network, sut), (name, k)
-        assert sut["position"] == pytest.approx(40.0 + sut["distance"], abs=1e-9)
+        start = meta["scenario"]["sut_start"]
+        assert sut["position"] == pytest.approx(start + sut["distance"], abs=1e-9)
         assert sut["to_line"] == pytest.approx(g["stop_line"] - sut["position"], abs=1e-5)
         if k:  # SUMO moved it forward, never faster than its speeds allow
             before = steps[k - 1]["sut"]

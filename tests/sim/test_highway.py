@@ -166,8 +166,10 @@ def test_workers_give_the_same_summary(tmp_path):
     path = _campaign(tmp_path, LANE_CHANGE, "1, 2")
     assert main(["quick", str(path), "--out", str(tmp_path / "one")]) == 0
     assert main(["quick", str(path), "--out", str(tmp_path / "two"), "--workers", "2"]) == 0
+    assert main(["quick", str(path), "--out", str(tmp_path / "dask"), "--dask-local", "2"]) == 0
     one = _stable(tmp_path / "one" / "summary.json")
     two = _stable(tmp_path / "two" / "summary.json")
+    assert _stable(tmp_path / "dask" / "summary.json") == one
     assert len(one["runs"]) == 2 and one == two
 
 

@@ -130,3 +130,21 @@ def test_gr1_tester_triggers_at_the_same_discrete_state_as_the_rule(tmp_path):
         triggers[strategy] = (k, steps[k]["labels"]["x_car"], steps[k]["labels"]["v"])
     assert triggers["rule"] == triggers["agent"]
     assert triggers["agent"][2] == 4
+
+
+def test_seeds_sample_distinct_scenarios_that_a_correct_car_passes():
+    """Each seed samples where the car and the pedestrian start (meta records it); the cells
+    are anchored at the crossing, so a correct car passes wherever it starts."""
+    cf = load_campaign(Path(__file__).resolve().parents[2] / "campaigns" / "pedestrian.toml")
+    run = plan_campaign(cf)[0]
+    seen = set()
+    for seed in range(1, 11):
+        writer = Recorder()
+        result = run_case("pedestrian", make_sut("component-av", {}, []), seed, writer)
+        assert writer.data["scenario"] == result.scenario
+        seen.add((tuple(result.trace[0].items()), len(result.trace), result.scenario["car_start"]))
+        assert judge(run.structure, result.arena, result.trace)["verdict"] == "pass", seed
+        g = writer.data["grounding"]
+        crossing = writer.data["crossing_position"]
+        assert abs(g["origin"] + g["crosswalk"] * g["cell"] - crossing) < 1e-9
+    assert len(seen) == 10

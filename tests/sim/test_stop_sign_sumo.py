@@ -47,9 +47,11 @@ def test_a_correct_car_stops_at_the_sign_and_passes(kind):
     phases = [s["labels"]["sys"] for s in steps]
     assert phases.index("stopped") < phases.index("inside") < phases.index("done")
     first_inside = phases.index("inside")
-    # it stood still at the line before it entered (SUMO's halting time or a speed sample)
-    stood = [s for s in steps[:first_inside] if s["labels"]["sys"] == "stopped"]
-    assert stood and min(s["sut"]["speed"] for s in stood) < 0.1
+    # it stood still at the line before it entered: a speed sample, or SUMO's halting time
+    # (SUMO's own driver stops at a stop sign for a moment, between two samples)
+    first_stopped = phases.index("stopped")
+    before, at = steps[first_stopped - 1]["sut"], steps[first_stopped]["sut"]
+    assert at["speed"] < 0.05 or at["halted"] > before["halted"]
     assert all(s["sut"]["to_line"] >= 0 for s in steps[:first_inside])
 
 

@@ -47,7 +47,6 @@ __all__ = ["LeftTurnGrounding", "STOP_Y", "STOPPED", "CROSS_X", "SPEEDS"]
 
 # highway-env's intersection: lane width 4, left-turn radius 13, junction at ±11
 STOP_Y = 11.0  # the ego's stop line (end of its access lane o0 -> ir0, heading -y)
-SUT_START = 30.0  # metres before the stop line where the ego starts
 SPEEDS = [0.0, 5.0]  # the ego's target speeds
 WAIT_ZONE = 8.0  # metres before the stop line where standing still is waiting at it
 STOPPED = 0.5  # m/s
@@ -75,7 +74,7 @@ class LeftTurnGrounding(HighwayGrounding):
     rule = LeftTurnRule(STOP_Y, CAR_X, CROSS_X, 2 * SPEEDS[1] * DT)
 
     def make_env(self, render: bool) -> Any:
-        return _left_turn_env(render)
+        return _left_turn_env(render, self.scenario["sut_start"])
 
     def start(self, env: Any) -> dict:
         seed = self.setup.seed
@@ -93,7 +92,7 @@ class LeftTurnGrounding(HighwayGrounding):
         return {
             "grounding": {
                 "stop_y": STOP_Y,
-                "sut_start": SUT_START,
+                "sut_start": self.scenario["sut_start"],
                 "wait_zone": WAIT_ZONE,
                 "car_x": CAR_X,
                 "car_y": CAR_Y,
@@ -217,7 +216,7 @@ def _sut_state(ego: Any, last: str) -> str:
     return "done" if last == "done" else "turn"
 
 
-def _left_turn_env(render: bool) -> Any:
+def _left_turn_env(render: bool, sut_start: float) -> Any:
     from highway_env.envs.intersection_env import IntersectionEnv
     from highway_env.road.road import Road
 
@@ -228,7 +227,7 @@ def _left_turn_env(render: bool) -> Any:
             self._make_road()
             self.road = Road(network=self.road.network, np_random=self.np_random)
             lane = self.road.network.get_lane(("o0", "ir0", 0))
-            s = lane.length - SUT_START
+            s = lane.length - sut_start
             ego = self.action_type.vehicle_class(
                 self.road, lane.position(s, 0.0), lane.heading_at(s), SPEEDS[1]
             )

@@ -75,7 +75,6 @@ __all__ = [
 ]
 
 NEAR = 25.0  # metres before the stop line (T junction)
-SUT_START = 40.0  # the system's front, metres into its approach edge
 TESTER_HOLD = 1.0  # four-way: the testers' fronts, metres before their stop lines
 V_CROSS = 5.0  # m/s: a four-way tester crossing
 V_THROUGH = 8.0  # m/s: a T-junction tester on the through road
@@ -144,8 +143,8 @@ def _tester_log(t: _Tester, state: dict | None, label: str, commanded: str, k: i
 
 
 class AliceGrounding(SumoGrounding):
-    """What both of Alice's intersections share: the system from the south (SUT_START metres
-    into south_in) to the ``exit_arm``, tester cars held by avtest until released, the system's
+    """What both of Alice's intersections share: the system from the south (the scenario's
+    ``sut_start`` metres into south_in) to the ``exit_arm``, tester cars held by avtest until released, the system's
     phase and standing from SUMO, the testers' zones, the IntersectionView. A case sets the
     class attributes and overrides the ``_`` hooks (testers, labels, decision, view, record)."""
 
@@ -168,7 +167,8 @@ class AliceGrounding(SumoGrounding):
         self.synthesis_seconds = getattr(self.strategy, "seconds", 0.0)
         sut_vehicle_type(sim, 10.0 if self.own_driver else 12.5)
         sim.vehicle_type(TESTER_TYPE, sigma=0.0, speed_factor=1.0, speed_deviation=0.0)
-        sim.add_vehicle("ego", self.sut_route, "sut", depart_pos=SUT_START, depart_speed=0.0)
+        self.sut_start = self.scenario["sut_start"]
+        sim.add_vehicle("ego", self.sut_route, "sut", depart_pos=self.sut_start, depart_speed=0.0)
         for x, t in self.testers.items():
             sim.add_vehicle(x, t.route, TESTER_TYPE, depart_pos=t.depart, depart_speed=0.0)
         sim.step()
@@ -186,6 +186,7 @@ class AliceGrounding(SumoGrounding):
             "car_length": CAR_LENGTH,
             "sut_route": self.sut_route,
             "stop_line": self.line,
+            "sut_start": self.sut_start,
             "tester_speed": self.tester_speed,
             **geometry,
         }
@@ -196,7 +197,7 @@ class AliceGrounding(SumoGrounding):
             return None
         car = sim.vehicle_state("ego")
         car["angle"] = float(sim.ts.vehicle.getAngle("ego"))
-        car["position"] = SUT_START + car["distance"]
+        car["position"] = self.sut_start + car["distance"]
         to_line = self.line - car["position"]
         standing = self.standing.update(sim, car["speed"])  # at this sample or in between
         states = {x: t.read(sim) for x, t in self.testers.items()}

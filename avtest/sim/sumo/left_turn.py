@@ -101,7 +101,6 @@ CONFLICT_ROUNDS = lt.CONFLICT_ROUNDS  # rounds a tester may stay in the system's
 SUT_APPROACH = "south"  # the arm the system comes from
 SUT_EXIT = "west"  # its left turn's exit arm
 CAR_FROM, CAR_TO = "north", "south"  # the oncoming tester car goes straight
-SUT_START = 30.0  # metres before the stop line where the system's front starts
 SUT_TOP_SPEED = 10.0  # m/s, the system's vehicle type's top speed
 SUT_HALF = 0.9  # half the width of SUMO's default car
 WAIT_ZONE = 3.0  # metres before the stop line where standing still is waiting at it
@@ -334,7 +333,7 @@ class LeftTurnGrounding(SumoGrounding):
             seed, rollouts, rounds
         )
         self.synthesis_seconds = time.perf_counter() - t0
-        self.sut_start = self.cells.stop_line - SUT_START
+        self.sut_start = self.cells.stop_line - self.scenario["sut_start"]
         _add_actors(sim, self.cells, self.sut_start)
         self.s_game, self.t = self.game.initial
         self.history = [(self.s_game, self.t)]

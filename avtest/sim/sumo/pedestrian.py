@@ -57,24 +57,40 @@ STAND_AT = 4.8  # position on the crossing lane (from its north end) in the midd
 
 @dataclass(frozen=True)
 class CrosswalkCells:
-    """Discrete cells and speed levels ↔ positions and speeds on the crosswalk network."""
+    """Discrete cells and speed levels ↔ positions and speeds on the crosswalk network.
+
+    The cells are anchored at the crossing: the crosswalk's cell begins exactly where the
+    crossing begins, so "stopped before the crosswalk" (``stop_cw``) means the car's front is
+    before the crossing, wherever the car started. The car's start (``start``, up to one cell
+    behind the first boundary) is cell 0.
+    """
 
     crossing_start: float  # metres along the car's route where the crossing begins
     road_length: float
     cell: float = CELL
     speed_unit: float = SPEED_UNIT
-    start: float = CAR_START
+    start: float = CAR_START  # where the car's front starts, metres along its route
+
+    @functools.cached_property
+    def crosswalk(self) -> int:
+        """The crosswalk's cell: the whole cells between the car's start and the crossing."""
+        return int((self.crossing_start - self.start) // self.cell)
+
+    @functools.cached_property
+    def origin(self) -> float:
+        """Where cell 0 begins (metres along the route): whole cells before the crossing."""
+        return self.crossing_start - self.crosswalk * self.cell
 
     @functools.cached_property
     def geometry(self) -> Geometry:
         return Geometry(
-            road_end=int((self.road_length - self.start) // self.cell) - 1,
-            crosswalk=int((self.crossing_start - self.start) // self.cell),
+            road_end=int((self.road_length - self.origin) // self.cell) - 1,
+            crosswalk=self.crosswalk,
         )
 
     def cell_of(self, position: float) -> int:
         road_end = self.geometry.road_end
-        return min(max(int(math.floor((position - self.start) / self.cell)), 0), road_end)
+        return min(max(int(math.floor((position - self.origin) / self.cell)), 0), road_end)
 
     def level_of(self, speed: float) -> int:
         return min(max(int(round(speed / self.speed_unit)), 0), V_MAX + 1)
@@ -96,21 +112,23 @@ class PedestrianGrounding(SumoGrounding):
         self.cross_start = cross_start
         self.cross_edge, self.kerb = meta["crossing"]["edge"], meta["walkingareas"]["south"]
         self.walk_line = (cross_start + cross_end) / 2  # the pedestrian's line across the lane
-        self.cells = CrosswalkCells(cross_start, _route_length(self.net_file, meta))
+        self.car_start = self.scenario["car_start"]
+        self.cells = CrosswalkCells(
+            cross_start, _route_length(self.net_file, meta), start=self.car_start
+        )
         g = self.cells.geometry
         self.strategy = self.library_case.strategy(self.strategy_name)(g)
         self.synthesis_seconds = getattr(self.strategy, "seconds", 0.0)
         # SUMO's own driver (sumo-default) is configured for the test's speed limit
         sut_vehicle_type(sim, V_MAX * SPEED_UNIT if self.own_driver else 12.5)
-        sim.add_vehicle("ego", self.route, "sut", depart_pos=CAR_START, depart_speed=0.0)
+        sim.add_vehicle("ego", self.route, "sut", depart_pos=self.car_start, depart_speed=0.0)
         # the tester: SUMO's pedestrian without the random speed factor, walking WALK_SPEED
         sim.vehicle_type(
             PEDESTRIAN_TYPE, base="DEFAULT_PEDTYPE", speed_factor=1.0, speed_deviation=0.0
         )
         ped = meta["pedestrian"]
-        sim.add_person(
-            "ped", ped["start_edge"], ped["start_pos"], ped["walk"], 5.0, ptype=PEDESTRIAN_TYPE
-        )
+        ped_start = self.scenario["ped_start"]
+        sim.add_person("ped", ped["start_edge"], ped_start, ped["walk"], 5.0, ptype=PEDESTRIAN_TYPE)
         sim.set_person_speed("ped", WALK_SPEED)
         if self.options.get("setup") is not None:
             self.options["setup"](sim)
@@ -126,6 +144,7 @@ class PedestrianGrounding(SumoGrounding):
                 "sim_step": SIM_STEP,
                 "road_end": g.road_end,
                 "crosswalk": g.crosswalk,
+                "origin": round(self.cells.origin, 6),
             },
             "strategy": self.strategy.summary(),
             "crossing_position": cross_start,
@@ -138,7 +157,7 @@ class PedestrianGrounding(SumoGrounding):
         if "ego" not in sim.vehicles():
             return None
         car = sim.vehicle_state("ego")
-        position = CAR_START + car["distance"]
+        position = self.car_start + car["distance"]
         person = sim.person_state("ped") if "ped" in sim.persons() else None
         on_crossing = person is not None and person["edge"] == self.cross_edge
         if self.phase == "approach" and person is not None and person["edge"] == self.kerb:

@@ -36,7 +36,6 @@ from avtest.sim.views import ConflictView
 
 __all__ = ["StopSignGrounding"]
 
-SUT_START = 40.0  # the car's front, metres into its approach edge
 APPROACH, EXIT = "south", "east"  # the side road, and a right turn onto the through road
 SETTLE = 4  # steps logged after the car is through
 
@@ -55,7 +54,8 @@ class StopSignGrounding(SumoGrounding):
         self.line = lane_table(self.net_file)[arms[APPROACH]["in_lane"]][0]
         self.strategy = self.library_case.strategy(self.strategy_name)()
         sut_vehicle_type(sim, 10.0 if self.own_driver else 12.5)
-        sim.add_vehicle("ego", self.route, "sut", depart_pos=SUT_START, depart_speed=0.0)
+        self.sut_start = self.scenario["sut_start"]
+        sim.add_vehicle("ego", self.route, "sut", depart_pos=self.sut_start, depart_speed=0.0)
         sim.step()
         self.phase = "approach"
         self.standing = Standing(sim)
@@ -76,7 +76,7 @@ class StopSignGrounding(SumoGrounding):
         if "ego" not in sim.vehicles():
             return None
         car = sim.vehicle_state("ego")
-        position = SUT_START + car["distance"]
+        position = self.sut_start + car["distance"]
         to_line = self.line - position
         stood = self.standing.update(sim, car["speed"])
         self.phase = _next_phase(self.phase, line_phase(car, to_line, self.route[1]), stood)
@@ -84,7 +84,12 @@ class StopSignGrounding(SumoGrounding):
         view = ConflictView(self.line, (), stop_line=self.line)
         obs = Observation(k, sim.time, car["speed"], position, DT, self.setup.visibility, view)
         record = {
-            "sut": {**car, "position": position, "to_line": round(to_line, 6)},
+            "sut": {
+                **car,
+                "position": position,
+                "to_line": round(to_line, 6),
+                "halted": round(self.standing.halted, 6),  # SUMO's halting seconds so far
+            },
             "testers": {},
             "collisions": [list(c) for c in sim.collisions()],
         }
