@@ -159,7 +159,7 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
     diagnosis = None
     if result["verdict"] == "fail" and pr.system_file is not None and log is not None:
         t2 = time.perf_counter()
-        diagnosis = _diagnose(pr.system_file, folder, log)
+        diagnosis = _diagnose(pr.system_file, folder, log, _monitor_step(result))
         times["diagnosis"] = time.perf_counter() - t2
     where = "" if pr.simulator == "sumo" else f", {pr.simulator}"
     faults = " " + ",".join(pr.faults) if pr.faults else ""
@@ -196,8 +196,18 @@ def _close(writer: RunLogWriter, tagged: RunTagger, pr: PlannedRun, result: dict
         return None
 
 
-def _diagnose(system: Path, folder: Path, log: str) -> dict[str, Any]:
-    """Chapter 5 on a failed run: which component is to blame (its report beside the log)."""
+def _monitor_step(result: dict) -> int | None:
+    """The step where the first violated guarantee's monitor failed."""
+    failed = [m for m in result["monitors"] if m["role"] == "guarantee" and not m["holds"]]
+    return failed[0]["step"] if failed else None
+
+
+def _diagnose(system: Path, folder: Path, log: str, monitor_step: int | None) -> dict[str, Any]:
+    """Chapter 5 on a failed run: which component is to blame (its report beside the log).
+
+    The diagnosis examines the first step where the components' values violate a guarantee of
+    the system file (Alg. 5.1's input); the monitor judged the trace's propositions, so the two
+    steps can differ by the time a violation takes to show in the components: both are kept."""
     from avtest.diagnostics.log_diagnosis import diagnose_file
 
     report = Path(log).with_suffix(".diagnosis.html").name
@@ -208,6 +218,7 @@ def _diagnose(system: Path, folder: Path, log: str) -> dict[str, Any]:
     return {
         "system": str(system),
         "step": d.get("step"),
+        "monitor_step": monitor_step,
         "violated": d.get("violated"),
         "blamed": d.get("blamed"),
         "checked": d.get("checked"),

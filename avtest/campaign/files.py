@@ -9,6 +9,7 @@ names the file and line: ``error: campaigns/x.toml:12: …``.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -108,13 +109,18 @@ def load_campaign(path: str | Path) -> CampaignFile:
                 key,
             )
     name = settings.get("name", p.stem)
-    if not isinstance(name, str) or not name:
-        raise fail("[campaign] name must be a non-empty string", "campaign", "name")
-    seeds = settings.get("seeds", [1])
-    if not isinstance(seeds, list) or not all(
-        isinstance(s, int) and not isinstance(s, bool) for s in seeds
-    ):
-        raise fail("[campaign] seeds must be a list of integers", "campaign", "seeds")
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise fail(
+            f"[campaign] name {name!r} must be a folder name: letters, digits, '_', '-', '.' "
+            "(the results go to results/<name>/)",
+            "campaign",
+            "name",
+        )
+    problem = _seeds_problem(settings.get("seeds", [1]))
+    if problem:
+        raise fail(f"[campaign] seeds {problem}", "campaign", "seeds")
+    if "network" in settings and not isinstance(settings["network"], str):
+        raise fail("[campaign] network must be the name of a network", "campaign", "network")
     if not isinstance(settings.get("quick", False), bool):
         raise fail("[campaign] quick must be true or false", "campaign", "quick")
     sut = data.get("sut", {})
@@ -129,6 +135,11 @@ def load_campaign(path: str | Path) -> CampaignFile:
         isinstance(sut["faults"], list) and all(isinstance(f, str) for f in sut["faults"])
     ):
         raise fail("[sut] faults must be a list of fault names", "sut", "faults")
+    for key in ("kind", "system"):
+        if key in sut and not (isinstance(sut[key], str) and sut[key]):
+            raise fail(f"[sut] {key} must be a string", "sut", key)
+    if "params" in sut and not isinstance(sut["params"], dict):
+        raise fail('[sut] params must be a table such as { visibility = "high" }', "sut", "params")
 
     scenario = data.get("scenario", {})
     if not isinstance(scenario, dict):
@@ -186,6 +197,22 @@ def load_campaign(path: str | Path) -> CampaignFile:
         )
         runs.append(RunSpec(i, line, spec))
     return CampaignFile(p, name, tests, runs, settings, sut, lines)
+
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+MAX_SEED = 2**31 - 1  # SUMO's seeds are 32-bit signed integers
+
+
+def _seeds_problem(seeds: Any) -> str | None:
+    """Why a seeds value is not a non-empty list of integers 0 … 2^31 - 1 (None: it is)."""
+    if not isinstance(seeds, list) or not seeds:
+        return "must be a non-empty list of integers, e.g. [1, 2, 3]"
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, int):
+            return f"must be integers, not {s!r}"
+        if not 0 <= s <= MAX_SEED:
+            return f"must be between 0 and {MAX_SEED}, not {s}"
+    return None
 
 
 def _dependencies(spec: dict) -> list[str]:
@@ -325,6 +352,16 @@ def _check_run(spec: Any, tests: dict[str, LoadedTest], fail) -> None:
         raise fail(
             f"unknown strategy {spec['strategy']!r}: use {', '.join(STRATEGIES)}", "strategy"
         )
+    if "seeds" in spec:
+        problem = _seeds_problem(spec["seeds"])
+        if problem:
+            raise fail(f"seeds {problem}", "seeds")
+    if "faults" in spec and not (
+        isinstance(spec["faults"], list) and all(isinstance(f, str) for f in spec["faults"])
+    ):
+        raise fail('faults must be a list of fault names, e.g. ["tracker_overshoot"]', "faults")
+    if "sut" in spec and not (isinstance(spec["sut"], str) and spec["sut"]):
+        raise fail("sut must be a string", "sut")
     if "scenario" in spec and not isinstance(spec["scenario"], dict):
         raise fail("scenario must be a table of parameter = value or [low, high]", "scenario")
     if "kind" in spec and spec["kind"] not in KINDS:

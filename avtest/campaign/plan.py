@@ -19,6 +19,7 @@ from avtest.campaign.files import CampaignFile
 from avtest.contracts.structure import TestStructure, temporal_constraint_refinement
 from avtest.errors import AvtestError, CampaignError, SpecError
 from avtest.scenarios import case as library_case
+from avtest.sim.component_av import ComponentAV
 from avtest.sim.groundings import grounding_class
 from avtest.sim.systems import check_sut_spec
 
@@ -176,13 +177,19 @@ def _check_sut(cf: CampaignFile) -> None:
         raise CampaignError(e.one_line(), cf.path, cf.line("sut")) from None
 
 
-def _check_run_sut(cf: CampaignFile, spec: Any, kind: str, faults: list[str]) -> None:
+def _check_run_sut(cf: CampaignFile, spec: Any, kind: str, faults: list[str], case: str) -> None:
+    """The run's system and faults: known, and every fault one that acts in the run's case."""
     try:
-        check_sut_spec(kind, faults, cf.path.resolve().parent)
+        check_sut_spec(kind, faults, cf.path.resolve().parent, case)
     except AvtestError as e:
         s = spec.spec
-        key = "sut" if "sut" in s and not str(e).startswith("unknown fault") else "faults"
-        raise CampaignError(e.one_line(), cf.path, cf.line("run", spec.index, key)) from None
+        about_faults = "fault" in str(e) and "cannot import" not in str(e)
+        if about_faults:
+            where = ("run", spec.index, "faults") if "faults" in s else ("sut", "faults")
+        else:
+            where = ("run", spec.index, "sut") if "sut" in s else ("sut", "kind")
+        line = cf.line(*where) or spec.line
+        raise CampaignError(e.one_line(), cf.path, line) from None
 
 
 def _scenario(cf: CampaignFile, spec: Any, case: str) -> dict[str, Any]:
@@ -224,14 +231,28 @@ def _run_system(cf: CampaignFile, spec: Any, case: str) -> tuple[str, list[str],
     kind = s.get("sut", cf.sut.get("kind", "component-av"))
     faults = list(s.get("faults", cf.sut.get("faults", [])))
     params = dict(cf.sut.get("params", {}))
-    _check_run_sut(cf, spec, kind, faults)
-    _check_params(cf, case, params)
+    _check_run_sut(cf, spec, kind, faults, case)
+    _check_params(cf, case, params, kind)
     return kind, faults, params
 
 
-def _check_params(cf: CampaignFile, case: str, params: dict[str, Any]) -> None:
-    """[sut] params that are parameters of the run's case must be in their range."""
-    for key, parameter in library_case(case).parameters.items():
+def _check_params(cf: CampaignFile, case: str, params: dict[str, Any], kind: str) -> None:
+    """[sut] params that are parameters of the run's case must be in their range; those of a
+    built-in system must be its own (numbers)."""
+    c = library_case(case)
+    if params.get("visibility", "high") not in ("low", "high"):
+        raise CampaignError(
+            f"[sut] params visibility must be low or high, not {params['visibility']!r}",
+            cf.path,
+            cf.line("sut", "params"),
+        )
+    if kind == "component-av":
+        try:
+            own = tuple(n for n, p in c.parameters.items() if not p.sampled)
+            ComponentAV.check_params(params, own)
+        except SpecError as e:
+            raise CampaignError(e.one_line(), cf.path, cf.line("sut", "params")) from None
+    for key, parameter in c.parameters.items():
         if key in params:
             try:
                 parameter.check(params[key], f"[sut] params {key} of case {case}")

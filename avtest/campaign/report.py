@@ -288,9 +288,16 @@ def write_report(summary: dict, folder: Path) -> Path:
         elif d:
             blamed = ", ".join(d.get("blamed") or []) or "no component"
             violated = ", ".join(d.get("violated") or [])
+            steps = f"at step {d.get('step')}"
+            if d.get("monitor_step") is not None and d.get("monitor_step") != d.get("step"):
+                steps += (
+                    f" (the first step where the components' values violate the system file's "
+                    f"guarantee; the monitor found the run's guarantee failing at step "
+                    f"{d['monitor_step']})"
+                )
             diag = (
                 f"<p><b>Diagnosis</b> (Chapter 5): {html.escape(blamed)} to blame for "
-                f"<code>{html.escape(violated)}</code> at step {d.get('step')}, "
+                f"<code>{html.escape(violated)}</code> {steps}, "
                 f"{d.get('checked')} of {d.get('total')} statements checked "
                 f"(<a href='{html.escape(d['report'])}'>diagnosis report</a>)</p>"
             )

@@ -19,11 +19,24 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from avtest.errors import SimulationError
+from avtest.errors import SimulationError, SpecError
 from avtest.sim.sut import Command, Observation
 from avtest.sim.views import ConflictView, IntersectionView, MergeView, RouteView
 
-__all__ = ["ComponentAV", "ConflictPlanner", "overshoot"]
+__all__ = ["ComponentAV", "ConflictPlanner", "overshoot", "FAULTS_BY_CASE"]
+
+# The faults that act in each case: a fault that cannot change a case's run (its component is
+# not on that case's path: no pedestrian at an all-way stop, no heading/path difference on a
+# straight road, no speed commands in the route tests) is refused there before anything runs.
+# tests/sim/test_faults.py checks that each listed fault changes the run.
+FAULTS_BY_CASE: dict[str, tuple[str, ...]] = {
+    "pedestrian": ("perception_dropout", "planner_ignores_pedestrians", "tracker_overshoot"),
+    "lane_change": ("tracker_overshoot",),
+    "left_turn": ("sensor_straight_ahead", "planner_ignores_pedestrians", "tracker_overshoot"),
+    "alice_four_way": ("perception_dropout",),
+    "alice_t_junction": ("sensor_straight_ahead",),
+    "stop_sign": ("tracker_overshoot",),
+}
 
 
 def overshoot(command: float, faults: list[str]) -> float:
@@ -38,6 +51,34 @@ class ComponentAV:
     params: dict[str, Any] = field(default_factory=dict)
     faults: list[str] = field(default_factory=list)
     name: str = "component-av"
+
+    # its parameters ([sut] params) and their defaults
+    PARAMS = {
+        "cell_length": 2.5,
+        "speed_unit": 2.5,
+        "accel": 2.5,
+        "decel": 5.0,
+        "emergency_decel": 9.0,
+        "stop_margin": 1.0,
+        "min_gap": 1.0,
+        "v_low": 2,
+        "v_high": 4,
+        "detect_low": 2,
+        "detect_high": 5,
+    }
+
+    @classmethod
+    def check_params(cls, params: dict[str, Any], case_parameters: tuple[str, ...] = ()) -> None:
+        """SpecError for a parameter it does not have or a value that is not a number (the
+        case's own parameters, such as ``visibility``, are the case's to check)."""
+        for key, value in params.items():
+            if key in case_parameters or key == "visibility":  # the run's weather: the plan's
+                continue
+            if key not in cls.PARAMS:
+                have = ", ".join([*case_parameters, *cls.PARAMS])
+                raise SpecError(f"component-av has no parameter {key!r} (parameters: {have})")
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise SpecError(f"component-av parameter {key} must be a number, not {value!r}")
 
     def __post_init__(self) -> None:
         p = self.params
@@ -55,6 +96,11 @@ class ComponentAV:
 
     def components(self) -> dict[str, dict[str, Any]]:
         return self._last
+
+    @staticmethod
+    def supported_faults(case: str) -> tuple[str, ...]:
+        """The faults that act in a case (:data:`FAULTS_BY_CASE`; none elsewhere)."""
+        return FAULTS_BY_CASE.get(case, ())
 
     def act(self, obs: Observation) -> Command:
         """The planner of the view's type decides; its components' I/O become the step's."""

@@ -5,7 +5,8 @@
 * ``package.module:Class`` or ``path/to/file.py:Class`` — a user's own system, built with
   ``(params: dict, faults: list[str])``, implementing :class:`~avtest.sim.sut.SystemUnderTest`.
 
-Faults of ``component-av``:
+Faults of ``component-av`` (each accepted only in the cases where it acts:
+:data:`avtest.sim.component_av.FAULTS_BY_CASE`):
 
 * ``perception_dropout``: detections are lost while the car decelerates (Alice's four-way);
 * ``sensor_straight_ahead``: the obstacle sensor measures along the heading, not along the
@@ -58,17 +59,31 @@ def is_own_driver(sut: SystemUnderTest) -> bool:
     return isinstance(sut, SumoDefault)
 
 
-def check_sut_spec(kind: str, faults: list[str], base: Path | None = None) -> None:
+def check_sut_spec(
+    kind: str, faults: list[str], base: Path | None = None, case: str | None = None
+) -> None:
     """Raise SpecError for an unknown SUT kind, import path, or fault name (``base``: the
-    folder a relative ``file.py:Class`` is in, e.g. the campaign file's)."""
-    for f in faults:
-        if f not in FAULTS:
-            raise SpecError(f"unknown fault {f!r}: use {', '.join(FAULTS)}")
-    if kind in ("component-av", "sumo-default"):
-        if kind == "sumo-default" and faults:
+    folder a relative ``file.py:Class`` is in, e.g. the campaign file's), and with ``case`` for
+    a fault the system does not support in that case (a system that declares
+    ``supported_faults(case)``; a user's system that does not is trusted)."""
+    if kind == "sumo-default":
+        if faults:
             raise SpecError("sumo-default is a black box: faults cannot be injected into it")
         return
-    _import(kind, base)
+    cls = ComponentAV if kind == "component-av" else _import(kind, base)
+    if cls is ComponentAV:
+        for f in faults:
+            if f not in FAULTS:
+                raise SpecError(f"unknown fault {f!r}: use {', '.join(FAULTS)}")
+    supported = getattr(cls, "supported_faults", None)
+    if case is not None and callable(supported):
+        acting = tuple(supported(case))
+        for f in faults:
+            if f not in acting:
+                raise SpecError(
+                    f"fault {f!r} does not act in case {case} for {kind} "
+                    f"(faults that do: {', '.join(acting) or 'none'})"
+                )
 
 
 def _import(path: str, base: Path | None = None) -> type:

@@ -94,3 +94,62 @@ def test_unknown_tables_and_bad_toml(tmp_path):
     assert info.value.line == 2
     with pytest.raises(CampaignError, match="no such campaign file"):
         load_campaign(tmp_path / "missing.toml")
+
+
+BASE = """[campaign]
+name = "v"
+seeds = [1]
+
+[sut]
+kind = "component-av"
+
+[tests]
+t2 = { case = "pedestrian", unit = "t2" }
+
+[[run]]
+test = "t2"
+"""
+
+
+@pytest.mark.parametrize(
+    "old, new, line, needle",
+    [
+        ("seeds = [1]", "seeds = []", 3, "non-empty list"),
+        ("seeds = [1]", "seeds = [2.5]", 3, "must be integers"),
+        ("seeds = [1]", "seeds = [3000000000]", 3, "between 0 and 2147483647"),
+        ('name = "v"', 'name = "../../escape"', 2, "must be a folder name"),
+        ('name = "v"', 'name = "v"\nnetwork = 5', 3, "network must be the name"),
+        ('kind = "component-av"', "kind = 5", 6, "kind must be a string"),
+        ('kind = "component-av"', 'kind = "component-av"\nsystem = 5', 7, "system must be"),
+        ('kind = "component-av"', 'kind = "component-av"\nparams = "high"', 7, "must be a table"),
+        (
+            'kind = "component-av"',
+            'kind = "component-av"\nparams = { accel = "fast" }',
+            7,
+            "accel must be a number",
+        ),  # fmt: skip
+        (
+            'kind = "component-av"',
+            'kind = "component-av"\nparams = { accl = 3 }',
+            7,
+            "no parameter 'accl'",
+        ),  # fmt: skip
+        (
+            'kind = "component-av"',
+            'kind = "component-av"\nparams = { visibility = "purple" }',
+            7,
+            "visibility must be low or high",
+        ),  # fmt: skip
+        ('test = "t2"', 'test = "t2"\nseeds = "abc"', 13, "non-empty list"),
+        ('test = "t2"', 'test = "t2"\nfaults = "tracker_overshoot"', 13, "list of fault names"),
+        ('test = "t2"', 'test = "t2"\nsut = 5', 13, "sut must be a string"),
+    ],
+)
+def test_bad_values_are_one_line_before_anything_runs(tmp_path, capsys, old, new, line, needle):
+    path = tmp_path / "c.toml"
+    path.write_text(BASE.replace(old, new))
+    code = main(["run", str(path), "--out", str(tmp_path / "out")])
+    _, err = capsys.readouterr()
+    assert code == 2 and err.count("\n") == 1, err
+    assert err.startswith(f"error: {path}:{line}: ") and needle in err, err
+    assert not (tmp_path / "out").exists() and not (tmp_path / "results").exists()

@@ -73,10 +73,12 @@ def test_the_case_is_one_scenario_module_and_one_grounding_module():
         for p in PACKAGE.rglob("*.py")
         if re.search(r"\bstop_sign\b", p.read_text())
     )
-    # the two modules, and the two lists of modules that load them
+    # the two modules, the two lists of modules that load them, and component-av's own
+    # declaration of the faults that act at a stop sign (optional: without it none would)
     assert mentions == [
         "scenarios/case.py",
         "scenarios/stop_sign.py",
+        "sim/component_av.py",
         "sim/groundings.py",
         "sim/sumo/stop_sign.py",
     ]
