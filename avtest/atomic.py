@@ -34,12 +34,17 @@ def save_figure(fig, path: str | Path, error: type[Exception], **savefig) -> Pat
         if not directory.is_dir():
             raise error(f"--plot: directory {str(directory)!r} does not exist")
         fmt = path.suffix.lstrip(".").lower() or "png"
-        tmp = temporary_path(path)
+        try:
+            tmp = temporary_path(path)
+        except OSError as e:
+            raise error(f"--plot: cannot write into {str(directory)!r} ({e.strerror})") from None
         try:
             fig.savefig(tmp, format=fmt, **{"dpi": 120, **savefig})
             os.replace(tmp, path)
         except ValueError as e:
             raise error(f"--plot: cannot write {fmt!r} images ({e})") from None
+        except OSError as e:
+            raise error(f"--plot: cannot write {str(path)!r} ({e.strerror})") from None
         finally:
             tmp.unlink(missing_ok=True)
     finally:

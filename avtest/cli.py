@@ -257,6 +257,17 @@ def _cmd_strategy(args: argparse.Namespace) -> int:
     return 0
 
 
+def _grid_sizes(text: str) -> list[int]:
+    """``--sizes 5,10,15``: grid sizes of at least 3 (a start, a goal and a test location)."""
+    try:
+        sizes = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a list of integers: {text!r}") from None
+    if not sizes or any(n < 3 or n > 60 for n in sizes):
+        raise argparse.ArgumentTypeError(f"grid sizes must be between 3 and 60: {text!r}")
+    return sizes
+
+
 def _executor_options(p: argparse.ArgumentParser) -> None:
     """Where a campaign's runs execute (the same for ``run`` and ``quick``)."""
     p.add_argument(
@@ -455,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.add_argument(
         "--sizes",
-        type=lambda s: [int(x) for x in s.split(",")],
+        type=_grid_sizes,
         default=[5, 10, 15, 20],
         help="flow: grid sizes n for n×n grids, comma-separated (default 5,10,15,20)",
     )
@@ -572,6 +583,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except AvtestError as e:
         print(f"error: {e.one_line()}", file=sys.stderr)
+        return 2
+    except RecursionError:  # an input nested deeper than any reasonable one
+        print("error: the input is nested too deeply", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)

@@ -131,3 +131,24 @@ def test_console_script_and_module_entry_point(tmp_path):
         cmd + ["automaton", "G !a", "--json"], capture_output=True, text=True, env=env
     )
     assert done.returncode == 0 and json.loads(done.stdout)["n_edges"] == 3
+
+
+def test_inputs_that_used_to_raise_tracebacks_are_one_line(tmp_path, capsys):
+    deep = "G(" * 3000 + "a" + ")" * 3000
+    trace = tmp_path / "t.json"
+    trace.write_text("[[]]")
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    for argv, needle in (
+        (["check", deep, "--trace", str(trace)], "nested too deeply"),
+        (["bench", "flow", "--sizes", "0"], "grid sizes must be between 3 and 60"),
+        (["strategy", "lane_change", "--track", "0"], "track must be between 3 and 40"),
+        (
+            ["strategy", "lane_change", "--rollouts", "5", "--plot", str(a_file / "x.png")],
+            "--plot",
+        ),  # fmt: skip
+    ):
+        code = main(argv)
+        out, err = capsys.readouterr()
+        assert code == 2 and err.startswith("error: ") and err.count("\n") == 1, (argv, err)
+        assert needle in err, (argv, err)

@@ -12,6 +12,7 @@ SUMO (libsumo) is one simulation per process, so parallel runs need processes, n
 from __future__ import annotations
 
 import multiprocessing
+import re
 import uuid
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -22,7 +23,10 @@ from pathlib import Path
 from avtest.campaign.execute import CampaignRef, execute_run, run_record
 from avtest.errors import AvtestError, CampaignError
 
-__all__ = ["Executor", "run_all"]
+__all__ = ["Executor", "run_all", "MAX_WORKERS"]
+
+MAX_WORKERS = 256  # local processes or Dask workers one campaign may start
+_ADDRESS = re.compile(r"((tcp|tls|ws|wss|inproc|ucx)://)?[A-Za-z0-9_.\-\[\]:]+:\d+")
 
 
 @dataclass(frozen=True)
@@ -35,10 +39,18 @@ class Executor:
     dask_local: int | None = None
 
     def __post_init__(self) -> None:
-        if self.workers < 1:
-            raise CampaignError(f"--workers must be at least 1, not {self.workers}")
-        if self.dask_local is not None and self.dask_local < 1:
-            raise CampaignError(f"--dask-local must be at least 1, not {self.dask_local}")
+        if not 1 <= self.workers <= MAX_WORKERS:
+            raise CampaignError(
+                f"--workers must be between 1 and {MAX_WORKERS}, not {self.workers}"
+            )
+        if self.dask_local is not None and not 1 <= self.dask_local <= MAX_WORKERS:
+            raise CampaignError(
+                f"--dask-local must be between 1 and {MAX_WORKERS}, not {self.dask_local}"
+            )
+        if self.scheduler is not None and not _ADDRESS.fullmatch(self.scheduler):
+            raise CampaignError(
+                f"--scheduler {self.scheduler!r} is not a scheduler address such as tcp://host:8786"
+            )
         if self.scheduler is not None and self.dask_local is not None:
             raise CampaignError("give --scheduler or --dask-local, not both")
         if self.workers > 1 and (self.scheduler is not None or self.dask_local is not None):
@@ -99,7 +111,8 @@ def _run_pool(workers, campaign, planned, folder, advance) -> list[dict]:
     # simulation while a pool exists (the runs happen in the workers)
     context = multiprocessing.get_context("fork")
     while pending:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        size = min(workers, len(pending))  # never more processes than runs
+        with ProcessPoolExecutor(max_workers=size, mp_context=context) as pool:
             futures = {
                 pool.submit(execute_run, campaign, planned[n], n, str(folder)): n for n in pending
             }
@@ -142,7 +155,7 @@ def _run_dask(executor, campaign, planned, folder, advance) -> list[dict]:
     try:
         if executor.dask_local is not None:
             cluster = LocalCluster(
-                n_workers=executor.dask_local,
+                n_workers=min(executor.dask_local, max(len(planned), 1)),
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=None,

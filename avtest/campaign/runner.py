@@ -92,16 +92,54 @@ def _policy_name(policy: str | None) -> str:
 
 
 def results_folder(cf: CampaignFile, out: str | Path | None) -> tuple[Path, Path]:
-    """The results folder (``--out`` or results/<campaign>/<timestamp>/, which must be empty) and
-    its ``.partial`` working copy, created with ``runs/``; the caller removes the copy on error."""
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    final = Path(out) if out is not None else Path("results") / cf.name / stamp
-    if final.exists() and any(final.iterdir()):
-        raise CampaignError(f"the output folder {final} exists and is not empty", cf.path)
+    """The results folder (``--out``, which must be empty, or a new
+    results/<campaign>/<timestamp>[-N]/) and its ``.partial`` working copy, created with
+    ``runs/`` and owned by this run alone (a second run into the same folder is refused, never
+    clobbered); the caller removes the copy on error."""
+    if out is not None:
+        final = Path(out)
+        if final.exists() and not final.is_dir():
+            raise CampaignError(f"the output folder {final} is a file", cf.path)
+        if final.is_dir() and any(final.iterdir()):
+            raise CampaignError(f"the output folder {final} exists and is not empty", cf.path)
+        return final, _claim(cf, final)
+    base = Path("results") / cf.name / time.strftime("%Y%m%d-%H%M%S")
+    for n in range(1, 1000):  # runs started in the same second get -2, -3, …
+        final = base if n == 1 else base.with_name(f"{base.name}-{n}")
+        if not final.exists():
+            try:
+                return final, _claim(cf, final)
+            except _Taken:
+                continue
+    raise CampaignError(f"no free results folder next to {base}", cf.path)
+
+
+class _Taken(CampaignError):
+    """Another run is writing into that folder."""
+
+
+def _claim(cf: CampaignFile, final: Path) -> Path:
+    """Create the working copy ``<final>.partial/runs`` (exclusively: it must not exist)."""
     partial = final.with_name(final.name + ".partial")
-    shutil.rmtree(partial, ignore_errors=True)
-    (partial / "runs").mkdir(parents=True)
-    return final, partial
+    try:
+        partial.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        reason = "a file is in the way" if isinstance(e, FileExistsError) else e.strerror
+        raise CampaignError(f"cannot create the output folder {final}: {reason}", cf.path) from None
+    try:
+        partial.mkdir()
+    except FileExistsError:
+        raise _Taken(
+            f"another avtest run is writing {final} (if none is, a killed one left "
+            f"{partial}: remove it)",
+            cf.path,
+        ) from None
+    except OSError as e:
+        raise CampaignError(
+            f"cannot create the output folder {final}: {e.strerror}", cf.path
+        ) from None
+    (partial / "runs").mkdir()
+    return partial
 
 
 PHASES = ("synthesis", "simulation", "judging", "diagnosis")
@@ -139,10 +177,17 @@ def finish_results(
     (partial / "summary.json").write_text(json.dumps(stable, indent=2, ensure_ascii=False))
     (partial / "times.json").write_text(json.dumps(phase_times(runs), indent=2))
     write_report(summary, partial)
-    if final.exists():
-        final.rmdir()
-    final.parent.mkdir(parents=True, exist_ok=True)
-    partial.rename(final)
+    try:
+        if final.exists():
+            final.rmdir()  # an empty --out folder (a non-empty one was refused at the start)
+        final.parent.mkdir(parents=True, exist_ok=True)
+        partial.rename(final)
+    except OSError as e:
+        raise CampaignError(
+            f"cannot move the results to {final} ({e.strerror}): something else wrote there "
+            "during the run",
+            cf.path,
+        ) from None
     summary["out"] = str(final)
     for r in runs:
         if r["log"]:

@@ -579,7 +579,10 @@ def parse(text: str | Formula) -> Formula:
         raise SpecError(f"a formula must be text, got {type(text).__name__}")
     if not text.strip():
         raise SpecError("the formula is empty")
-    return _Parser(text).formula()
+    try:
+        return _Parser(text).formula()
+    except RecursionError:
+        raise SpecError("the formula is nested too deeply to parse") from None
 
 
 # ---------------------------------------------------------------------------------------------

@@ -117,8 +117,10 @@ def test_a_killed_dask_worker_does_not_lose_runs(campaign, sequential, tmp_path)
 
 
 def test_bad_executor_options():
-    with pytest.raises(CampaignError, match="at least 1"):
+    with pytest.raises(CampaignError, match="between 1 and 256"):
         Executor(workers=0)
+    with pytest.raises(CampaignError, match="between 1 and 256"):
+        Executor(dask_local=100_000)
     with pytest.raises(CampaignError, match="not both"):
         Executor(scheduler="tcp://127.0.0.1:1", dask_local=2)
     with pytest.raises(CampaignError, match="not both"):

@@ -207,3 +207,47 @@ def test_scenario_fixes_and_ranges_and_their_errors(tmp_path, capsys):
         _, err = capsys.readouterr()
         assert code == 2 and err.startswith(f"error: {p}:") and needle in err
         assert not (tmp_path / "bad").exists()
+
+
+def test_output_folders_that_cannot_be_used_are_one_line(tmp_path, capsys):
+    path = _write(tmp_path, '[[run]]\ntest = "t2"')
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    busy = tmp_path / "busy"
+    busy.with_name("busy.partial").mkdir()  # another run is writing there
+    for out, needle in (
+        (a_file, "is a file"),
+        (a_file / "sub", "a file is in the way"),
+        (busy, "another avtest run is writing"),
+    ):
+        code = main(["run", str(path), "--out", str(out)])
+        _, err = capsys.readouterr()
+        assert code == 2 and err.count("\n") == 1 and needle in err, err
+    assert busy.with_name("busy.partial").is_dir() and not busy.exists()  # left alone
+
+
+def test_runs_started_in_the_same_second_get_their_own_folders(tmp_path, monkeypatch):
+    from avtest.campaign.files import load_campaign
+    from avtest.campaign.runner import results_folder
+
+    monkeypatch.chdir(tmp_path)
+    cf = load_campaign(_write(tmp_path, '[[run]]\ntest = "t2"'))
+    monkeypatch.setattr("avtest.campaign.runner.time.strftime", lambda fmt: "20260101-000000")
+    (first, p1), (second, p2) = results_folder(cf, None), results_folder(cf, None)
+    assert first.name == "20260101-000000" and second.name == "20260101-000000-2"
+    assert p1.is_dir() and p2.is_dir() and p1 != p2
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--workers", "100000"], "--workers must be between 1 and 256"),
+        (["--scheduler", "not a url"], "is not a scheduler address"),
+    ],
+)
+def test_executor_options_are_checked(tmp_path, capsys, args, needle):
+    path = _write(tmp_path, '[[run]]\ntest = "t2"')
+    code = main(["run", str(path), "--out", str(tmp_path / "o"), *args])
+    _, err = capsys.readouterr()
+    assert code == 2 and err.count("\n") == 1 and needle in err
+    assert not (tmp_path / "o").exists()
