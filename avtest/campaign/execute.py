@@ -15,7 +15,7 @@ from avtest import __version__
 from avtest.campaign.plan import HIGHWAY, PlannedRun
 from avtest.campaign.report import render_run_figures
 from avtest.campaign.verdict import judge
-from avtest.errors import AvtestError
+from avtest.errors import AvtestError, Infeasible
 from avtest.logs.mcap_log import RunLogWriter
 from avtest.sim.engine import RunSetup, run_grounding
 from avtest.sim.groundings import grounding_class
@@ -112,6 +112,7 @@ def _simulate(pr: PlannedRun, base: Path, writer: RunTagger, times: dict) -> dic
         pr.network,
         {"render": True} if pr.render else {},
         pr.scenario,
+        pr.structure,
     )
     result = run_grounding(grounding_class(pr.case, pr.simulator)(setup), writer)
     t1 = time.perf_counter()
@@ -150,6 +151,9 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
     except PolicyError:  # the user's policy misbehaves: a usage error, not a run's
         writer.abort()
         raise
+    except Infeasible as e:  # the tester cannot force this test: a defect of the test
+        reason = f"no tester strategy forces the test: {e.one_line()}"
+        result = {"verdict": "invalid", "reason": reason, "monitors": [], "steps": 0}
     except Exception as e:  # a simulator or SUT error inside one run: the campaign goes on
         reason = e.one_line() if isinstance(e, AvtestError) else f"{type(e).__name__}: {e}"
         result = {"verdict": "error", "reason": reason, "monitors": [], "steps": 0}

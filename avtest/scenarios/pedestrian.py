@@ -16,6 +16,7 @@ its network's cells (:class:`Geometry`).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 from avtest.contracts.algebra import Contract
@@ -178,76 +179,151 @@ class StepOnStrategy:
         return {"name": self.name, "trigger_cell": self.trigger_cell, "speed_level": V_MAX}
 
 
+def _brake_cells(v: int) -> int:
+    """Cells a correct car needs to stop from speed level v: BRAKING from V_MAX, scaling with
+    the square of the speed (at least one cell while it moves)."""
+    return 0 if v == 0 else max(1, -(-BRAKING * v * v // (V_MAX * V_MAX)))
+
+
+def speed_limit(vis: str) -> int:
+    """The highest speed level a correct car drives at in this weather (t1, t2)."""
+    return V_LOW if vis == "low" else V_MAX
+
+
+def nominal_execution(g: Geometry, vis: str, step_on: tuple[int, int] | None) -> list[dict] | None:
+    """The execution the tester expects of a correct car (the labels of Example 3.1): from rest
+    it gains one speed level a step up to the weather's limit, one cell a step while it moves;
+    with ``step_on = (x, v)`` the pedestrian steps on when the car is in cell x at level v, and
+    once it is within the weather's detection range the car brakes to a stop in
+    :func:`_brake_cells` cells, one level a step. None when (x, v) is not on this execution's
+    way (the car cannot be there)."""
+    limit = speed_limit(vis)
+    detect = DETECT_LOW if vis == "low" else DETECT_HIGH
+    x, v, ped = 0, 0, "off"
+    out = [{"x_car": x, "v": v, "ped": ped, "vis": vis}]
+    target = limit if step_on is None else step_on[1]
+    if target > limit:
+        return None
+    while step_on is None or (x, v) != step_on:
+        if step_on is not None and (x > step_on[0] or (x == step_on[0] and v >= target)):
+            return None
+        if x >= g.road_end:
+            if step_on is None:
+                return out
+            return None
+        x, v = (min(x + 1, g.road_end) if v > 0 else x), min(v + 1, target)
+        out.append({"x_car": x, "v": v, "ped": ped, "vis": vis})
+    out[-1]["ped"] = "cw"  # it steps on in this state
+    while x < g.crosswalk - detect and x < g.road_end:  # not seen yet: the car keeps going
+        x += 1
+        out.append({"x_car": x, "v": v, "ped": "cw", "vis": vis})
+    stop = x + _brake_cells(v)
+    while v > 0:  # brake: one level a step, covering the braking cells
+        v -= 1
+        x = min(stop - min(v, stop - x), g.road_end) if v else min(stop, g.road_end)
+        out.append({"x_car": x, "v": v, "ped": "cw", "vis": vis})
+    return out
+
+
+def rule_strategy(
+    geometry: Geometry, objective: str | None = None, visibility: str = "high"
+) -> StepOnStrategy:
+    """The rule of Section 3.4 as a named baseline: the same whatever the objective."""
+    strategy = StepOnStrategy(geometry)
+    strategy.visibility = visibility
+    return strategy
+
+
 class GR1StepOnStrategy:
-    """The pedestrian tester of t2 ‖ t3 synthesized with the GR(1) solver (Sec. 4.7's solver).
+    """The pedestrian tester synthesized from the run's own test objective (Sec. 3.6) with the
+    GR(1) solver (Sec. 4.7's solver).
 
     The game is the case's discrete arena seen by the tester: the environment is the car (cell
-    x_car, speed level v) as the tester assumes it drives before it sees a pedestrian — it keeps
-    or raises its speed level and advances at most one cell a step (one cell per step is full
-    speed on the grounding's cells); the tester (the game's system) chooses ped. Its guarantees:
-    once on the crossing it stays (dyn_ped); it is first on the crossing only in a state where a
-    correct car, seeing it then, can still stop before the crossing within BRAKING cells (t2, t3):
-    x_car ≤ crosswalk − 1 − BRAKING; its goal (□◇ ok) is to be on the crossing with the car at
-    V_MAX (t3's objective). In the simulator the tester commands the next step before the car's
-    move is known, so the strategy plays the winning region W for the hardest test: it waits while
+    x_car, speed level v) as the tester assumes it drives before it sees a pedestrian — it gains
+    one speed level a step up to the weather's limit (the system's contract: V_LOW at low
+    visibility, V_MAX at high), advances at most one cell a step, and eventually gets to the end
+    of the road (its justice assumption: it makes progress); the tester (the game's
+    system) chooses ped. Its guarantees: once on the crossing it stays (dyn_ped); it is first on
+    the crossing only where a correct car, seeing it within its detection range, can still stop
+    before the crossing; its goal (□◇ ok) is to be on the crossing in a state where stepping on
+    makes the *objective* hold on the execution of a correct car (:func:`nominal_execution`,
+    judged by the monitors). For t2 ‖ t3 that is the car at V_MAX (t3); for t1 any state at low
+    visibility from which the car, seeing the pedestrian, stops before the crossing; an
+    objective that holds without the pedestrian (``G !ped_cw``) makes it never step on.
+
+    The weather is the objective's: a visibility under which no step-on satisfies it (``G vis =
+    low`` at high visibility) is not the run's. When no weather lets the tester force the
+    objective from the start, the test is :class:`~avtest.errors.Infeasible` (reported before
+    the simulation). In the simulator the tester commands the next step before the car's move is
+    known, so the strategy plays the winning region W for the hardest test: it waits while
     waiting keeps every car move in W, and steps on when only stepping on (valid for every car
     move) stays winning.
     """
 
-    def __init__(self, geometry: Geometry):
+    def __init__(self, geometry: Geometry, objective: str | None = None, visibility: str = "high"):
         import time
 
+        t0 = time.perf_counter()
+        self.geometry = geometry
+        self.objective = objective or _T2_T3_OBJECTIVE
+        self.name = "agent: GR(1) pedestrian tester from the test objective, hardest step-on"
+        self.stepped = False
+        self.trigger: dict | None = None
+        self.visibility, self.goals, self.never = _weather(geometry, self.objective, visibility)
+        self._solve()
+        self.seconds = time.perf_counter() - t0
+
+    def _solve(self) -> None:
+        from avtest.errors import Infeasible
         from avtest.synthesis.gr1 import GR1Game, solve_gr1
 
-        t0 = time.perf_counter()
-        g = geometry
-        self.geometry = g
-        self.last_safe_cell = g.crosswalk - 1 - BRAKING  # the car's cell when it first sees it
-        self.name = "agent: GR(1) pedestrian tester, hardest winning step-on"
+        g, limit, goals = self.geometry, speed_limit(self.visibility), self.goals
 
-        def env_next(st):
+        def env_next(st):  # it gains a level a step; where it is within a cell is uncertain
             x, v = st["x_car"], st["v"]
-            for v2 in range(v, min(v + 1, V_MAX) + 1):
-                for x2 in (x, min(x + 1, g.road_end)) if v > 0 else (x,):
-                    yield {"x_car": x2, "v": v2}
+            for x2 in (x, min(x + 1, g.road_end)) if v > 0 else (x,):
+                yield {"x_car": x2, "v": min(v + 1, limit)}
 
         def sys_next(st, env):
             if st["ped"] == "cw":
                 yield {"ped": "cw", "ok": st["ok"]}
                 return
-            yield {"ped": "off", "ok": False}
-            if env["x_car"] <= self.last_safe_cell:
-                yield {"ped": "cw", "ok": env["v"] == V_MAX}
+            yield {"ped": "off", "ok": self.never}
+            if (env["x_car"], env["v"]) in goals:
+                yield {"ped": "cw", "ok": True}
 
         self.game = GR1Game(
-            {"x_car": list(range(g.road_end + 1)), "v": list(range(V_MAX + 1))},
+            {"x_car": list(range(g.road_end + 1)), "v": list(range(limit + 1))},
             {"ped": ["off", "cw"], "ok": [False, True]},
             env_init=lambda x: x["x_car"] == 0 and x["v"] == 0,
-            sys_init=lambda x, y: y["ped"] == "off" and not y["ok"],
+            sys_init=lambda x, y: y["ped"] == "off" and y["ok"] == self.never,
             env_next=env_next,
             sys_next=sys_next,
+            env_justice=[lambda st: st["x_car"] == g.road_end],  # the car makes progress
             sys_justice=[lambda st: bool(st["ok"])],
         )
         self.solution = solve_gr1(self.game)
         self.win = self.solution.winning
-        self.seconds = time.perf_counter() - t0
-        self.stepped = False
-        self.trigger: dict | None = None
+        if not self.solution.realizable:
+            raise Infeasible(
+                f"the pedestrian tester cannot force the test objective {self.objective} from "
+                f"the start at {self.visibility} visibility: no state the car must pass lets "
+                "it step on so that the objective holds"
+            )
 
     def _winning(self, x: int, v: int, ped: str, ok: bool) -> bool:
         return bool(self.win[self.game.index({"x_car": x, "v": v, "ped": ped, "ok": ok})])
 
     def decide(self, state: dict) -> dict:
         """Commanded tester state for the coming step: {"ped": "off" | "cw"}."""
-        if self.stepped:
-            return {"ped": "cw"}
-        x, v = min(int(state["x_car"]), self.geometry.road_end), min(int(state["v"]), V_MAX)
+        if self.stepped or self.never:
+            return {"ped": "cw" if self.stepped else "off"}
+        limit = speed_limit(self.visibility)
+        x, v = min(int(state["x_car"]), self.geometry.road_end), min(int(state["v"]), limit)
         waiting = {"x_car": x, "v": v, "ped": "off", "ok": False}
-        wait_ok = all(
-            self._winning(e["x_car"], e["v"], "off", False) for e in self._env_moves(waiting)
-        )
         moves = self._env_moves(waiting)
-        step_ok = all(e["x_car"] <= self.last_safe_cell and e["v"] == V_MAX for e in moves)
+        wait_ok = all(self._winning(e["x_car"], e["v"], "off", False) for e in moves)
+        step_ok = all((e["x_car"], e["v"]) in self.goals for e in moves)
         if step_ok and not wait_ok:
             self.stepped = True
             self.trigger = {"x_car": x, "v": v}
@@ -264,12 +340,41 @@ class GR1StepOnStrategy:
             "name": self.name,
             "kind": "agent",
             "solver": "gr1",
+            "objective": self.objective,
+            "visibility": self.visibility,
+            "never_steps_on": self.never,
+            "goal_states": [list(s) for s in sorted(self.goals)],
             "game_states": self.game.n_states,
             "winning_states": int(self.win.sum()),
             "winning_from_start": bool(self.solution.realizable),
-            "last_safe_cell": self.last_safe_cell,
-            "speed_level": V_MAX,
         }
+
+
+_T2_T3_OBJECTIVE = None  # set below: the composed objective of t2 ‖ t3
+
+
+@functools.lru_cache(maxsize=64)
+def _weather(g: Geometry, objective: str, preferred: str) -> tuple[str, frozenset, bool]:
+    """The visibility of the run (the preferred one unless the objective rules it out), the
+    tester's goal states there, and whether the objective holds without a step-on."""
+    from avtest.logic.monitor import evaluate
+
+    judged = arena(g, enforce_dynamics=False).expand(objective)
+    for vis in (preferred, "high" if preferred == "low" else "low"):
+        without = nominal_execution(g, vis, None)
+        if without is not None and evaluate(judged, without):
+            return vis, frozenset(), True
+        goals = frozenset(
+            (x, v)
+            for x in range(g.road_end + 1)
+            for v in range(1, speed_limit(vis) + 1)
+            if (run := nominal_execution(g, vis, (x, v))) is not None
+            and run[-1]["x_car"] <= g.crosswalk - 1
+            and evaluate(judged, run)
+        )
+        if goals:
+            return vis, goals, False
+    return preferred, frozenset(), False
 
 
 CASE = register(
@@ -278,8 +383,9 @@ CASE = register(
         title="Example 3.1: the pedestrian at a crosswalk",
         make_arena=arena,
         make_units=unit_tests,
-        # factories of the tester strategy: (geometry: Geometry) -> strategy with decide(state)
-        strategies={"agent": GR1StepOnStrategy, "rule": StepOnStrategy},
+        # factories of the tester strategy: (geometry, objective, visibility) -> a strategy with
+        # decide(state), summary() and the run's visibility; "rule" is the fixed baseline
+        strategies={"agent": GR1StepOnStrategy, "rule": rule_strategy},
         parameters={
             "visibility": Parameter(
                 "visibility", "high", choices=("low", "high"), doc="the weather of the run"
@@ -305,3 +411,6 @@ CASE = register(
         judging_arena=lambda geometry: arena(geometry or CHAPTER_3, enforce_dynamics=False),
     )
 )
+
+
+_T2_T3_OBJECTIVE = str((lambda u: u["t2"].compose(u["t3"]).objective.guarantee)(unit_tests()))

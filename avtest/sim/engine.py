@@ -37,8 +37,9 @@ __all__ = ["Grounding", "RunSetup", "Step", "RunResult", "run_grounding"]
 class RunSetup:
     """What one run is: the system under test, the seed, the tester strategy's name, the
     weather, the network folder (SUMO), the grounding's own options (its keyword arguments:
-    e.g. ``rollouts``, ``max_steps``, ``render``) and the scenario parameters the campaign fixes
-    or narrows (the rest each seed samples: :meth:`avtest.scenarios.case.Case.sample`)."""
+    e.g. ``rollouts``, ``max_steps``, ``render``), the scenario parameters the campaign fixes
+    or narrows (the rest each seed samples: :meth:`avtest.scenarios.case.Case.sample`) and the
+    run's test structure (``avtest.contracts.structure.TestStructure``)."""
 
     sut: SystemUnderTest
     seed: int
@@ -47,6 +48,7 @@ class RunSetup:
     network: Path | None = None
     options: dict[str, Any] = field(default_factory=dict)
     scenario: dict[str, Any] = field(default_factory=dict)
+    structure: Any = None  # the run's test structure (a tester synthesized from it reads it)
 
 
 @dataclass

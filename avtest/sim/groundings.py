@@ -84,14 +84,16 @@ def run_case(
     strategy: str | None = None,
     visibility: str = "high",
     network: Path | None = None,
+    structure: Any = None,
     **options: Any,
 ) -> RunResult:
     """One run of a case on a simulator (its shipped network unless ``network`` names a
-    folder); ``options`` are the grounding's own (e.g. ``max_steps``, ``rollouts``)."""
+    folder; ``structure``: the run's test structure, for testers synthesized from it);
+    ``options`` are the grounding's own (e.g. ``max_steps``, ``rollouts``)."""
     cls = grounding_class(case, simulator)
     if network is None and cls.network is not None:
         from avtest.sim.networks import network_path
 
         network = network_path(cls.network).parent
-    setup = RunSetup(sut, seed, strategy, visibility, network, options)
+    setup = RunSetup(sut, seed, strategy, visibility, network, options, structure=structure)
     return run_grounding(cls(setup), writer)

@@ -35,3 +35,39 @@ def test_gr1_tester_agrees_with_the_rule_on_nominal_approaches():
             assert [r for r, _ in decisions] == [a for _, a in decisions], (g, seed)
             assert agent.trigger == {"x_car": last, "v": V_MAX}
     assert checked >= 40
+
+
+def test_the_tester_is_synthesized_from_the_runs_own_objective():
+    """Sec. 3.6 on Example 3.1: the goal states follow from the objective (judged by the
+    monitors on a correct car's execution), so a different objective gives a different tester."""
+    import pytest
+
+    from avtest.errors import Infeasible
+    from avtest.scenarios.pedestrian import (
+        V_LOW,
+        V_MAX,
+        Geometry,
+        GR1StepOnStrategy,
+        nominal_execution,
+        unit_tests,
+    )
+
+    g = Geometry(road_end=40, crosswalk=28)
+    units = unit_tests()
+    t23 = GR1StepOnStrategy(g, str(units["t2"].compose(units["t3"]).objective.guarantee))
+    assert t23.visibility == "high" and not t23.never
+    # t3: the car at full speed, the braking distance before the crossing (BRAKING = 4)
+    assert t23.goals == {(x, V_MAX) for x in range(V_MAX - 1, g.crosswalk - 4)}
+    t1 = GR1StepOnStrategy(g, str(units["t1"].objective.guarantee))  # G vis = low
+    assert t1.visibility == "low" and all(v <= V_LOW for _, v in t1.goals)
+    assert max(x for x, _ in t1.goals) == g.crosswalk - 2  # seen within 2 cells, stops in 1
+    never = GR1StepOnStrategy(g, "init_car & G vis = high & G !ped_cw")
+    assert never.never and never.goals == frozenset()
+    with pytest.raises(Infeasible, match="cannot force"):
+        GR1StepOnStrategy(g, "F(ped_cw & x_car = 39)")  # the car could not stop: never safe
+    # on the same approach the three testers decide differently
+    decisions = {}
+    for name, s in (("t23", t23), ("t1", t1), ("never", never)):
+        run = nominal_execution(g, s.visibility, None)
+        decisions[name] = next((k for k, st in enumerate(run) if s.decide(st)["ped"] == "cw"), None)
+    assert decisions["never"] is None and decisions["t1"] != decisions["t23"]

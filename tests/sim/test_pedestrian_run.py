@@ -148,3 +148,55 @@ def test_seeds_sample_distinct_scenarios_that_a_correct_car_passes():
         crossing = writer.data["crossing_position"]
         assert abs(g["origin"] + g["crosswalk"] * g["cell"] - crossing) < 1e-9
     assert len(seen) == 10
+
+
+def _units():
+    from avtest.scenarios import case
+
+    return case("pedestrian").units
+
+
+def test_t1_at_low_visibility_is_observed_and_a_correct_car_passes():
+    """t1 could not be observed before (the tester waited for full speed): its tester comes
+    from its own objective, which asks for low visibility."""
+    t1 = _units()["t1"]
+    for seed in (1, 2, 3):
+        writer = Recorder()
+        sut = make_sut("component-av", {}, [])
+        result = run_case("pedestrian", sut, seed, writer, structure=t1)
+        assert writer.data["visibility"] == "low" and writer.data["strategy"]["visibility"] == "low"
+        assert any(s["labels"]["ped"] == "cw" for s in writer.steps)
+        assert max(s["labels"]["v"] for s in writer.steps) <= 2  # the low-visibility limit
+        assert judge(t1, result.arena, result.trace)["verdict"] == "pass", seed
+
+
+def test_t1_catches_the_planner_that_ignores_pedestrians(tmp_path):
+    from avtest.diagnostics.log_diagnosis import diagnose_file
+
+    t1 = _units()["t1"]
+    path = tmp_path / "t1.mcap"
+    with RunLogWriter(path) as writer:
+        sut = make_sut("component-av", {}, ["planner_ignores_pedestrians"])
+        result = run_case("pedestrian", sut, 2, campaign_log(writer), structure=t1)
+        verdict = judge(t1, result.arena, result.trace)
+        writer.verdict(verdict)
+    assert verdict["verdict"] == "fail" and "detectable_low" in verdict["reason"]
+    system = Path(__file__).resolve().parents[2] / "campaigns/systems/component_av_pedestrian.toml"
+    assert diagnose_file(system, run=path)["blamed"] == ["planner"]
+
+
+def test_an_objective_that_forbids_stepping_on_keeps_the_pedestrian_off():
+    from avtest.contracts.algebra import Contract
+    from avtest.contracts.structure import TestStructure
+
+    t2 = _units()["t2"]
+    never = TestStructure(Contract("true", "init_car & G vis = high & G !ped_cw"), t2.system)
+    logs = {}
+    for name, structure in (("never", never), ("t2", t2)):
+        writer = Recorder()
+        result = run_case(
+            "pedestrian", make_sut("component-av", {}, []), 1, writer, structure=structure
+        )
+        logs[name] = [s["testers"]["ped"]["commanded"] for s in writer.steps]
+        assert judge(structure, result.arena, result.trace)["verdict"] == "pass", name
+    assert set(logs["never"]) == {"off"} and "cw" in logs["t2"]

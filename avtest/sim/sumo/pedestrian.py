@@ -117,7 +117,11 @@ class PedestrianGrounding(SumoGrounding):
             cross_start, _route_length(self.net_file, meta), start=self.car_start
         )
         g = self.cells.geometry
-        self.strategy = self.library_case.strategy(self.strategy_name)(g)
+        structure = self.setup.structure
+        objective = None if structure is None else str(structure.objective.guarantee)
+        make = self.library_case.strategy(self.strategy_name)
+        self.strategy = make(g, objective, self.setup.visibility)
+        self.visibility = self.strategy.visibility  # the weather the test asks for
         self.synthesis_seconds = getattr(self.strategy, "seconds", 0.0)
         # SUMO's own driver (sumo-default) is configured for the test's speed limit
         sut_vehicle_type(sim, V_MAX * SPEED_UNIT if self.own_driver else 12.5)
@@ -147,6 +151,7 @@ class PedestrianGrounding(SumoGrounding):
                 "origin": round(self.cells.origin, 6),
             },
             "strategy": self.strategy.summary(),
+            "visibility": self.visibility,
             "crossing_position": cross_start,
         }
 
@@ -170,7 +175,7 @@ class PedestrianGrounding(SumoGrounding):
             "x_car": self.cells.cell_of(position),
             "v": self.cells.level_of(car["speed"]),
             "ped": "cw" if on_crossing else "off",
-            "vis": self.setup.visibility,
+            "vis": self.visibility,
         }
         if self.last_commanded == "cw" and not on_crossing:
             raise SimulationError(
@@ -184,7 +189,7 @@ class PedestrianGrounding(SumoGrounding):
             d = self.walk_line - position
             obstacles = (Obstacle("ped", "pedestrian", d, d, on_crossing),)
         view = ConflictView(self.cross_start, obstacles)
-        obs = Observation(k, sim.time, car["speed"], position, DT, self.setup.visibility, view)
+        obs = Observation(k, sim.time, car["speed"], position, DT, self.visibility, view)
         tester = {"state": labels["ped"], "commanded": commanded, **(person or {})}
         record = {
             "sut": {**car, "position": position, "cell": labels["x_car"], "level": labels["v"]},
