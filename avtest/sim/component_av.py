@@ -260,11 +260,11 @@ class _MergePlanner:
                 },
             },
             "planner": {
-                "inputs": {"speed": obs.speed, "position": obs.position},
+                "inputs": {"speed": obs.speed, "position": obs.position, "cruise": view.cruise},
                 "outputs": plan,
             },
             "tracker": {
-                "inputs": {"command": round(command, 4)},
+                "inputs": {"command": round(command, 4), "target_speed": plan["target_speed"]},
                 "outputs": {"speed": round(sent, 4), "lane": plan["lane"]},
             },
         }
