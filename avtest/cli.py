@@ -200,10 +200,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for r in summary["runs"]:
         faults = ",".join(r["faults"]) or "-"
         print(
-            f"{r['test']:<{width}}  seed {r['seed']:<3} {r['sut']:<13} {faults:<28} {r['verdict']:<12} {r['reason']}"
+            f"{r['test']:<{width}}  seed {r['seed']:<3} {r['sut']:<13} {faults:<28} {r['verdict']:<12} {r['reason']}{_blamed(r)}"
         )
     print(f"results: {summary['out']} (summary.json, report.html, runs/)")
     return _exit_status(summary)
+
+
+def _blamed(run: dict) -> str:
+    """What the terminal says of a failed run's diagnosis (Chapter 5): the component to blame."""
+    d = run.get("diagnosis")
+    if not d:
+        return ""
+    if "error" in d:
+        return f"; not diagnosed: {d['error']}"
+    blamed = ", ".join(d.get("blamed") or []) or "no component"
+    return f"; blamed: {blamed} (step {d.get('step')})"
 
 
 def _exit_status(summary: dict) -> int:

@@ -251,3 +251,13 @@ def test_executor_options_are_checked(tmp_path, capsys, args, needle):
     _, err = capsys.readouterr()
     assert code == 2 and err.count("\n") == 1 and needle in err
     assert not (tmp_path / "o").exists()
+
+
+def test_the_terminal_names_the_blamed_component(demo, capsys):
+    """`avtest run` prints the diagnosis of a failed run on its line."""
+    from avtest.cli import _blamed
+
+    fail = demo["runs"][1]
+    assert fail["verdict"] == "fail"
+    assert _blamed(fail) == f"; blamed: planner (step {fail['diagnosis']['step']})"
+    assert _blamed(demo["runs"][0]) == ""
