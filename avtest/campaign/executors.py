@@ -1,27 +1,31 @@
-"""Where a campaign's runs execute: in this process, a local process pool, or a Dask cluster.
+"""Where a campaign's runs execute: local processes (one after the other, or N at once) or a
+Dask cluster.
 
-Every run is one task: the planned run (its test structure, seed, system under test) is sent to
-a worker, which executes it into the shared results folder
-(:func:`avtest.campaign.execute.execute_run`). Results are gathered as
-they finish and put back in campaign order, so the same campaign and seeds give the same summary
-whatever the executor. A task that dies with its worker (a killed process, a lost Dask worker)
-or raises outside the run's own error handling is retried once, then recorded as ``error``.
-SUMO (libsumo) is one simulation per process, so parallel runs need processes, never threads.
+Every run is one task: the planned run (its test structure, seed, system under test) is
+executed into the shared results folder (:func:`avtest.campaign.execute.execute_run`). With
+``--workers N`` each run has its own forked process, so a system under test that crashes it (a
+segfault, ``os._exit``) loses only its own run, recorded ``error`` with what killed it, and an
+interrupt stops every running process. (One run at a time runs in this process: a forked child
+of a process that has used HiGHS's threads may hang in HiGHS, so the default executor does not
+fork.) On Dask a task lost with its worker is retried once, then recorded
+``error``. Results are put back in campaign order, so the same campaign and seeds give the same
+summary whatever the executor. SUMO (libsumo) is one simulation per process, so parallel runs
+need processes, never threads.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import re
+import signal
 import uuid
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from multiprocessing.connection import wait
 from pathlib import Path
 
 from avtest.campaign.execute import CampaignRef, execute_run, run_record
-from avtest.errors import AvtestError, CampaignError
+from avtest.errors import AvtestError, CampaignError, SpecError
 
 __all__ = ["Executor", "run_all", "MAX_WORKERS"]
 
@@ -103,38 +107,76 @@ def run_all(
     return _run_dask(executor, campaign, planned, folder, advance)
 
 
+def _child(send, campaign: CampaignRef, planned_run, n: int, folder: str) -> None:
+    """A run's own process: its record, or the user's error, sent back to the campaign."""
+    try:
+        send.send(("ok", execute_run(campaign, planned_run, n, folder)))
+    except AvtestError as e:  # a misbehaving policy: the campaign stops, as a usage error
+        send.send(("usage", e.one_line()))
+    except BaseException as e:  # broke outside the run's own error handling
+        send.send(("broken", _reason(e)))
+    finally:
+        send.close()
+
+
+def _died(process) -> str:
+    code = process.exitcode
+    if code is not None and code < 0:
+        try:
+            return f"its process was killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"its process was killed by signal {-code}"
+    return f"its process exited with code {code} before the run finished"
+
+
 def _run_pool(workers, campaign, planned, folder, advance) -> list[dict]:
-    results: dict[int, dict] = {}
-    attempts = dict.fromkeys(range(len(planned)), 0)
-    pending = list(range(len(planned)))
-    # fork: the workers start with the modules loaded; safe because this process never runs a
-    # simulation while a pool exists (the runs happen in the workers)
+    """Each run in its own forked process, ``workers`` at a time: a system under test that
+    crashes its process (a segfault, ``os._exit``) loses only its own run, which is recorded
+    ``error`` with the signal; on an interrupt every running process is stopped."""
+    # fork: the processes start with the modules loaded; safe because this process never runs
+    # a simulation itself while they run
     context = multiprocessing.get_context("fork")
-    while pending:
-        size = min(workers, len(pending))  # never more processes than runs
-        with ProcessPoolExecutor(max_workers=size, mp_context=context) as pool:
-            futures = {
-                pool.submit(execute_run, campaign, planned[n], n, str(folder)): n for n in pending
-            }
-            pending = []
-            for fut in as_completed(futures):
-                n = futures[fut]
+    results: dict[int, dict] = {}
+    pending = list(range(len(planned)))[::-1]
+    running: dict[int, tuple] = {}
+    try:
+        while pending or running:
+            while pending and len(running) < workers:
+                n = pending.pop()
+                receive, send = context.Pipe(duplex=False)
+                process = context.Process(
+                    target=_child, args=(send, campaign, planned[n], n, str(folder)), daemon=True
+                )
+                process.start()
+                send.close()
+                running[n] = (process, receive)
+            ready = wait(
+                [c for _, c in running.values()] + [p.sentinel for p, _ in running.values()]
+            )
+            for n, (process, receive) in list(running.items()):
+                if receive not in ready and process.sentinel not in ready:
+                    continue
                 try:
-                    results[n] = fut.result()
-                    advance()
-                except AvtestError:  # the user's error (a misbehaving policy): stop, as locally
-                    for other in futures:
-                        other.cancel()
-                    raise
-                except Exception as e:  # the worker died or the task broke outside the run
-                    attempts[n] += 1
-                    if attempts[n] >= 2:
-                        results[n] = _lost(n, planned[n], _reason(e))
-                        advance()
-                    else:
-                        pending.append(n)
-                    if isinstance(e, BrokenProcessPool):
-                        continue  # every unfinished future of this pool fails the same way
+                    kind, value = receive.recv() if receive.poll() else ("died", None)
+                except EOFError:  # the process ended without a word
+                    kind, value = "died", None
+                process.join()
+                if kind == "died":
+                    value = _died(process)
+                receive.close()
+                del running[n]
+                if kind == "usage":
+                    raise SpecError(value)
+                if kind == "ok":
+                    results[n] = value
+                else:
+                    results[n] = run_record(planned[n], "error", f"the run broke: {value}")
+                advance()
+    finally:
+        for process, receive in running.values():  # an interrupt or a usage error: stop them
+            process.kill()
+            process.join()
+            receive.close()
     return [results[n] for n in range(len(planned))]
 
 

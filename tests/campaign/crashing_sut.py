@@ -23,3 +23,24 @@ class SumoCrasher:
 
     def components(self):
         return {}
+
+
+class HardCrasher:
+    """Kills its own process at the fifth step (a segfault, as a broken native stack would)."""
+
+    name = "hard-crasher"
+
+    def __init__(self, params, faults):
+        self.k = 0
+
+    def act(self, obs):
+        import os
+        import signal
+
+        self.k += 1
+        if self.k == 5:
+            os.kill(os.getpid(), signal.SIGSEGV)
+        return Command(None)
+
+    def components(self):
+        return {}
