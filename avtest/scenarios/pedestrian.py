@@ -208,9 +208,7 @@ def nominal_execution(g: Geometry, vis: str, step_on: tuple[int, int] | None) ->
         if step_on is not None and (x > step_on[0] or (x == step_on[0] and v >= target)):
             return None
         if x >= g.road_end:
-            if step_on is None:
-                return out
-            return None
+            return out if step_on is None else None
         x, v = (min(x + 1, g.road_end) if v > 0 else x), min(v + 1, target)
         out.append({"x_car": x, "v": v, "ped": ped, "vis": vis})
     out[-1]["ped"] = "cw"  # it steps on in this state
@@ -220,7 +218,7 @@ def nominal_execution(g: Geometry, vis: str, step_on: tuple[int, int] | None) ->
     stop = x + _brake_cells(v)
     while v > 0:  # brake: one level a step, covering the braking cells
         v -= 1
-        x = min(stop - min(v, stop - x), g.road_end) if v else min(stop, g.road_end)
+        x = min(max(x, stop - v), g.road_end)
         out.append({"x_car": x, "v": v, "ped": "cw", "vis": vis})
     return out
 

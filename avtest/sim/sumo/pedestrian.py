@@ -37,6 +37,7 @@ from avtest.sim.sumo.common import (
     SIM_STEP,
     SumoGrounding,
     drive,
+    lane_table,
     load_meta,
     sut_vehicle_type,
 )
@@ -225,15 +226,7 @@ def _walk_towards(sim: SumoSession, gap: float) -> bool:
     return False
 
 
-@functools.lru_cache(maxsize=8)
-def _edge_lengths(net_file: Path) -> dict[str, float]:
-    import sumolib
-
-    net = sumolib.net.readNet(str(net_file), withInternal=True)
-    return {e.getID(): e.getLength() for e in net.getEdges(withInternal=True)}
-
-
 def _route_length(net_file: Path, meta: dict[str, Any]) -> float:
-    lengths = _edge_lengths(net_file)
+    lanes = lane_table(net_file)  # an edge is as long as its lanes
     through_crossing = meta["crossing"]["route_pos"][1] - meta["crossing"]["route_pos"][0]
-    return sum(lengths[e] for e in meta["car"]["route"]) + through_crossing
+    return sum(lanes[f"{e}_0"][0] for e in meta["car"]["route"]) + through_crossing
