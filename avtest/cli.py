@@ -9,7 +9,8 @@ import argparse
 import json
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from avtest import __version__
 from avtest.errors import AvtestError, TraceError
@@ -188,22 +189,65 @@ def _cmd_log(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from avtest.campaign.executors import Executor
     from avtest.campaign.runner import run_campaign
 
+    return _campaign_command(
+        args, lambda executor: run_campaign(args.campaign, args.out, args.seed, executor)
+    )
+
+
+def _cmd_quick(args: argparse.Namespace) -> int:
+    from avtest.campaign.runner import run_quick
+
+    return _campaign_command(
+        args,
+        lambda executor: run_quick(
+            args.campaign, args.out, args.seed, args.policy, args.render, executor
+        ),
+    )
+
+
+def _campaign_command(args: argparse.Namespace, run: Callable[[Any], dict]) -> int:
+    """``run`` and ``quick``: the campaign, its runs on the terminal, the exit status (0 all
+    passed, 1 a run failed or broke, 128 + signal when interrupted)."""
+    from avtest.campaign.executors import Executor
+    from avtest.campaign.processes import CampaignInterrupted
+
     executor = Executor(args.workers, args.scheduler, args.dask_local)
-    summary = run_campaign(args.campaign, args.out, args.seed, executor)
+    try:
+        summary = run(executor)
+    except CampaignInterrupted as e:
+        summary = getattr(e, "summary", None)
+        if summary is not None and not args.json:
+            _print_runs(summary)
+        elif summary is not None:
+            print(json.dumps(summary, indent=2, ensure_ascii=False))
+        print(f"error: interrupted ({e.name}): finished runs kept", file=sys.stderr)
+        return e.exit_code
     if args.json:
         print(json.dumps(summary, indent=2, ensure_ascii=False))
-        return _exit_status(summary)
-    width = max(len(r["test"]) for r in summary["runs"])
+    else:
+        _print_runs(summary)
+    return _exit_status(summary, args.strict)
+
+
+def _print_runs(summary: dict) -> None:
+    """One line per run (verdict, test, seed, system), then for a run that did not pass why,
+    with the violated guarantee and the blamed component, wrapped to 100 columns."""
+    import textwrap
+
     for r in summary["runs"]:
-        faults = ",".join(r["faults"]) or "-"
-        print(
-            f"{r['test']:<{width}}  seed {r['seed']:<3} {r['sut']:<13} {faults:<28} {r['verdict']:<12} {r['reason']}{_blamed(r)}"
-        )
+        faults = f" +{','.join(r['faults'])}" if r["faults"] else ""
+        print(f"{r['verdict']:<12} {r['test']}  seed {r['seed']}  {r['sut']}{faults}")
+        if r["verdict"] != "pass":
+            why = r["reason"] + _blamed(r)
+            print(textwrap.fill(why, 100, initial_indent=" " * 13, subsequent_indent=" " * 13))
+    animation = next((r["animation"] for r in summary["runs"] if r.get("animation")), None)
+    if animation:
+        print(f"animation: {animation}")
+    counts = ", ".join(f"{n} {v}" for v, n in summary["counts"].items() if n)
+    print(counts)
     print(f"results: {summary['out']} (summary.json, report.html, runs/)")
-    return _exit_status(summary)
 
 
 def _blamed(run: dict) -> str:
@@ -217,31 +261,11 @@ def _blamed(run: dict) -> str:
     return f"; blamed: {blamed} (step {d.get('step')})"
 
 
-def _exit_status(summary: dict) -> int:
-    """0 when every run passed, 1 otherwise (a failed, inconclusive, error or invalid run), so
-    that ``avtest run`` can gate CI."""
-    return 0 if all(r["verdict"] == "pass" for r in summary["runs"]) else 1
-
-
-def _cmd_quick(args: argparse.Namespace) -> int:
-    from avtest.campaign.executors import Executor
-    from avtest.campaign.runner import run_quick
-
-    executor = Executor(args.workers, args.scheduler, args.dask_local)
-    summary = run_quick(args.campaign, args.out, args.seed, args.policy, args.render, executor)
-    if args.json:
-        print(json.dumps(summary, indent=2, ensure_ascii=False))
-        return _exit_status(summary)
-    width = max(len(r["test"]) for r in summary["runs"])
-    for r in summary["runs"]:
-        print(
-            f"{r['test']:<{width}}  seed {r['seed']:<3} {r['sut']:<13} {r['verdict']:<12} {r['reason']}"
-        )
-    animation = next((r["animation"] for r in summary["runs"] if r.get("animation")), None)
-    if animation:
-        print(f"animation: {animation}")
-    print(f"results: {summary['out']} (summary.json, report.html, runs/)")
-    return _exit_status(summary)
+def _exit_status(summary: dict, strict: bool = False) -> int:
+    """0 unless a run failed or broke (``error``), so that ``avtest run`` can gate CI; with
+    ``--strict`` an inconclusive or invalid run counts too."""
+    bad = {"fail", "error"} | ({"inconclusive", "invalid"} if strict else set())
+    return 1 if any(r["verdict"] in bad for r in summary["runs"]) else 0
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
@@ -280,7 +304,14 @@ def _grid_sizes(text: str) -> list[int]:
 
 
 def _executor_options(p: argparse.ArgumentParser) -> None:
-    """Where a campaign's runs execute (the same for ``run`` and ``quick``)."""
+    """Where a campaign's runs execute, and the exit status (the same for ``run`` and
+    ``quick``)."""
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 1 also when a run is inconclusive or invalid (default: only a failed or "
+        "broken run does)",
+    )
     p.add_argument(
         "--workers",
         type=int,
@@ -362,8 +393,13 @@ def build_parser() -> argparse.ArgumentParser:
             "through the contract algebra; invalid ones are reported and skipped), run every "
             "test in SUMO with the tester strategy and the system under test, judge each logged "
             "run (pass, fail, inconclusive, error) and write results/<campaign>/<timestamp>/ with "
-            "summary.json, report.html and one MCAP log per run. Exit status: 0 when every run "
-            "passed, 1 when any did not, 2 on a usage error (nothing is run)."
+            "summary.json, report.html and one MCAP log per run. Each run executes in its own "
+            "process: a crashing system under test loses only its own run. Ctrl-C or SIGTERM "
+            "stops the campaign: running runs are killed, finished ones kept (the rest are "
+            "'interrupted' in summary.json); a second Ctrl-C stops at once. Exit status: 0 "
+            "when no run failed or broke (inconclusive and invalid runs are reported; --strict "
+            "counts them too), 1 when any did, 2 on a usage error (nothing is run), 130 "
+            "(143) when interrupted by Ctrl-C (SIGTERM)."
         ),
     )
     p.add_argument("campaign", help="campaign file (TOML), e.g. campaigns/demo.toml")
@@ -530,7 +566,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "networks",
-        help="build and show the SUMO road networks of networks/",
+        help="build and show the SUMO road networks that ship in avtest/networks/",
         description=(
             "build: run the netconvert of the eclipse-sumo wheel on a network's plain-XML "
             "sources (all networks without NAME); show: its edges, lanes, junctions and "

@@ -14,7 +14,7 @@ from avtest.sim.groundings import SIMULATORS, grounded_cases, grounding_class
 PACKAGE = Path(__file__).resolve().parents[1] / "avtest"
 # from the top down: a module may import only from its own layer or those below it
 LAYERS = [
-    ("cli",),
+    ("__main__", "cli"),
     ("commands",),
     ("bench",),
     ("campaign",),

@@ -39,3 +39,24 @@ def test_a_driver_that_stops_on_the_crossing_fails_the_pedestrian_test(tmp_path,
     assert code == 1
     assert summary["runs"][0]["verdict"] == "fail"
     assert "stop_cw" in summary["runs"][0]["reason"]
+
+
+def test_a_module_next_to_the_campaign_is_found_without_pythonpath(tmp_path, monkeypatch):
+    """``sut = "cautious_driver:CautiousDriver"``: the module beside the campaign file is found
+    from any folder (no PYTHONPATH), in planning and in the run's own process."""
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    module = "my_cautious_driver"  # a name no other test imports
+    (folder / f"{module}.py").write_text((EXAMPLES / "cautious_driver.py").read_text())
+    (folder / "c.toml").write_text(
+        (EXAMPLES / "cautious_driver.toml")
+        .read_text()
+        .replace('"cautious_driver.py:CautiousDriver"', f'"{module}:CautiousDriver"')
+    )
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    code = main(["run", str(folder / "c.toml"), "--out", "out", "--seed", "1"])
+    summary = json.loads((elsewhere / "out" / "summary.json").read_text())
+    assert code == 0, [r["reason"] for r in summary["runs"]]
+    assert {r["sut"] for r in summary["runs"]} == {f"{module}:CautiousDriver"}

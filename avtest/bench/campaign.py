@@ -1,7 +1,7 @@
 """``avtest bench campaign``: runs per minute of a campaign on 1 and 2 local processes and Dask.
 
 The campaign is the pedestrian test (t2 ‖ t3, a correct and a faulty component-av) over a range of
-seeds, written to a temporary folder beside a link to networks/; each executor runs it from
+seeds, written to a temporary folder; each executor runs it from
 scratch (process start-up included), and the verdicts must agree.
 """
 
@@ -17,7 +17,6 @@ from avtest.campaign.executors import Executor
 from avtest.campaign.files import load_campaign
 from avtest.campaign.runner import plan_campaign, run_campaign
 from avtest.errors import AvtestError
-from avtest.sim.networks import networks_dir
 
 SPEEDUP_GOAL = 1.7
 
@@ -54,7 +53,6 @@ def run_campaign_bench(seeds: int = 24, as_json: bool = False) -> int:
     with tempfile.TemporaryDirectory() as tmp, progress_bar("bench campaign", 3) as advance:
         root = Path(tmp)
         (root / "campaigns").mkdir()
-        (root / "networks").symlink_to(networks_dir())
         path = root / "campaigns" / "bench.toml"
         path.write_text(_CAMPAIGN.format(seeds=list(range(1, seeds + 1))))
         # planning (structure checks, the same for every executor) is timed once and reported

@@ -269,6 +269,7 @@ def _load_test(tid: str, spec: dict, done: dict[str, LoadedTest], line: int | No
         return LoadedTest(tid, TestStructure(obj, sys_, tid), arena, "inline", line=line)
     if kind == "compose":
         _only(spec, {"compose", "temporal_constraints"})
+        _flag(spec, "temporal_constraints")
         ids = spec["compose"]
         if not isinstance(ids, list) or len(ids) < 2 or not all(isinstance(x, str) for x in ids):
             raise SpecError("compose needs a list of at least two test ids")
@@ -291,6 +292,7 @@ def _load_test(tid: str, spec: dict, done: dict[str, LoadedTest], line: int | No
                 )
         return LoadedTest(tid, composed, arena, "compose", notes, unrefined, line)
     _only(spec, {"split", "kind", "refine"})
+    _flag(spec, "refine")
     ids = spec["split"]
     if not isinstance(ids, list) or len(ids) != 2 or not all(isinstance(x, str) for x in ids):
         raise SpecError("split needs two test ids: [test, unit]")
@@ -315,6 +317,11 @@ def _same_arena(parts: list[LoadedTest]) -> Arena:
                 f"({arena.name}, {t.arena.name}) and cannot be combined"
             )
     return arena
+
+
+def _flag(spec: dict, key: str) -> None:
+    if key in spec and not isinstance(spec[key], bool):
+        raise SpecError(f"{key} must be true or false, not {spec[key]!r}")
 
 
 def _only(spec: dict, allowed: set[str]) -> None:
@@ -345,6 +352,10 @@ def _check_run(spec: Any, tests: dict[str, LoadedTest], fail) -> None:
     ids = [ids] if what[0] == "test" else ids
     if not isinstance(ids, list) or not all(isinstance(x, str) for x in ids):
         raise fail(f"{what[0]} must name tests by id", what[0])
+    if what[0] == "compose" and len(ids) < 2:
+        raise fail("compose needs a list of at least two test ids", "compose")
+    if what[0] == "split" and len(ids) != 2:
+        raise fail("split needs two test ids: [test, unit]", "split")
     for x in ids:
         if x not in tests:
             raise fail(f"unknown test {x!r} (tests: {', '.join(tests) or 'none'})", what[0])

@@ -12,17 +12,21 @@ skipped; a simulator error inside one run marks that run ``error`` and the campa
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import os
 import shutil
+import socket
 import sys
 import time
 from pathlib import Path
 
 from avtest import __version__
-from avtest.campaign.execute import CampaignRef, execute_run
+from avtest.campaign.execute import CampaignRef, run_record
 from avtest.campaign.executors import Executor, run_all
 from avtest.campaign.files import CampaignFile, load_campaign
 from avtest.campaign.plan import HIGHWAY, campaign_simulator, plan_campaign
+from avtest.campaign.processes import CampaignInterrupted, interruptible
 from avtest.campaign.report import write_report
 from avtest.errors import CampaignError
 from avtest.progress import progress_bar
@@ -56,20 +60,64 @@ def run_campaign(
         first = next((pr for pr in planned if pr.invalid is None), None)
         if first is not None:
             first.render = str(render)
+    executor = _capped(executor, len(planned))
     final, partial = results_folder(cf, out)
+    extra = {"simulator": simulator, **({"notes": notes} if simulator == HIGHWAY else {})}
     try:
-        with progress_bar("running", len(planned)) as advance:
-            runs = run_all(
-                executor, CampaignRef(cf.name, cf.path), planned, partial, advance, execute_run
-            )
-        for note in notes:
-            print(f"note: {note}", file=sys.stderr)
-        extra = {"simulator": simulator, **({"notes": notes} if simulator == HIGHWAY else {})}
-        summary = finish_results(cf, runs, partial, final, extra)
+        with interruptible():
+            try:
+                with progress_bar("running", len(planned)) as advance:
+                    runs = run_all(
+                        executor, CampaignRef(cf.name, cf.path), planned, partial, advance
+                    )
+            except CampaignInterrupted as e:
+                runs = _interrupted_runs(planned, e, partial)
+                e.summary = finish_results(
+                    cf, runs, partial, final, {**extra, "interrupted": e.name}
+                )
+                raise
+            for note in notes:
+                print(f"note: {note}", file=sys.stderr)
+            summary = finish_results(cf, runs, partial, final, extra)
+    except CampaignInterrupted:
+        raise
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
         raise
     return summary
+
+
+def _capped(executor: Executor, runs: int) -> Executor:
+    """No more local processes than runs; a note when more than the CPUs are asked for."""
+    if executor.kind != "pool":
+        return executor
+    cpus = os.cpu_count() or 1
+    if executor.workers > cpus:
+        print(
+            f"note: --workers {executor.workers} is more than this machine's {cpus} CPUs: "
+            "runs will compete for them",
+            file=sys.stderr,
+        )
+    if executor.workers > max(runs, 1):
+        return dataclasses.replace(executor, workers=max(runs, 1))
+    return executor
+
+
+def _interrupted_runs(planned: list, e: CampaignInterrupted, partial: Path) -> list[dict]:
+    """Every run's record after an interrupt: the finished ones as they are, the others
+    ``interrupted``; files the unfinished runs left in ``runs/`` are removed."""
+    runs = [
+        e.results.get(n)
+        or run_record(
+            pr, "interrupted", f"the campaign was stopped ({e.name}) before this run finished"
+        )
+        for n, pr in enumerate(planned)
+    ]
+    unfinished = {f"{n:03d}_" for n in range(len(planned)) if n not in e.results}
+    for path in (partial / "runs").iterdir():
+        if path.name.startswith(".") or path.name[:4] in unfinished:
+            path.unlink(missing_ok=True)
+    return runs
 
 
 def run_quick(
@@ -118,29 +166,75 @@ class _Taken(CampaignError):
     """Another run is writing into that folder."""
 
 
+LOCK = ".lock"  # in the working copy: the pid and host of the avtest run that owns it
+
+
 def _claim(cf: CampaignFile, final: Path) -> Path:
-    """Create the working copy ``<final>.partial/runs`` (exclusively: it must not exist)."""
+    """Create the working copy ``<final>.partial/runs`` (exclusively: it must not exist, or be
+    left by a run that died, which is then taken over with a note) with its lock file."""
     partial = final.with_name(final.name + ".partial")
     try:
         partial.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         reason = "a file is in the way" if isinstance(e, FileExistsError) else e.strerror
         raise CampaignError(f"cannot create the output folder {final}: {reason}", cf.path) from None
-    try:
-        partial.mkdir()
-    except FileExistsError:
-        raise _Taken(
-            f"another avtest run is writing {final} (if none is, a killed one left "
-            f"{partial}: remove it)",
-            cf.path,
-        ) from None
-    except OSError as e:
-        raise CampaignError(
-            f"cannot create the output folder {final}: {e.strerror}", cf.path
-        ) from None
+    for _ in range(2):
+        try:
+            partial.mkdir()
+            break
+        except FileExistsError:
+            owner = _owner(partial)
+            if owner is None:
+                raise _Taken(
+                    f"another avtest run is writing {final} (its lock: {partial / LOCK})",
+                    cf.path,
+                ) from None
+            print(
+                f"note: taking over {partial}, left by avtest run {owner} that is no longer "
+                "running",
+                file=sys.stderr,
+            )
+            shutil.rmtree(partial, ignore_errors=True)
+        except OSError as e:
+            raise CampaignError(
+                f"cannot create the output folder {final}: {e.strerror}", cf.path
+            ) from None
+    else:
+        raise _Taken(f"another avtest run is writing {final}", cf.path)
+    lock = {"pid": os.getpid(), "host": socket.gethostname()}
+    (partial / LOCK).write_text(json.dumps(lock))
     (partial / "runs").mkdir()
     return partial
 
+
+def _owner(partial: Path) -> str | None:
+    """``pid N`` when ``partial`` was left by an avtest run of this host that has died (a
+    stale lock), else None (alive, elsewhere, or being created right now)."""
+    try:
+        lock = json.loads((partial / LOCK).read_text())
+        pid, host = int(lock["pid"]), str(lock["host"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None if time.time() - _mtime(partial) < 60 else "(no lock)"
+    if host != socket.gethostname():
+        return None
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return f"pid {pid}"
+    except PermissionError:  # alive, another user's
+        return None
+    return None
+
+
+def _mtime(path: Path) -> float:
+    try:
+        return path.stat().st_mtime
+    except OSError:
+        return time.time()
+
+
+#: Every verdict a run can have (``interrupted``: the campaign was stopped before it finished).
+VERDICTS = ("pass", "fail", "inconclusive", "error", "invalid", "interrupted")
 
 PHASES = ("synthesis", "simulation", "judging", "diagnosis")
 
@@ -166,10 +260,7 @@ def finish_results(
         "avtest": __version__,
         **(extra or {}),
         "runs": runs,
-        "counts": {
-            v: sum(r["verdict"] == v for r in runs)
-            for v in ("pass", "fail", "inconclusive", "error", "invalid")
-        },
+        "counts": {v: sum(r["verdict"] == v for r in runs) for v in VERDICTS},
     }
     # summary.json is the same for the same campaign and seeds (whatever the executor); the
     # wall times of each run's phases go to times.json beside it
@@ -177,6 +268,7 @@ def finish_results(
     (partial / "summary.json").write_text(json.dumps(stable, indent=2, ensure_ascii=False))
     (partial / "times.json").write_text(json.dumps(phase_times(runs), indent=2))
     write_report(summary, partial)
+    (partial / LOCK).unlink(missing_ok=True)
     try:
         if final.exists():
             final.rmdir()  # an empty --out folder (a non-empty one was refused at the start)

@@ -1,4 +1,4 @@
-"""SUMO road networks of the repository's ``networks/`` folder: build, describe and draw them.
+"""SUMO road networks of the ``avtest/networks/`` folder: build, describe and draw them.
 
 Each network is a folder ``networks/<name>/`` with plain-XML sources (``<name>.nod.xml``,
 ``<name>.edg.xml`` and, where needed, ``<name>.con.xml`` for connections and pedestrian
@@ -57,15 +57,12 @@ _HEADER_DATE = re.compile(rb"<!-- generated on \S+ by ")
 
 
 def networks_dir() -> Path:
-    """The folder of networks: ``$AVTEST_NETWORKS`` if set, else the source checkout's
-    ``networks/`` (editable install), else ``./networks`` (run from the repository folder)."""
+    """The folder of networks: ``$AVTEST_NETWORKS`` if set, else the networks that ship with
+    avtest (``avtest/networks/``, package data: found from any folder, installed or not)."""
     env = os.environ.get("AVTEST_NETWORKS")
     if env:
         return Path(env)
-    checkout = Path(__file__).resolve().parents[2] / "networks"
-    if checkout.is_dir():
-        return checkout
-    return Path.cwd() / "networks"
+    return Path(__file__).resolve().parents[1] / "networks"
 
 
 def available() -> list[str]:

@@ -100,7 +100,7 @@ def _import(path: str, base: Path | None = None) -> type:
                 file = base / file
             module = _load_file(file)
         else:
-            module = importlib.import_module(module_name)
+            module = _import_module(module_name, base)
     except SpecError:
         raise
     except Exception as e:
@@ -111,6 +111,21 @@ def _import(path: str, base: Path | None = None) -> type:
     if cls is None:
         raise SpecError(f"{module_name} has no {attr} (system under test {path})")
     return cls
+
+
+def _import_module(name: str, base: Path | None) -> Any:
+    """``package.module`` from the path, or else from ``base`` (the campaign file's folder),
+    where a user keeps a system under test next to the campaign."""
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as e:
+        top = name.split(".")[0]
+        if base is None or e.name != top:
+            raise
+        if not ((base / f"{top}.py").is_file() or (base / top / "__init__.py").is_file()):
+            raise
+    sys.path.insert(0, str(base.resolve()))
+    return importlib.import_module(name)
 
 
 def _load_file(file: Path) -> Any:

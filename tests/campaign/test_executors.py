@@ -44,7 +44,6 @@ faults = ["planner_ignores_pedestrians"]
 def campaign(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("exec")
     (root / "campaigns").mkdir()
-    (root / "networks").symlink_to(REPO / "networks")
     path = root / "campaigns" / "executors.toml"
     path.write_text(CAMPAIGN)
     return path
@@ -145,7 +144,6 @@ def test_a_crashing_sut_loses_only_its_own_run(tmp_path, workers):
     error; the runs before and after it are unaffected."""
     root = tmp_path / "c"
     (root / "campaigns").mkdir(parents=True)
-    (root / "networks").symlink_to(REPO / "networks")
     path = root / "campaigns" / "crash.toml"
     path.write_text(
         CAMPAIGN.replace("seeds = [1, 2, 3]", "seeds = [1]")

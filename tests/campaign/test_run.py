@@ -33,7 +33,6 @@ t3 = {{ case = "pedestrian", unit = "t3" }}
 def _write(tmp_path: Path, runs: str) -> Path:
     campaigns = tmp_path / "campaigns"
     campaigns.mkdir(exist_ok=True)
-    (tmp_path / "networks").symlink_to(REPO / "networks")
     path = campaigns / "c.toml"
     path.write_text(CAMPAIGN.format(runs=runs))
     return path

@@ -1,4 +1,4 @@
-"""The SUMO networks of networks/: reproducible builds, info, plots, and a real libsumo run."""
+"""The SUMO networks of avtest/networks/: reproducible builds, info, plots, and a real libsumo run."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def rebuilt(tmp_path_factory):
 def test_committed_net_is_what_build_makes(name, rebuilt):
     committed = networks.network_path(name).read_bytes()
     assert rebuilt[f"{name}.net.xml"].read_bytes() == committed, (
-        f"networks/{name}/{name}.net.xml is stale: run 'avtest networks build {name}'"
+        f"avtest/networks/{name}/{name}.net.xml is stale: run 'avtest networks build {name}'"
     )
 
 
@@ -72,7 +72,7 @@ def test_meta_ids_exist_in_the_network(name):
                 yield from strings(v)
 
     meta = data["meta"]
-    assert meta, f"networks/{name}/meta.json is missing"
+    assert meta, f"avtest/networks/{name}/meta.json is missing"
     referenced = set(strings(meta))
     assert referenced <= ids, referenced - ids
 

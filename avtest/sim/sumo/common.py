@@ -49,7 +49,7 @@ DETERMINISTIC_PEDESTRIANS = (
 
 
 def load_meta(net_dir: Path) -> dict:
-    """The ids a simulator needs (networks/<name>/meta.json)."""
+    """The ids a simulator needs (avtest/networks/<name>/meta.json)."""
     try:
         return json.loads((net_dir / "meta.json").read_text())
     except FileNotFoundError:
