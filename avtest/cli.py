@@ -303,6 +303,32 @@ def _grid_sizes(text: str) -> list[int]:
     return sizes
 
 
+def _seconds(text: str) -> float:
+    """A time limit: more than 0 and at most a day."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+    if not 0 < value <= 86400:
+        raise argparse.ArgumentTypeError(f"must be more than 0 and at most 86400 s: {text!r}")
+    return value
+
+
+def _bounded_int(low: int, high: int) -> Callable[[str], int]:
+    """An integer option within [low, high]."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be between {low} and {high}: {text!r}")
+        return value
+
+    return parse
+
+
 def _executor_options(p: argparse.ArgumentParser) -> None:
     """Where a campaign's runs execute, and the exit status (the same for ``run`` and
     ``quick``)."""
@@ -517,9 +543,17 @@ def build_parser() -> argparse.ArgumentParser:
         default=[5, 10, 15, 20],
         help="flow: grid sizes n for n×n grids, comma-separated (default 5,10,15,20)",
     )
-    p.add_argument("--instances", type=int, default=25, help="flow: instances per row")
     p.add_argument(
-        "--time-limit", type=float, default=60.0, help="flow: seconds per MILP (default 60)"
+        "--instances",
+        type=_bounded_int(1, 1000),
+        default=25,
+        help="flow: instances per row (1-1000, default 25)",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=_seconds,
+        default=60.0,
+        help="flow: seconds per MILP (up to 86400, default 60)",
     )
     p.add_argument(
         "--modes",
@@ -558,9 +592,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--time-limit",
-        type=float,
+        type=_seconds,
         default=None,
-        help="seconds; the best solution found is returned with its gap (anytime)",
+        help="seconds (up to 86400); the best solution found is returned with its gap (anytime)",
     )
     p.set_defaults(func=_cmd_synth)
 

@@ -31,6 +31,7 @@ from avtest.synthesis.transition_system import (
 from avtest.tomlfile import TomlLines, tomllib
 
 ALL_MODES = (*MODES, "agent")
+MAX_CELLS = 10_000  # grid cells of a problem file (the product graphs grow with them)
 MAX_EXCLUDED = 20  # re-solves for cuts that would trap the system (Remark 4.3)
 KEYS = {
     "problem": {"name", "mode", "bidirectional", "static", "realization"},
@@ -128,6 +129,13 @@ def load_problem(path: str | Path) -> Problem:
             "realization",
         )
     grid = need("system", "grid", system)
+    n_cells = sum(len(row.strip()) for row in grid.splitlines())
+    if n_cells > MAX_CELLS:
+        fail(
+            f"[system] grid has {n_cells} cells; at most {MAX_CELLS} (100 × 100) are supported",
+            "system",
+            "grid",
+        )
     labels = system.get("labels", {})
     cells = system.get("cells", {})
     for key, table in (("labels", labels), ("cells", cells)):

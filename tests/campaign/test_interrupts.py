@@ -151,19 +151,29 @@ def test_a_stale_lock_is_taken_over_with_a_note(tmp_path, capsys):
     assert not (out / "runs" / "000_old.mcap").exists() and not partial.exists()
 
 
-def test_a_live_lock_refuses_a_second_writer(tmp_path, capsys):
-    """The second run into one results folder is refused with one line; the first is intact."""
+def test_a_second_writer_is_refused_and_the_first_is_intact(tmp_path, capsys):
+    """Two concurrent runs into one results folder: the second is refused with one line while
+    the first runs; the first finishes with all its runs."""
     from avtest.cli import main
 
-    path = _campaign(tmp_path, CAMPAIGN.replace("[1, 2, 3, 4, 5, 6, 7, 8]", "[1]"))
+    path = _campaign(tmp_path, CAMPAIGN.replace("[1, 2, 3, 4, 5, 6, 7, 8]", "[1, 2, 3]"))
     out = tmp_path / "out"
-    partial = out.with_name("out.partial")
-    (partial / "runs").mkdir(parents=True)
-    (partial / ".lock").write_text(json.dumps({"pid": os.getpid(), "host": os.uname().nodename}))
+    first = subprocess.Popen(
+        [sys.executable, "-m", "avtest", "run", str(path), "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    lock = out.with_name("out.partial") / ".lock"
+    deadline = time.monotonic() + 60
+    while not lock.exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert lock.exists() and first.poll() is None
     code = main(["run", str(path), "--out", str(out)])
     _, err = capsys.readouterr()
     assert code == 2 and err.count("\n") == 1 and "another avtest run is writing" in err
-    assert (partial / ".lock").is_file() and not out.exists()
+    assert first.wait(timeout=300) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["verdict"] for r in summary["runs"]] == ["pass"] * 3
 
 
 SECOND_SIGNAL = """

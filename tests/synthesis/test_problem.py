@@ -181,3 +181,20 @@ def test_solver_and_time_limit_options(capsys):
     )
     data = json.loads(out)
     assert code == 0 and data["solver"] == "cbc" and (data["flow"], data["n_cuts"]) == (2, 4)
+
+
+def test_sizes_and_limits_are_checked_before_anything_is_built(tmp_path, capsys):
+    """A grid above MAX_CELLS and a time limit out of range are one error line, exit 2."""
+    from avtest.synthesis.problem import MAX_CELLS
+
+    text = (PROBLEMS / "example-4-1-static.toml").read_text()
+    start = text.index('grid = """') + len('grid = """')
+    end = text.index('"""', start)
+    big = "\n" + "\n".join(["." * 101] * 100) + "\n"
+    path = tmp_path / "big.toml"
+    path.write_text(text[:start] + big + text[end:])
+    code, _, err = synth(capsys, path)
+    assert code == 2 and err.count("\n") == 1 and f"at most {MAX_CELLS}" in err
+    for limit in ("-5", "0", "1e9", "soon"):
+        code, _, err = synth(capsys, PROBLEMS / "example-4-1-static.toml", "--time-limit", limit)
+        assert code == 2 and err.startswith("error: argument --time-limit") and err.count("\n") == 1
