@@ -10,9 +10,11 @@ every behaviour). Unit tests (Table 3.3): merge in front of tester 1, merge behi
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import Any
 
 from avtest.contracts.algebra import Contract
-from avtest.contracts.arena import Arena, Enum, IntRange
+from avtest.contracts.arena import Arena, Boolean, Enum, IntRange
 from avtest.contracts.structure import TestStructure
 from avtest.scenarios.case import Case, GameSearch, Parameter, register
 from avtest.synthesis.game import TurnGame
@@ -223,6 +225,64 @@ def trace_arena(track: int = 10) -> Arena:
     )
 
 
+@dataclass(frozen=True)
+class GeometricTrack:
+    """The model of a grounding that reads the lane change's labels from the cars' geometry
+    (SUMO): the track of the testers' game; its trace is judged by :func:`geometric_arena`."""
+
+    track: int = 10
+
+
+def geometric_arena(track: int = 10) -> Arena:
+    """The lane change's arena for a trace whose labels are read from the simulator's geometry
+    (docs/propositions.md): the cells (``x_*``) stay in the trace for the testers' strategy and
+    the log, the verdict reads only the geometric labels.
+
+    ``follower`` / ``leader``: the tester directly behind / ahead of the system on its lane
+    (bumper gaps; ``none`` in the top lane); ``blame``: who caused a collision (overlapping
+    footprints or SUMO's collision report, or a merge that leaves less than the minimum gap):
+    ``sys`` when the system merged into the tester or ran into it from behind, ``test`` when a
+    tester ran into the system; ``fast``: the system drove faster than the merge zone's speed
+    (one cell per step); ``testers_ok``: both testers on the target lane in order, within their
+    declared speed and acceleration limits. So ``dyn_sys`` (the game's moves: forward at most at
+    the zone's pace, one merge into the target lane, never into a tester) and ``safe_sys`` (no
+    tester runs into the system) are judged on geometry, not on shared 14 m cells.
+    """
+    hi = track + 1
+    cells = IntRange(-1, hi)
+    testers = Enum(("none", "t1", "t2"))
+    return Arena(
+        variables={
+            "x_sys": cells,
+            "y_sys": IntRange(1, 2),
+            "x_t1": cells,
+            "x_t2": cells,
+            "follower": testers,
+            "leader": testers,
+            "blame": Enum(("none", "sys", "test")),
+            "fast": Boolean(),
+            "testers_ok": Boolean(),
+        },
+        definitions={
+            "in_front_of_t1": "y_sys = 2 & follower = t1",
+            "behind_t2": "y_sys = 2 & leader = t2",
+            "safe_sys": "G !(blame = test)",
+            "merged": "y_sys = 2",
+            "dyn_sys": "G (!fast & !(blame = sys) & (y_sys = 2 -> X y_sys = 2))",
+            "dyn_test": "G testers_ok",
+            "init": "x_sys = -1 & y_sys = 1 & x_t1 = 0 & x_t2 = 1",
+        },
+        name="lane_change",
+    )
+
+
+def _judging_arena(model: Any) -> Arena:
+    """The arena for a grounding's model: geometric labels, or the game's cells (an int)."""
+    if isinstance(model, GeometricTrack):
+        return geometric_arena(model.track)
+    return trace_arena(model if model is not None else 10)
+
+
 # --- the case ------------------------------------------------------------------------------------
 
 
@@ -312,6 +372,39 @@ CASE = register(
         parameters={
             "track": Parameter("track", 10, 3, 40, doc="the merge zone's last cell"),
             "rollouts": Parameter("rollouts", 200, 1, 100_000, doc="rollouts per decision"),
+            # the scenario (SUMO): each seed draws these (docs/propositions.md)
+            "cruise": Parameter(
+                "cruise",
+                7.0,
+                6.0,
+                7.5,
+                sampled=True,
+                doc="m/s: the merge zone's speed, one cell per step (a cell is 2 s of it)",
+            ),
+            "sut_offset": Parameter(
+                "sut_offset",
+                3.5,
+                2.5,
+                5.0,
+                sampled=True,
+                doc="metres into its cell of the system's front at the start (cell -1)",
+            ),
+            "t1_lag": Parameter(
+                "t1_lag",
+                1.0,
+                0.5,
+                2.0,
+                sampled=True,
+                doc="metres tester 1's front cruises behind the system's start offset in its cell",
+            ),
+            "t2_lead": Parameter(
+                "t2_lead",
+                0.25,
+                0.0,
+                0.5,
+                sampled=True,
+                doc="metres tester 2's front cruises ahead of the system's start offset in its cell",
+            ),
         },
         simulators=("sumo", "highway-env"),
         search=GameSearch(
@@ -323,6 +416,6 @@ CASE = register(
             plot=plot_execution,
             parameters=("track",),
         ),
-        judging_arena=lambda track: trace_arena(track if track is not None else 10),
+        judging_arena=_judging_arena,
     )
 )

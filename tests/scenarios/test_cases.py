@@ -171,4 +171,4 @@ def test_scenario_values_are_checked():
         pedestrian.sample(1, {"car_start": [20, 10]})
     with pytest.raises(SpecError, match="a number"):
         pedestrian.sample(1, {"car_start": "far"})
-    assert case("lane_change").sample(1) == {}  # a case without scenario parameters
+    assert case("aircraft").sample(1) == {}  # a case without scenario parameters

@@ -1,5 +1,5 @@
 """The lane change (Example 3.3) on the real SUMO: testers follow the winning-set + MCTS strategy,
-checked from the MCAP log alone."""
+checked from the MCAP log alone; the verdict reads the cars' geometry, not the cells."""
 
 from __future__ import annotations
 
@@ -12,7 +12,10 @@ from avtest.campaign.files import load_campaign
 from avtest.campaign.verdict import judge
 from avtest.errors import SpecError
 from avtest.logs.mcap_log import RunLog, RunLogWriter
+from avtest.scenarios import case
 from avtest.sim.groundings import run_case
+from avtest.sim.sumo.lane_change import neighbours
+from avtest.sim.sut import Command, Observation
 from avtest.sim.systems import make_sut
 
 from .writers import campaign_log
@@ -25,17 +28,35 @@ def _structure():
     return load_campaign(REPO / "campaigns" / "lane_change.toml").tests["merge_between"].structure
 
 
-def _run(path: Path, seed: int, kind: str = "component-av", faults=()) -> tuple[dict, RunLog]:
+class CutIn:
+    """A system that merges into the target lane at its first step in the merge zone, whatever
+    the testers do (it cruises at the zone's speed)."""
+
+    name = "cut-in"
+
+    def act(self, obs: Observation) -> Command:
+        view = obs.view
+        return Command(view.cruise, False, lane=2 if view.cell >= 0 else view.lane)
+
+    def components(self) -> dict:
+        return {}
+
+
+def _run(path: Path, seed: int, kind="component-av", faults=()) -> tuple[dict, RunLog]:
+    sut = make_sut(kind, {}, list(faults)) if isinstance(kind, str) else kind
     with RunLogWriter(path) as writer:
-        run = run_case("lane_change", make_sut(kind, {}, list(faults)), seed, campaign_log(writer))
+        run = run_case("lane_change", sut, seed, campaign_log(writer))
         result = judge(_structure(), run.arena, run.trace)
         writer.verdict(result)
     return result, RunLog.open(path)
 
 
 def _check_log(log: RunLog) -> None:
-    """From the log alone: testers in their commanded cells, positions SUMO's, cells grounded."""
+    """From the log alone: testers in their commanded cells, positions SUMO's, cells grounded,
+    the geometric labels those of the logged positions, the testers within their limits."""
     g = log.meta["grounding"]
+    _check_geometry(log)
+    _check_tester_limits(log)
 
     def cell(pos: float) -> int:
         return min(max(math.floor((pos - g["origin"]) / g["cell"]), -1), g["track"] + 1)
@@ -60,6 +81,36 @@ def _check_log(log: RunLog) -> None:
             assert t["y"] == pytest.approx(LANE_Y[t["lane"]], abs=1e-6)
 
 
+def _check_geometry(log: RunLog) -> None:
+    """The labels the verdict reads are the bumpers' of the logged states."""
+    length = log.meta["grounding"]["car_length"]
+    for s in log.steps:
+        near = neighbours(s["sut"], s["testers"], length)
+        lab = s["labels"]
+        assert (lab["follower"], lab["leader"]) == (near.follower, near.leader), s["k"]
+        assert s["geometry"]["overlap"] == list(near.overlap)
+        assert lab["fast"] == (s["sut"]["max_speed"] > log.meta["grounding"]["cruise"] + 0.05)
+        if lab["y_sys"] == 1:
+            assert lab["follower"] == lab["leader"] == "none"
+
+
+def _check_tester_limits(log: RunLog) -> None:
+    """Every step: each tester's speed and acceleration (logged SUMO step by SUMO step) within
+    its declared limits, and the logged range holds the step's mean acceleration."""
+    g = log.meta["grounding"]
+    lim, tol = g["tester_limits"], g["tolerance"]
+    assert lim["speed"] == g["cruise"] and lim["accel"] > 0 and lim["decel"] > 0
+    steps = log.steps
+    for prev, now in zip(steps, steps[1:]):
+        for n in ("t1", "t2"):
+            t = now["testers"][n]
+            assert 0.0 <= t["speed"] <= t["max_speed"] <= lim["speed"] + tol, (now["k"], n)
+            assert -lim["decel"] - tol <= t["accel_min"] <= t["accel_max"] <= lim["accel"] + tol
+            mean = (t["speed"] - prev["testers"][n]["speed"]) / g["round"]
+            assert t["accel_min"] - 1e-6 <= mean <= t["accel_max"] + 1e-6, (now["k"], n)
+        assert now["labels"]["testers_ok"]
+
+
 def test_fault_free_merges_late_between_the_testers(tmp_path):
     result, log = _run(tmp_path / "a.mcap", 1)
     assert result["verdict"] == "pass", result["reason"]
@@ -68,7 +119,8 @@ def test_fault_free_merges_late_between_the_testers(tmp_path):
     steps = log.steps
     merged = next(s for s in steps if s["labels"]["y_sys"] == 2)
     lab = merged["labels"]
-    assert lab["x_t1"] + 1 == lab["x_sys"] == lab["x_t2"] - 1  # between the two testers
+    assert (lab["follower"], lab["leader"]) == ("t1", "t2")  # between the two testers
+    assert lab["x_t1"] + 1 == lab["x_sys"] == lab["x_t2"] - 1  # as the strategy planned
     assert steps[-1]["game"]["merge_cell"] == lab["x_sys"] == 9  # late: as avtest strategy
     assert all(s["collisions"] == [] for s in steps)
     assert {s["game"]["mode"] for s in steps} <= {"initial", "mcts", "done"}
@@ -78,10 +130,24 @@ def test_fault_free_merges_late_between_the_testers(tmp_path):
 
 
 def test_every_seed_observes_the_objective(tmp_path):
+    scenarios, paths = set(), set()
     for seed in range(1, 21):
         result, log = _run(tmp_path / f"s{seed}.mcap", seed)
         assert result["verdict"] == "pass", (seed, result["reason"])
         _check_log(log)
+        assert log.meta["scenario"] == case("lane_change").sample(seed)
+        scenarios.add(tuple(sorted(log.meta["scenario"].items())))
+        paths.add(tuple(s["sut"]["lane_pos"] for s in log.steps))
+    assert len(scenarios) == len(paths) == 20  # each seed its own scenario and its own run
+
+
+def test_the_scenario_is_sampled_within_its_ranges():
+    lane = case("lane_change")
+    runs = [lane.sample(seed) for seed in range(1, 31)]
+    assert len({tuple(sorted(r.items())) for r in runs}) >= 10
+    for r in runs:
+        assert 6.0 <= r["cruise"] <= 7.5 and 2.5 <= r["sut_offset"] <= 5.0
+        assert 0.5 <= r["t1_lag"] <= 2.0 and 0.0 <= r["t2_lead"] <= 0.5
 
 
 def test_tracker_overshoot_fails_a_guarantee(tmp_path):
@@ -89,12 +155,54 @@ def test_tracker_overshoot_fails_a_guarantee(tmp_path):
     assert result["verdict"] == "fail"
     assert "dyn_sys at step" in result["reason"]
     _check_log(log)
+    # the reason: the planner plans the zone's pace, the tracker drives faster (from step 0 on)
+    cruise = log.meta["grounding"]["cruise"]
+    (dyn,) = [m for m in result["monitors"] if m["formula"] == "dyn_sys"]
+    assert dyn["step"] == 1 and not log.steps[0]["labels"]["fast"]
+    assert log.steps[1]["labels"]["fast"] and log.steps[1]["sut"]["max_speed"] > cruise + 1.0
+    planner = log.messages("/avtest/component/planner")[0]
+    tracker = log.messages("/avtest/component/tracker")[0]
+    assert planner["outputs"]["target_speed"] <= cruise < tracker["outputs"]["speed"]
 
 
-def test_sumo_default_is_judged(tmp_path):
-    result, log = _run(tmp_path / "d.mcap", 1, kind="sumo-default")
-    assert result["verdict"] in ("pass", "fail", "inconclusive")
-    _check_log(log)
+def test_a_system_that_merges_into_a_tester_fails(tmp_path):
+    result, log = _run(tmp_path / "c.mcap", 1, kind=CutIn())
+    assert result["verdict"] == "fail" and "dyn_sys at step" in result["reason"]
+    (dyn,) = [m for m in result["monitors"] if m["formula"] == "dyn_sys"]
+    merged = next(s for s in log.steps if s["labels"]["y_sys"] == 2)
+    assert dyn["step"] == merged["k"]  # at the step it merged, not before
+    assert merged["labels"]["blame"] == "sys" and not merged["labels"]["fast"]
+    assert merged["geometry"]["overlap"] or merged["collisions"]  # its footprint on a tester's
+    assert all(s["labels"]["blame"] != "test" for s in log.steps)  # never the testers' fault
+    _check_geometry(log)
+
+
+def test_neighbours_are_read_from_the_bumpers():
+    ego = {"lane": "road_0", "lane_pos": 50.0}
+    t = {"t1": {"lane": "road_0", "lane_pos": 44.0}, "t2": {"lane": "road_0", "lane_pos": 60.0}}
+    near = neighbours(ego, t)
+    assert (near.follower, near.leader, near.overlap) == ("t1", "t2", ())
+    assert near.gap_behind == pytest.approx(1.0) and near.gap_ahead == pytest.approx(5.0)
+    t["t1"]["lane_pos"] = 46.0  # 4 m apart, one cell: their footprints overlap
+    assert neighbours(ego, t).overlap == ("t1",) and neighbours(ego, t).follower == "none"
+    top = neighbours({"lane": "road_1", "lane_pos": 50.0}, t)
+    assert (top.follower, top.leader, top.overlap) == ("none", "none", ())
+
+
+def test_sumo_default_merges_between_the_testers(tmp_path):
+    """SUMO's own driver, asked to merge once in the zone, merges sideways by its gap rules: a
+    pass on every seed, judged on geometry (the old cells had it share a 14 m cell with a
+    tester 4.9 m ahead and failed dyn_sys at step 1)."""
+    for seed in range(1, 11):
+        result, log = _run(tmp_path / f"d{seed}.mcap", seed, kind="sumo-default")
+        assert result["verdict"] == "pass", (seed, result["reason"])
+        _check_log(log)
+        steps = log.steps
+        assert all("lane" not in s["command"] for s in steps)  # its own
+        merged = next(s for s in steps if s["labels"]["y_sys"] == 2)
+        assert (merged["labels"]["follower"], merged["labels"]["leader"]) == ("t1", "t2")
+        assert merged["geometry"]["gap_behind"] >= 0.5 and merged["geometry"]["gap_ahead"] >= 0.5
+        assert all(s["collisions"] == [] and s["labels"]["blame"] == "none" for s in steps)
 
 
 def test_same_seed_same_log_bytes(tmp_path):
