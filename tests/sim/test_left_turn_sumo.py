@@ -1,6 +1,7 @@
 """Example 3.4 in SUMO (issue #8): the left turn at the all-way stop of four_way, checked from the
-MCAP logs alone: the testers stand on the cells the strategy commanded, the system's positions
-are SUMO's, and the two waits of Prop. 3.3's refinement are seen on their own."""
+MCAP logs alone: the testers are driven by SUMO's physics within their declared limits (no jump
+between steps) and read back in the cells the strategy commanded, the system's positions are
+SUMO's, and the two waits of Prop. 3.3's refinement are seen on their own."""
 
 from __future__ import annotations
 
@@ -19,7 +20,15 @@ from avtest.scenarios import left_turn as lt
 from avtest.sim import networks
 from avtest.sim.groundings import run_case
 from avtest.sim.left_turn_planner import MIN_STOP
-from avtest.sim.sumo.left_turn import DT, ROUND_STEPS
+from avtest.sim.sumo.left_turn import (
+    CAR_MAX_ACCEL,
+    CAR_MAX_DECEL,
+    CAR_MAX_SPEED,
+    DT,
+    PED_MAX_SPEED,
+    ROUND_STEPS,
+    cells_of,
+)
 from avtest.sim.systems import make_sut
 
 from .writers import Recorder, campaign_log
@@ -70,53 +79,69 @@ def test_the_faulty_planner_turns_into_the_pedestrian(campaign):
     assert labels["sys"] == "turn" and labels["ped"] == "crossing"
 
 
-def test_sumo_default_runs(campaign):
+def test_sumo_default_is_driven_by_sumo_and_fails_only_by_its_own_driving(campaign):
     run = campaign["runs"][2]
     assert run["sut"] == "sumo-default" and run["verdict"] in ("pass", "fail")
+    steps = RunLog.open(run["log"]).steps
+    assert all(s["command"]["speed"] is None for s in steps)  # SUMO's driver drives the ego
+    if run["verdict"] == "fail":
+        # G yield: SUMO's driver moved off the stop line while the tester car was in the
+        # junction, a real SUMO vehicle driven there by its speed commands (not placed)
+        step = next(m["step"] for m in run["monitors"] if m["formula"] == "G yield")
+        s = steps[step]
+        assert s["labels"]["sys"] == "turn" and s["sut"]["speed"] > 0.0
+        assert s["labels"]["car"] == "conflict" and s["testers"]["car"]["speed"] > 0.0
+        assert s["labels"]["car"] == s["testers"]["car"]["state"]
 
 
-def test_testers_stand_on_the_commanded_cells_and_the_sut_is_sumos(campaign):
+def _round_starts(steps: list[dict], round_steps: int) -> list[int]:
+    starts, last, sys = [0], 0, steps[0]["labels"]["sys"]
+    for s in steps[1:]:
+        if s["labels"]["sys"] != sys or s["k"] - last >= round_steps:
+            starts.append(s["k"])
+            last = s["k"]
+        sys = s["labels"]["sys"]
+    return starts
+
+
+def test_testers_are_read_back_in_their_cells_and_the_sut_is_sumos(campaign):
     import sumolib
     from sumolib.geomhelper import positionAtShapeOffset
 
+    net = sumolib.net.readNet(str(NET_DIR / "four_way.net.xml"), withInternal=True)
     for run in campaign["runs"]:
         log = RunLog.open(run["log"])
         meta, steps = log.meta, log.steps
         assert meta["strategy"]["name"] == "mcts" and meta["network"] == "four_way"
         cells = _cell_table(meta)
         round_steps = meta["grounding"]["round_steps"]
-        net = sumolib.net.readNet(str(NET_DIR / "four_way.net.xml"), withInternal=True)
         start, dt = meta["grounding"]["sut_start"], meta["grounding"]["dt"]
-        before: dict[str, dict] = {}  # each tester at the step before
         for s in steps:
             car_state, kc, ped_state, kp, _ = s["game"]["testers"]
             commanded = {"car": cells["car"][car_state, kc], "ped": cells["ped"][ped_state, kp]}
             for name in ("car", "ped"):
                 tester = s["testers"][name]
                 assert tester["commanded"] == commanded[name], (run["run"], s["k"], name)
-                # SUMO has it on the commanded cell at the step (that SUMO has not moved it
-                # after the step, the grounding checks: a SimulationError otherwise)
-                assert tester["lane"] == commanded[name]["lane"]
-                assert tester["lane_pos"] == pytest.approx(commanded[name]["pos"], abs=1e-6)
-                assert tester["state"] == s["labels"][name] == commanded[name]["state"]
-                x, y = positionAtShapeOffset(
-                    net.getLane(tester["lane"]).getShape(), tester["lane_pos"]
-                )
-                if math.hypot(x - tester["x"], y - tester["y"]) >= 0.05:
-                    # a car moved along the lane it is on: SUMO reports the coordinates where
-                    # it was until its next simulation step
-                    last = before[name]
-                    assert name == "car" and last["lane"] == tester["lane"], (run["run"], s["k"])
-                    x, y = positionAtShapeOffset(
-                        net.getLane(last["lane"]).getShape(), last["lane_pos"]
-                    )
-                    assert math.hypot(x - tester["x"], y - tester["y"]) < 0.05
-                before[name] = tester
-            # the testers move only at the rounds of the game
-            if s["k"] % round_steps:
-                assert s["game"]["decision"] == "held"
-            elif s["k"]:
-                assert s["game"]["decision"] in ("mcts", "off-game")
+                # the label is the cell the tester's position is in (a range, not a point)
+                inside = [
+                    c["state"]
+                    for c in cells[name].values()
+                    if (c["lo"] is None or tester["along"] >= c["lo"])
+                    and (c["hi"] is None or tester["along"] < c["hi"])
+                ]
+                assert set(inside) == {tester["state"]} and s["labels"][name] == tester["state"]
+            car = s["testers"]["car"]
+            x, y = positionAtShapeOffset(net.getLane(car["lane"]).getShape(), car["lane_pos"])
+            assert math.hypot(x - car["x"], y - car["y"]) < 0.05, (run["run"], s["k"])
+        # the testers move only at the rounds of the game: its start, a change of the
+        # system's state, ROUND_STEPS after the last round
+        starts = _round_starts(steps, round_steps)
+        for s in steps:
+            decision = s["game"]["decision"]
+            assert (decision != "held") == (s["k"] in starts), (run["run"], s["k"])
+        # every move of the fault-free system's run is realized by the next decision
+        if run["verdict"] == "pass":
+            assert all(not s["game"]["unrealized"] for s in steps)
         # the system's positions are SUMO's: on its lanes' shapes, and driven at its speeds
         for s in steps:
             sut = s["sut"]
@@ -137,9 +162,57 @@ def test_testers_stand_on_the_commanded_cells_and_the_sut_is_sumos(campaign):
             assert b["time"] == pytest.approx(a["time"] + dt)
 
 
-def test_the_testers_always_answer_the_stop_before_the_system_may_go():
-    # a round is no longer than the full stop, so a round starts while the system stands there
-    assert ROUND_STEPS * DT <= MIN_STOP
+def test_testers_keep_their_declared_limits_and_never_jump(campaign):
+    for run in campaign["runs"]:
+        log = RunLog.open(run["log"])
+        g, steps = log.meta["grounding"], log.steps
+        car_limits, ped_limits = g["limits"]["car"], g["limits"]["ped"]
+        dt, tol = g["dt"], 1e-6
+        assert car_limits == {
+            "max_speed": CAR_MAX_SPEED,
+            "max_accel": CAR_MAX_ACCEL,
+            "max_decel": CAR_MAX_DECEL,
+            "speed_mode": car_limits["speed_mode"],
+        }
+        assert ped_limits == {"max_speed": PED_MAX_SPEED}
+        moved = {"car": 0.0, "ped": 0.0}
+        for s in steps:
+            car, ped = s["testers"]["car"], s["testers"]["ped"]
+            assert 0.0 <= car["speed"] <= car_limits["max_speed"] + tol, (run["run"], s["k"])
+            assert 0.0 <= ped["speed"] <= ped_limits["max_speed"] + tol, (run["run"], s["k"])
+            low, high = car["accel_range"] if s["k"] else (0.0, 0.0)
+            for accel in (car["accel"], low, high):
+                assert -car_limits["max_decel"] - tol <= accel <= car_limits["max_accel"] + tol
+        for a, b in zip(steps[1:], steps[2:]):  # after step 0 (the placement)
+            for name, limits in (("car", car_limits), ("ped", ped_limits)):
+                ta, tb = a["testers"][name], b["testers"][name]
+                step_length = tb["along"] - ta["along"]
+                moved[name] += step_length
+                assert -tol <= step_length <= limits["max_speed"] * dt + 0.01, (
+                    run["run"],
+                    a["k"],
+                    name,
+                )
+                if name == "car" or ta["lane"] == tb["lane"] == g["crossing_lane"]:
+                    jump = math.hypot(tb["x"] - ta["x"], tb["y"] - ta["y"])
+                    assert jump <= limits["max_speed"] * dt + 0.01, (run["run"], a["k"], name)
+            dv = b["testers"]["car"]["speed"] - a["testers"]["car"]["speed"]
+            assert -car_limits["max_decel"] * dt - tol <= dv <= car_limits["max_accel"] * dt + tol
+        # both testers really crossed the system's path (the checks above are not vacuous)
+        assert moved["car"] > 20.0 and moved["ped"] > 5.0, (run["run"], moved)
+
+
+def test_every_move_fits_in_a_round_and_the_testers_answer_the_stop_in_time(campaign):
+    cells = cells_of(NET_DIR)
+    seconds = cells.move_seconds()
+    assert max(seconds.values()) <= ROUND_STEPS * DT
+    # into the system's path within its full stop (a step to spare): it cannot go before
+    assert seconds["car far->conflict"] + DT <= MIN_STOP
+    assert seconds["ped away->crossing"] + DT <= MIN_STOP
+    for run in campaign["runs"]:
+        steps = RunLog.open(run["log"]).steps
+        arrival = next(s for s in steps if s["labels"]["sys"] == "wait")
+        assert arrival["game"]["decision"] in ("mcts", "off-game")
 
 
 def test_every_seed_observes_the_test_objective():

@@ -13,44 +13,64 @@ Grounding (one discrete step = DT seconds = DT / SIM_STEP SUMO steps):
   has stood still (below 0.1 m/s) within WAIT_ZONE metres of the stop line, ``turn`` once it
   moves off it again (or is past the line), ``done`` once the whole car is on ``west_out`` past
   the crossing (the order is monotone: the state never goes back);
-* the testers' states are the strategy's: the Monte Carlo strategy of Sec. 3.6 (Algorithm 3.1)
+* the testers' moves are the strategy's: the Monte Carlo strategy of Sec. 3.6 (Algorithm 3.1)
   restricted to the exact winning set of the auxiliary game graph ``left_turn_game`` (Fig. 3.5,
   the two progress propositions of Prop. 3.3's refinement: wait for the car alone, wait for the
   pedestrian alone), as ``avtest strategy left_turn`` builds and plays it
-  (:func:`avtest.scenarios.left_turn.tester_strategy`). One game round is
-  ROUND_STEPS discrete steps: at its first step the strategy answers the system's state of that
-  step (the system moves, then the testers, Def. 3.14) and the testers are put on their new cells
-  before the system acts; within the round they hold (a tester needs the round to move: a
-  pedestrian in the system's path cannot leave it at the instant the system starts to turn). The
-  system model of the game makes a full stop at the line before it turns (``wait`` then ``turn``,
-  one round each at least); ``component-av`` stands at the line for MIN_STOP = one round, so the
-  testers always answer its arrival before it may go;
-* each tester state (and its round counter k) is a fixed cell: the car ``far`` on ``north_in``,
-  ``conflict`` k on the junction's internal lane with its body across the system's path (a bit
-  further on each round), ``gone`` on ``south_out``; the
-  pedestrian ``away`` on the sidewalk of ``west_out`` next to the crossing, ``crossing`` k at
-  k/(K+1) across ``west_out``'s lane on the crossing, ``gone`` over ``west_in``'s lane. avtest puts
-  the testers there with ``moveTo`` every step (speed mode 0, speed 0), so neither SUMO's junction
-  logic (the all-way stop, right of way) nor its walking model moves them; the log has the
-  commanded cells and the positions read back from SUMO at the step, and after every step the
-  grounding checks that SUMO has left them there (SimulationError otherwise).
+  (:func:`avtest.scenarios.left_turn.tester_strategy`). A game round starts at step 0, at every
+  step where the system's state changes (Def. 3.14: the system moves, then the testers answer —
+  so they answer its arrival at the stop line at once, within its full stop) and ROUND_STEPS
+  steps after the last round started. At a round's first step the strategy answers the system's
+  state of that step, from the testers' states *read back from SUMO* at that step;
+* the testers move by SUMO's physics, within declared limits: the car by a speed command every
+  SUMO step (``vehicle.setSpeed`` in speed mode SPEED_MODE: SUMO keeps its acceleration and
+  deceleration limits, CAR_MAX_ACCEL / CAR_MAX_DECEL, and its top speed CAR_MAX_SPEED), the
+  pedestrian by its walking stage over the crossing and ``person.setSpeed`` (at most
+  PED_MAX_SPEED). ``moveTo`` is never called: both are inserted at their start. Each discrete
+  state is a *cell*: a range of the tester's coordinate along its path (the car: metres along
+  its route from the start of ``north_in``; the pedestrian: metres along the crossing, negative
+  before it, past its length after it) where it is read back in that state, and a *target*
+  point in it where the tester's speed profile (the fastest within its limits that stops there)
+  takes it and where it stands. The car: ``far`` anywhere on ``north_in``, standing CAR_LINE_GAP
+  before its stop line (it has made the all-way stop's full stop there); ``conflict`` on the
+  junction's internal lane across the turn, standing with its body across the system's path
+  (CAR_HOLD_PAST beyond centred on it); ``gone`` on ``south_out``, standing CAR_GONE into it. The
+  pedestrian: ``away`` before the crossing (it walks from the sidewalk of ``west_out`` to
+  PED_KERB before the crossing during the system's approach and stands there); ``crossing`` on
+  the crossing within the exit lane's span ± PED_MARGIN, standing in the middle of the lane;
+  ``gone`` past that, standing PED_GONE past the lane. The round is as long as the slowest move
+  needs with the declared limits (:meth:`LeftTurnCells.move_seconds`, in the meta message: the
+  car from its conflict stand to ``south_out``, the pedestrian from the middle of the lane past
+  its margin), so every move of the game is realized by the next decision; and the moves into
+  the system's path take less than its full stop (MIN_STOP). The round counter k of a state
+  (``conflict k``, ``crossing k``) counts rounds, it is no place of its own;
+* a move not realized at the next decision (the tester is read back in another state, e.g. the
+  system moved one step after the decision and started a new round) is logged in the step's
+  ``game.unrealized`` and as a run event; the strategy then continues from the state read back;
+* the car ignores the all-way stop only when it is sent into the system's path (speed mode
+  SPEED_MODE regards no right of way); while far it stands at its own stop line.
+
+The labels are read from SUMO at every step (the cell a tester is read back in), the commanded
+cells are in the step message next to the positions, speeds and accelerations read back.
 
 The system sees a :class:`~avtest.sim.views.ConflictView`: the stop line (as its stop position
 and its ``stop_line``) and the two testers as obstacles (the distance along its path to where it
 would enter the tester's path, the straight-line distance, whether the tester is in its path).
 
-The all-way stop: the testers ignore it (avtest places them); ``component-av`` keeps its own
-stop (the stop-line planner of :mod:`avtest.sim.left_turn_planner`, driving in speed mode 0);
-``sumo-default`` is SUMO's driver: it stops at the line for a moment only (the grounding counts a
-stop at any SUMO step since the last discrete step: the step message's ``sut.slowest``) and then
-follows SUMO's junction model, which does not yield to the tester car avtest has put in the
-junction (it has no approach registered there).
+``component-av`` keeps the all-way stop (the stop-line planner of
+:mod:`avtest.sim.left_turn_planner`, driving in speed mode 0); ``sumo-default`` is SUMO's
+driver: it stops at the line for a moment only (the grounding counts a stop at any SUMO step
+since the last discrete step: the step message's ``sut.slowest``) and then follows SUMO's
+junction model, which sees the tester car as an ordinary vehicle approaching and crossing the
+junction.
 
 If the system makes a move the game graph does not have (a faulty one turns while a tester is in
 its path), the strategy has no move in the winning set; the testers then clear out
 (:func:`avtest.scenarios.left_turn.clear_out`: a tester in the path leaves, one not yet in the
 path waits until the system is done, then passes), so the assumptions of the system still hold
-and the verdict is the system's.
+and the verdict is the system's. One exception (:func:`_clear_out`): SUMO's drivers yield to a
+pedestrian waiting on the walking area before a crossing, so a pedestrian at the kerb crosses
+once a turning system has stood still for a whole round (else neither would ever move).
 
 Options: ``rollouts`` (Monte Carlo rollouts per tester decision) and ``conflict_rounds`` (rounds
 a tester may stay in the system's path), the case's parameters.
@@ -91,12 +111,19 @@ __all__ = [
     "LeftTurnCells",
     "Cell",
     "cells_of",
+    "car_speed",
+    "ped_speed",
     "DT",
     "ROUND_STEPS",
     "CONFLICT_ROUNDS",
+    "CAR_MAX_SPEED",
+    "CAR_MAX_ACCEL",
+    "CAR_MAX_DECEL",
+    "PED_MAX_SPEED",
 ]
 
-ROUND_STEPS = 4  # discrete steps per game round (1 s) while the system's state stays the same
+ROUND_STEPS = 8  # discrete steps per game round (2 s): the slowest move fits (move_seconds)
+SETTLE_STEPS = 4  # steps with the turn done and both testers gone before the run ends
 CONFLICT_ROUNDS = lt.CONFLICT_ROUNDS  # rounds a tester may stay in the system's path
 SUT_APPROACH = "south"  # the arm the system comes from
 SUT_EXIT = "west"  # its left turn's exit arm
@@ -104,11 +131,18 @@ CAR_FROM, CAR_TO = "north", "south"  # the oncoming tester car goes straight
 SUT_TOP_SPEED = 10.0  # m/s, the system's vehicle type's top speed
 SUT_HALF = 0.9  # half the width of SUMO's default car
 WAIT_ZONE = 3.0  # metres before the stop line where standing still is waiting at it
-CAR_FAR = 22.8  # metres before its stop line where the oncoming car waits while far
-CAR_GONE = 10.0  # metres into south_out where it is once gone
-PED_AWAY = 0.5  # metres into the exit arm's sidewalk (next to the crossing) while away
+CAR_MAX_SPEED = 10.0  # m/s, the tester car's top speed
+CAR_MAX_ACCEL = 3.0  # m/s², its strongest acceleration
+CAR_MAX_DECEL = 4.5  # m/s², its strongest braking
+PED_MAX_SPEED = 1.5  # m/s, the tester pedestrian's fastest walk
+SPEED_MODE = 6  # SUMO speed mode of the tester car: max accel and decel regarded, nothing else
+CAR_LINE_GAP = 0.3  # metres before its stop line where the car stands while far
+CAR_HOLD_PAST = 0.5  # metres past "centred on the system's path" where it stands in conflict
+CAR_GONE = 10.0  # metres into south_out where it stands once gone
+PED_START = 0.0  # where it starts on the exit arm's sidewalk: at the junction
+PED_KERB = 0.3  # metres before the crossing where it stands while away
 PED_MARGIN = 0.8  # metres of crossing either side of the exit lane that count as in the path
-PED_GONE = 2.4  # metres past the exit lane on the crossing once gone
+PED_GONE = 2.4  # metres past the exit lane on the crossing where it stands once gone
 CAR_LENGTH = 5.0  # SUMO's default passenger car
 TESTER_CAR_TYPE = "tester_car"
 _SAMPLES = 20  # samples per metre where the geometry searches along a lane's shape
@@ -116,20 +150,33 @@ _SAMPLES = 20  # samples per metre where the geometry searches along a lane's sh
 
 @dataclass(frozen=True)
 class Cell:
-    """Where a tester is put for one of its discrete states: a lane and a position on it."""
+    """A tester's discrete state on the network: the range ``lo <= x < hi`` of its coordinate
+    along its path where it is read back in that state (None: unbounded) and the ``target``
+    where its speed profile takes it and it stands."""
 
     state: str
     k: int
-    lane: str
-    pos: float
+    lo: float | None
+    hi: float | None
+    target: float
+
+    def holds(self, x: float) -> bool:
+        """The coordinate ``x`` is in this cell's range."""
+        return (self.lo is None or x >= self.lo) and (self.hi is None or x < self.hi)
 
     def to_json(self) -> dict:
-        return {"state": self.state, "k": self.k, "lane": self.lane, "pos": self.pos}
+        return {
+            "state": self.state,
+            "k": self.k,
+            "lo": self.lo,
+            "hi": self.hi,
+            "target": self.target,
+        }
 
 
 @dataclass(frozen=True)
 class LeftTurnCells:
-    """Discrete states ↔ lanes and positions on ``four_way`` (see the module docstring)."""
+    """Discrete states ↔ ranges of positions on ``four_way`` (see the module docstring)."""
 
     sut_route: tuple[str, str]
     sut_via: str  # the internal lane of the left turn
@@ -139,50 +186,72 @@ class LeftTurnCells:
     car_lanes: tuple[str, str, str]  # far, conflict (internal), gone
     car_via_length: float
     car_cross: float  # position on the car's internal lane where the system's path crosses it
-    car_stop_line: float
+    car_stop_line: float  # metres along the car's route (the end of north_in)
     crossing_lane: str
+    crossing_length: float
+    ped_corner: str  # the walking area between the exit arm's sidewalk and the crossing
+    ped_corner_length: float
     ped_sidewalk: str
-    ped_walk: tuple[str, str]  # the pedestrian's walk (it never walks: avtest places it)
+    ped_walk: tuple[str, str]  # the pedestrian's walk: over the crossing of the exit arm
+    ped_arrival: float  # where its walk ends on the second edge (near the junction)
     ped_zone: tuple[float, float]  # positions on the crossing that are the system's exit lane
     car_entry: float  # metres along the system's route where it enters the car's path
     ped_entry: float  # … and the pedestrian's
     conflict_rounds: int = CONFLICT_ROUNDS
 
+    @property
+    def car_hold(self) -> float:
+        """Where the car's front stands in conflict (along its route): its body across the
+        system's path."""
+        return round(self.car_stop_line + self.car_cross + CAR_LENGTH / 2 + CAR_HOLD_PAST, 3)
+
     def car_cell(self, state: str, k: int) -> Cell:
-        """The tester car's cell in state ``state`` at round ``k`` of it."""
-        far, conflict, gone = self.car_lanes
+        """The tester car's cell in state ``state`` (at round ``k`` of it)."""
+        line, via_end = self.car_stop_line, round(self.car_stop_line + self.car_via_length, 3)
         if state == "far":
-            return Cell(state, k, far, round(self.car_stop_line - CAR_FAR, 3))
-        if state == "conflict":  # its body across the system's path, a bit further each round
-            span = CAR_LENGTH - 2.0
-            pos = self.car_cross + 1.0 + span * (k - 1) / max(self.conflict_rounds - 1, 1)
-            return Cell(state, k, conflict, round(min(pos, self.car_via_length), 3))
-        return Cell(state, k, gone, CAR_GONE)
+            return Cell(state, k, None, line, round(line - CAR_LINE_GAP, 3))
+        if state == "conflict":
+            return Cell(state, k, line, via_end, self.car_hold)
+        return Cell(state, k, via_end, None, round(via_end + CAR_GONE, 3))
 
     def ped_cell(self, state: str, k: int) -> Cell:
-        """The tester pedestrian's cell in state ``state`` at round ``k`` of it."""
+        """The tester pedestrian's cell in state ``state`` (at round ``k`` of it)."""
         lo, hi = self.ped_zone
+        edge = round(hi + PED_MARGIN, 3)
         if state == "away":
-            return Cell(state, k, self.ped_sidewalk, PED_AWAY)
+            return Cell(state, k, None, 0.0, -PED_KERB)
         if state == "crossing":
-            pos = lo + (hi - lo) * k / (self.conflict_rounds + 1)
-            return Cell(state, k, self.crossing_lane, round(pos, 3))
-        return Cell(state, k, self.crossing_lane, round(hi + PED_GONE, 3))
+            return Cell(state, k, 0.0, edge, round((lo + hi) / 2, 3))
+        return Cell(state, k, edge, None, round(hi + PED_GONE, 3))
 
-    def car_state(self, lane: str) -> str:
-        """The car's discrete state read back from its lane."""
-        return dict(zip(self.car_lanes, ("far", "conflict", "gone"))).get(lane, "unknown")
+    def car_position(self, lane: str, lane_pos: float) -> float | None:
+        """The car's front along its route (None: not on its route's lanes)."""
+        offsets = dict(zip(self.car_lanes, (0.0, self.car_stop_line, self.car_stop_line)))
+        if lane == self.car_lanes[2]:
+            return self.car_stop_line + self.car_via_length + lane_pos
+        return None if lane not in offsets else offsets[lane] + lane_pos
 
-    def ped_state(self, lane: str, pos: float) -> str:
-        """The pedestrian's discrete state read back from its lane and position."""
+    def ped_position(self, lane: str, lane_pos: float) -> float:
+        """The pedestrian along its walk (metres, 0 where the crossing begins): its position on
+        the crossing; on the walking area before it, minus the distance left on its path there
+        (SUMO's striping model counts it down to the crossing); on the sidewalk before it (its
+        start), minus that plus the walking area's nominal length; after it, past the crossing's
+        length."""
+        if lane == self.crossing_lane:
+            return lane_pos
+        if lane == self.ped_corner:
+            return -lane_pos
         if lane == self.ped_sidewalk:
-            return "away"
-        if lane != self.crossing_lane:
-            return "unknown"
-        lo, hi = self.ped_zone
-        if lo - PED_MARGIN <= pos <= hi + PED_MARGIN:
-            return "crossing"
-        return "gone" if pos > hi + PED_MARGIN else "unknown"
+            return -(lane_pos + self.ped_corner_length)
+        return self.crossing_length + lane_pos
+
+    def car_state(self, x: float | None) -> str:
+        """The car's discrete state read back from its position along its route."""
+        return _state_of(x, [self.car_cell(s, 0) for s in ("far", "conflict", "gone")])
+
+    def ped_state(self, x: float) -> str:
+        """The pedestrian's discrete state read back from its position along its walk."""
+        return _state_of(x, [self.ped_cell(s, 0) for s in ("away", "crossing", "gone")])
 
     def sut_state(
         self, lane: str, lane_pos: float, position: float, speed: float, last: str
@@ -199,6 +268,18 @@ class LeftTurnCells:
         order = lt.SYSTEM_STATES
         return max(now, last, key=order.index)
 
+    def move_seconds(self) -> dict[str, float]:
+        """The slowest realization of each kind of tester move with the declared limits (from
+        standing on its target): into the system's path and out of it."""
+        car_out = self.car_stop_line + self.car_via_length - self.car_hold
+        ped_out = self.ped_cell("crossing", 1).hi - self.ped_cell("crossing", 1).target
+        return {
+            "car far->conflict": round(math.sqrt(2 * CAR_LINE_GAP / CAR_MAX_ACCEL), 3),
+            "car conflict->gone": round(math.sqrt(2 * car_out / CAR_MAX_ACCEL), 3),
+            "ped away->crossing": round(PED_KERB / PED_MAX_SPEED, 3),
+            "ped crossing->gone": round(ped_out / PED_MAX_SPEED, 3),
+        }
+
     def to_json(self) -> dict:
         """The geometry and every tester cell, for the meta message."""
         rounds = self.conflict_rounds
@@ -209,6 +290,8 @@ class LeftTurnCells:
             "car_route": list(self.car_route),
             "car_lanes": list(self.car_lanes),
             "crossing_lane": self.crossing_lane,
+            "crossing_length": self.crossing_length,
+            "ped_corner": self.ped_corner,
             "ped_sidewalk": self.ped_sidewalk,
             "ped_zone": list(self.ped_zone),
             "car_entry": self.car_entry,
@@ -222,7 +305,14 @@ class LeftTurnCells:
                     self.ped_cell(s, k).to_json() for s, k in _modes("away", "crossing", rounds)
                 ],
             },
+            "move_seconds": self.move_seconds(),
         }
+
+
+def _state_of(x: float | None, cells: list[Cell]) -> str:
+    if x is None:
+        return "unknown"
+    return next((c.state for c in cells if c.holds(x)), "unknown")
 
 
 def _modes(idle: str, busy: str, rounds: int) -> list[tuple[str, int]]:
@@ -246,6 +336,7 @@ def cells_of(net_dir: Path) -> LeftTurnCells:
     stop_line = net.getLane(sut_in["in_lane"]).getLength()
     crossing = net.getLane(sut_out["crossing"] + "_0")
     turn, car_lane = net.getLane(sut_via), net.getLane(car_via)
+    corner = _corner(net_file(net_dir), crossing.getEdge().getID(), sut_out["out"], net_dir)
 
     def entry(shape: Any, clearance: float) -> float:
         return round(stop_line + _entry(turn, shape, clearance, net_dir), 3)
@@ -261,8 +352,12 @@ def cells_of(net_dir: Path) -> LeftTurnCells:
         car_cross=_nearest(car_lane, turn.getShape()),
         car_stop_line=net.getLane(car_in["in_lane"]).getLength(),
         crossing_lane=crossing.getID(),
+        crossing_length=crossing.getLength(),
+        ped_corner=corner,
+        ped_corner_length=net.getLane(corner).getLength(),
         ped_sidewalk=f"{sut_out['out']}_{meta.get('sidewalk_lane_index', 0)}",
         ped_walk=(sut_out["out"], sut_out["in"]),
+        ped_arrival=round(net.getEdge(sut_out["in"]).getLength() - 1.0, 3),
         ped_zone=_ped_zone(crossing, net.getLane(sut_out["out_lane"])),
         car_entry=entry(car_lane.getShape(), 0.9 + SUT_HALF + 0.5),
         ped_entry=entry(crossing.getShape(), crossing.getWidth() / 2 + SUT_HALF),
@@ -275,6 +370,22 @@ def _via(net: Any, a: dict, b: dict, net_dir: Path) -> str:
         if c.getFromLane().getID() == a["in_lane"]:
             return c.getViaLaneID()
     raise SimulationError(f"network {net_dir.name}: no lane from {a['in']} to {b['out']}")
+
+
+def _corner(path: Path, crossing: str, sidewalk: str, net_dir: Path) -> str:
+    """The walking area's lane between the edge ``sidewalk`` and the ``crossing`` (from the
+    pedestrian connections of the .net.xml)."""
+    import xml.etree.ElementTree as ET
+
+    near: dict[str, set[str]] = {}
+    for c in ET.parse(path).getroot().iter("connection"):
+        a, b = c.get("from", ""), c.get("to", "")
+        near.setdefault(a, set()).add(b)
+        near.setdefault(b, set()).add(a)
+    for area, others in sorted(near.items()):
+        if area.startswith(":") and crossing in others and sidewalk in others:
+            return f"{area}_0"
+    raise SimulationError(f"network {net_dir.name}: no walking area next to {crossing}")
 
 
 def _nearest(lane: Any, path: Any) -> float:
@@ -312,11 +423,26 @@ def _ped_zone(crossing: Any, exit_lane: Any) -> tuple[float, float]:
     return (round(middle - half, 3), round(middle + half, 3))
 
 
+def car_speed(speed: float, gap: float, h: float = SIM_STEP) -> float:
+    """The tester car's speed for the next SUMO step of ``h`` seconds: as fast as its limits
+    allow while it can still stop within ``gap`` metres (its target ahead; Euler steps: v·h
+    this step, then v²/(2·CAR_MAX_DECEL) of braking), never braking harder than CAR_MAX_DECEL."""
+    b = CAR_MAX_DECEL
+    stop = -b * h + math.sqrt((b * h) ** 2 + 2 * b * max(gap, 0.0))
+    return max(0.0, speed - b * h, min(CAR_MAX_SPEED, speed + CAR_MAX_ACCEL * h, stop))
+
+
+def ped_speed(gap: float, h: float = SIM_STEP) -> float:
+    """The pedestrian's walking speed for the next SUMO step: PED_MAX_SPEED, slower to stop on
+    its target ``gap`` metres ahead, 0 once there (it never walks back)."""
+    return min(PED_MAX_SPEED, max(gap, 0.0) / h)
+
+
 @register
 class LeftTurnGrounding(SumoGrounding):
     """The all-way stop of ``four_way``: the SUT turning left, the tester car and pedestrian
-    placed on the cells the Monte Carlo strategy chooses (the arena has no geometry:
-    ``model()`` is None)."""
+    driven by SUMO's physics to the cells the Monte Carlo strategy chooses (the arena has no
+    geometry: ``model()`` is None)."""
 
     case = "left_turn"
     network = "four_way"
@@ -337,9 +463,14 @@ class LeftTurnGrounding(SumoGrounding):
         _add_actors(sim, self.cells, self.sut_start)
         self.s_game, self.t = self.game.initial
         self.history = [(self.s_game, self.t)]
+        self.commanded = self._cells_of(self.t)
         self.sys_last = "approach"
+        self.round_start = 0
+        self.round_fastest = 0.0  # the system's fastest speed since the round started
         self.settled = 0
         self.slowest = math.inf  # the ego's slowest speed since the last discrete step
+        self.car_accel = (0.0, 0.0)  # the car's extreme accelerations over the last step
+        self.ped_last_speed = 0.0
         return {
             "grounding": {
                 **self.cells.to_json(),
@@ -347,6 +478,15 @@ class LeftTurnGrounding(SumoGrounding):
                 "sim_step": SIM_STEP,
                 "round_steps": ROUND_STEPS,
                 "sut_start": self.sut_start,
+                "limits": {
+                    "car": {
+                        "max_speed": CAR_MAX_SPEED,
+                        "max_accel": CAR_MAX_ACCEL,
+                        "max_decel": CAR_MAX_DECEL,
+                        "speed_mode": SPEED_MODE,
+                    },
+                    "ped": {"max_speed": PED_MAX_SPEED},
+                },
             },
             "strategy": lt.strategy_summary(self.game, self.mcts, seed, rounds),
         }
@@ -360,49 +500,49 @@ class LeftTurnGrounding(SumoGrounding):
         # driver stops at the all-way stop for a moment only)
         slowest = min(ego["speed"], self.slowest)
         sys = self._sut_state(ego, position, slowest)
-        source, options = self._decide(sys, k)
-        cells = {"car": self.cells.car_cell(*self.t[0:2]), "ped": self.cells.ped_cell(*self.t[2:4])}
-        placed = _place(sim, cells)
-        labels = {"sys": sys, **self._read_back(k, cells, placed)}
-        obstacles = _obstacles(self.cells, ego, position, placed, labels)
+        read = self._read_testers(sim)
+        self.round_fastest = max(self.round_fastest, ego["speed"])
+        labels = {"sys": sys, "car": read["car"]["state"], "ped": read["ped"]["state"]}
+        game = self._decide(sys, k, labels)
+        obstacles = _obstacles(self.cells, ego, position, read, labels)
         stop = self.cells.stop_line
         view = ConflictView(stop_position=stop, obstacles=obstacles, stop_line=stop)
         obs = Observation(k, sim.time, ego["speed"], position, DT, self.setup.visibility, view)
         record = {
             "sut": {**ego, "position": position, "state": sys, "slowest": slowest},
             "testers": {
-                name: {"state": labels[name], "commanded": cells[name].to_json(), **placed[name]}
+                name: {**read[name], "commanded": self.commanded[name].to_json()}
                 for name in ("car", "ped")
             },
-            "game": {
-                "decision": source,
-                "system": list(self.s_game),
-                "testers": list(self.t),
-                "options": options,
-            },
+            "game": game,
             "obstacles": [o.__dict__ for o in obstacles],
             "collisions": [list(c) for c in sim.collisions()],
         }
         self.sys_last = sys
-        return Step(labels, obs, record, sim.time, {"k": k, "speed": ego["speed"], "cells": cells})
+        return Step(labels, obs, record, sim.time, {"k": k, "speed": ego["speed"]})
 
     def finished(self, step: Step) -> bool:
-        """The system is done and both testers are gone, for a whole round."""
-        done = step.labels["sys"] == "done" and self.t[0] == self.t[2] == "gone"
+        """The system is done and both testers are gone (read back and commanded), for
+        SETTLE_STEPS steps."""
+        labels = step.labels
+        commanded = self.t[0] == self.t[2] == "gone"
+        done = labels["sys"] == "done" and labels["car"] == labels["ped"] == "gone" and commanded
         self.settled = self.settled + 1 if done else 0
-        return self.settled >= ROUND_STEPS
+        return self.settled >= SETTLE_STEPS
 
     def apply(self, sim: SumoSession, step: Step, command: Command | None) -> None:
         drive(sim, command, step.state["speed"])
         self.slowest = math.inf
+        low, high = math.inf, -math.inf
         for _ in range(self.substeps):
+            _steer(sim, self.cells, self.commanded)
             sim.step()
             if "ego" in sim.vehicles():
                 self.slowest = min(self.slowest, sim.ts.vehicle.getSpeed("ego"))
-        after = _testers(sim)
-        for name, cell in step.state["cells"].items():
-            if not _at(after[name], cell):
-                raise SimulationError(f"step {step.state['k']}: SUMO moved the {name} tester")
+            if "car" in sim.vehicles():
+                accel = float(sim.ts.vehicle.getAcceleration("car"))
+                low, high = min(low, accel), max(high, accel)
+        self.car_accel = (low, high)
 
     def _sut_state(self, ego: dict, position: float, slowest: float) -> str:
         """The system's discrete state at this step (``slowest``: since the last step)."""
@@ -412,51 +552,142 @@ class LeftTurnGrounding(SumoGrounding):
             sys = "turn"  # it moves off the stop line: the turn has begun
         return sys
 
-    def _decide(self, sys: str, k: int) -> tuple[str, list | None]:
+    def _read_testers(self, sim: SumoSession) -> dict[str, dict]:
+        """Both testers as SUMO has them: lane, position, coordinate along the path, state (the
+        cell they are in), speed and acceleration."""
+        read = _testers(sim)
+        car, ped = read["car"], read["ped"]
+        car["along"] = self.cells.car_position(car["lane"], car["lane_pos"])
+        car["state"] = self.cells.car_state(car["along"])
+        car["accel_range"] = [round(a, 6) for a in self.car_accel]
+        ped["along"] = self.cells.ped_position(ped["lane"], ped["lane_pos"])
+        ped["state"] = self.cells.ped_state(ped["along"])
+        ped["accel"] = (ped["speed"] - self.ped_last_speed) / DT
+        self.ped_last_speed = ped["speed"]
+        return read
+
+    def _round_starts(self, sys: str, k: int) -> bool:
+        return k == 0 or sys != self.sys_last or k - self.round_start >= ROUND_STEPS
+
+    def _decide(self, sys: str, k: int, labels: dict) -> dict:
         """At a round of the game the testers move (the strategy, or off the game graph: they
-        clear out); the decision's source and the testers' options (None between rounds)."""
-        if k == 0 or k % ROUND_STEPS:
-            return ("initial" if k == 0 else "held"), None
-        s2 = (sys, self.s_game[1] | lt.progress_mask(self.s_game[0], self.t))
-        options = [list(o) for o in _options(self.game, s2, self.t)]
+        clear out) from the states read back; the decision's source, the game state, the
+        testers' options (None between rounds) and the moves not realized."""
+        if not self._round_starts(sys, k) or k == 0:
+            source = "initial" if k == 0 else "held"
+            return self._game_record(source, None, [])
+        # the system stood still for the whole last round (SUMO's driver yielding to a tester)
+        stood = self.round_fastest < STOPPED_SPEED and k - self.round_start >= ROUND_STEPS
+        self.round_start, self.round_fastest = k, 0.0
+        unrealized = [
+            {"tester": name, "commanded": cell.to_json(), "read": labels[name]}
+            for name, cell in self.commanded.items()
+            if labels[name] != cell.state
+        ]
+        for u in unrealized:
+            self.events.append(
+                f"step {k}: the {u['tester']} tester was not yet {u['commanded']['state']} "
+                f"(read back {u['read']})"
+            )
+        t = _realized(self.t, labels) if unrealized else self.t
+        s2 = (sys, self.s_game[1] | lt.progress_mask(self.s_game[0], t))
+        options = [list(o) for o in _options(self.game, s2, t)]
         if options:
-            t2, source = self.mcts.decide(s2, self.t, self.history), "mcts"
+            t2, source = self.mcts.decide(s2, t, self.history), "mcts"
         else:
-            t2, source = lt.clear_out(self.t, sys), "off-game"
+            t2, source = _clear_out(t, sys, stood), "off-game"
         self.s_game, self.t = s2, t2
         self.history.append((s2, t2))
-        return source, options
+        self.commanded = self._cells_of(t2)
+        return self._game_record(source, options, unrealized)
 
-    def _read_back(self, k: int, cells: dict[str, Cell], placed: dict[str, dict]) -> dict:
-        """The testers' states read back from SUMO; SimulationError unless on their cells."""
-        states = {
-            "car": self.cells.car_state(placed["car"]["lane"]),
-            "ped": self.cells.ped_state(placed["ped"]["lane"], placed["ped"]["lane_pos"]),
+    def _cells_of(self, t: tuple) -> dict[str, Cell]:
+        return {"car": self.cells.car_cell(t[0], t[1]), "ped": self.cells.ped_cell(t[2], t[3])}
+
+    def _game_record(self, source: str, options: list | None, unrealized: list) -> dict:
+        return {
+            "decision": source,
+            "system": list(self.s_game),
+            "testers": list(self.t),
+            "options": options,
+            "unrealized": unrealized,
         }
-        for name, state in states.items():
-            if state != cells[name].state or not _at(placed[name], cells[name]):
-                raise SimulationError(
-                    f"step {k}: the {name} tester was commanded to {cells[name].to_json()} "
-                    f"but SUMO has it on {placed[name]['lane']} at "
-                    f"{placed[name]['lane_pos']:.2f} m"
-                )
-        return states
+
+
+def _clear_out(t: tuple, sys: str, stood: bool) -> tuple:
+    """Off the game graph, :func:`avtest.scenarios.left_turn.clear_out`; but a pedestrian at
+    the kerb that a turning system stands still for (SUMO's drivers yield to a pedestrian
+    waiting at a crossing) crosses now, or neither would ever move."""
+    t2 = lt.clear_out(t, sys)
+    if stood and sys == "turn" and t2[2] == "away" and t2[0] != "conflict":
+        return (*t2[:2], "crossing", 1, t2[4])
+    return t2
+
+
+def _realized(t: tuple, labels: dict) -> tuple:
+    """The game's tester state from the states read back (a round counter of 1 for a state
+    not yet commanded, the commanded counter where the state is the commanded one)."""
+    car, kc, ped, kp, r = t
+
+    def counter(state: str, commanded: str, k: int) -> int:
+        if state == commanded:
+            return k
+        return 1 if state in ("conflict", "crossing") else 0
+
+    c = labels["car"] if labels["car"] != "unknown" else car
+    p = labels["ped"] if labels["ped"] != "unknown" else ped
+    return (c, counter(c, car, kc), p, counter(p, ped, kp), r)
 
 
 def _add_actors(sim: SumoSession, cells: LeftTurnCells, sut_start: float) -> None:
-    """The system's car before the stop line, the tester car far, the pedestrian away; one SUMO
-    step, then the testers held (speed mode 0, speed 0: SUMO never moves them)."""
+    """The system's car before the stop line, the tester car standing at its stop line (speed
+    mode SPEED_MODE), the pedestrian on the exit arm's sidewalk; one SUMO step."""
     sut_vehicle_type(sim, SUT_TOP_SPEED)
     sim.add_vehicle("ego", cells.sut_route, "sut", depart_pos=sut_start, depart_speed=0.0)
-    sim.vehicle_type(TESTER_CAR_TYPE, sigma=0.0, speed_factor=1.0, speed_deviation=0.0)
+    sim.vehicle_type(
+        TESTER_CAR_TYPE,
+        accel=CAR_MAX_ACCEL,
+        decel=CAR_MAX_DECEL,
+        emergency_decel=CAR_MAX_DECEL,
+        max_speed=CAR_MAX_SPEED,
+        sigma=0.0,
+        speed_factor=1.0,
+        speed_deviation=0.0,
+    )
     far = cells.car_cell("far", 0)
-    sim.add_vehicle("car", cells.car_route, TESTER_CAR_TYPE, depart_pos=far.pos)
-    sim.vehicle_type(PEDESTRIAN_TYPE, base="DEFAULT_PEDTYPE", speed_factor=1.0, speed_deviation=0.0)
+    sim.add_vehicle("car", cells.car_route, TESTER_CAR_TYPE, depart_pos=far.target)
+    sim.vehicle_type(
+        PEDESTRIAN_TYPE,
+        base="DEFAULT_PEDTYPE",
+        max_speed=PED_MAX_SPEED,
+        speed_factor=1.0,
+        speed_deviation=0.0,
+    )
     walk = cells.ped_walk
-    sim.add_person("ped", walk[0], PED_AWAY, list(walk), 1.0, ptype=PEDESTRIAN_TYPE)
+    sim.add_person("ped", walk[0], PED_START, list(walk), cells.ped_arrival, ptype=PEDESTRIAN_TYPE)
     sim.step()
-    sim.command_speed("car", 0.0)
-    sim.set_person_speed("ped", 0.0)
+    try:
+        sim.ts.vehicle.setSpeedMode("car", SPEED_MODE)
+        sim.ts.vehicle.setSpeed("car", 0.0)
+        sim.set_person_speed("ped", 0.0)
+    except Exception as e:
+        raise SimulationError(f"cannot start the testers: {e}") from None
+
+
+def _steer(sim: SumoSession, cells: LeftTurnCells, commanded: dict[str, Cell]) -> None:
+    """One SUMO step's speed commands: each tester towards its commanded cell's target."""
+    v, p = sim.ts.vehicle, sim.ts.person
+    try:
+        along = cells.car_position(v.getLaneID("car"), v.getLanePosition("car"))
+        if along is None:
+            raise SimulationError(f"the tester car left its route at {sim.time:.2f} s")
+        v.setSpeed("car", car_speed(v.getSpeed("car"), commanded["car"].target - along))
+        walked = cells.ped_position(p.getLaneID("ped"), p.getLanePosition("ped"))
+        p.setSpeed("ped", ped_speed(commanded["ped"].target - walked))
+    except SimulationError:
+        raise
+    except Exception as e:
+        raise SimulationError(f"cannot steer the testers at {sim.time:.2f} s: {e}") from None
 
 
 def _options(game: Any, s2: tuple, t: tuple) -> list[tuple]:
@@ -466,20 +697,6 @@ def _options(game: Any, s2: tuple, t: tuple) -> list[tuple]:
         return []
 
 
-def _place(sim: SumoSession, cells: dict[str, Cell]) -> dict[str, dict]:
-    """Put the testers on their cells (moveTo: immediate, outside SUMO's models); where SUMO
-    has them then."""
-    car, ped = cells["car"], cells["ped"]
-    try:
-        sim.ts.vehicle.moveTo("car", car.lane, car.pos)
-        sim.command_speed("car", 0.0)
-        sim.ts.person.moveTo("ped", ped.lane, ped.pos)
-        sim.set_person_speed("ped", 0.0)
-    except Exception as e:
-        raise SimulationError(f"cannot place the testers at {sim.time:.2f} s: {e}") from None
-    return _testers(sim)
-
-
 def _testers(sim: SumoSession) -> dict[str, dict]:
     if "car" not in sim.vehicles() or "ped" not in sim.persons():
         raise SimulationError(f"a tester left the simulation at {sim.time:.2f} s")
@@ -487,13 +704,22 @@ def _testers(sim: SumoSession) -> dict[str, dict]:
     ped = sim.person_state("ped")
     lane = sim.ts.person.getLaneID("ped")
     return {
-        "car": {"lane": car["lane"], "lane_pos": car["lane_pos"], "x": car["x"], "y": car["y"]},
-        "ped": {"lane": lane, "lane_pos": ped["lane_pos"], "x": ped["x"], "y": ped["y"]},
+        "car": {
+            "lane": car["lane"],
+            "lane_pos": car["lane_pos"],
+            "x": car["x"],
+            "y": car["y"],
+            "speed": car["speed"],
+            "accel": float(sim.ts.vehicle.getAcceleration("car")),
+        },
+        "ped": {
+            "lane": lane,
+            "lane_pos": ped["lane_pos"],
+            "x": ped["x"],
+            "y": ped["y"],
+            "speed": ped["speed"],
+        },
     }
-
-
-def _at(read: dict, cell: Cell) -> bool:
-    return read["lane"] == cell.lane and abs(read["lane_pos"] - cell.pos) <= 1e-6
 
 
 def _obstacles(
