@@ -29,19 +29,16 @@ from pathlib import Path
 
 from avtest.campaign.execute import CampaignRef, execute_run, run_record
 from avtest.errors import AvtestError, SpecError
+from avtest.sim.groundings import MODULES
 
 __all__ = ["CampaignInterrupted", "interruptible", "run_in_processes", "kill_children"]
 
-# imported once by the fork server, so that a run's process starts with them loaded
+# imported once by the fork server, so that a run's process starts with them loaded (the SUMO
+# groundings; highway-env's load on first use, as in any process)
 PRELOAD = (
     "avtest.campaign.execute",
     "avtest.sim.groundings",
-    "avtest.sim.sumo.pedestrian",
-    "avtest.sim.sumo.lane_change",
-    "avtest.sim.sumo.left_turn",
-    "avtest.sim.sumo.alice",
-    "avtest.sim.sumo.route",
-    "avtest.sim.sumo.stop_sign",
+    *MODULES["sumo"],
     "avtest.diagnostics.log_diagnosis",
     "libsumo",
     "matplotlib.pyplot",

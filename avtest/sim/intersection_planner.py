@@ -38,7 +38,25 @@ CRUISE = 10.0  # m/s on the approach
 TURN_SPEED = 6.0  # m/s through the intersection
 COMFORT_DECEL = 3.0  # m/s², braking towards the stop line
 GAP_TIME = 6.0  # seconds: a car this close to the junction (in time) closes the gap
+# a moving car on the through road is predicted to accelerate at up to this towards the road's
+# speed limit (its arrival time is the earliest it could reach the junction)
+TRAFFIC_ACCEL = 3.0  # m/s²
+ROAD_SPEED = 13.9  # m/s (50 km/h)
 D_EMERGENCY = 8.0  # metres the emergency stop keeps free ahead (6 m/s: 2 m braking + margin)
+
+
+def earliest_arrival(distance: float, speed: float) -> float:
+    """Seconds until a car ``distance`` metres before the junction at ``speed`` could reach it,
+    accelerating at TRAFFIC_ACCEL up to ROAD_SPEED (never slower than it is)."""
+    if distance <= 0:
+        return 0.0
+    v = max(speed, 0.0)
+    top = max(ROAD_SPEED, v)
+    t_top = (top - v) / TRAFFIC_ACCEL
+    d_top = v * t_top + TRAFFIC_ACCEL * t_top**2 / 2
+    if distance <= d_top:
+        return (-v + (v * v + 2 * TRAFFIC_ACCEL * distance) ** 0.5) / TRAFFIC_ACCEL
+    return t_top + (distance - d_top) / top
 
 
 @dataclass
@@ -137,7 +155,9 @@ class IntersectionPlanner:
             c.id
             for c in view.cars
             if not c.cleared
-            and (c.inside or (c.speed > 0.5 and c.to_junction / c.speed < GAP_TIME))
+            and (
+                c.inside or (not c.waiting and earliest_arrival(c.to_junction, c.speed) < GAP_TIME)
+            )
         ]
         if not self.committed and stood and not closing:
             self.committed = True

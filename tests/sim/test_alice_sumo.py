@@ -61,8 +61,19 @@ def _on_sumo_lane(lanes, network: str, state: dict) -> bool:
     return abs(x - state["x"]) < 0.05 and abs(y - state["y"]) < 0.05
 
 
+def _kinematic_plan(speed: float, accel: float, h: float, sumo_steps: int) -> float:
+    """The odometer of a car that starts from standing and accelerates at ``accel`` up to
+    ``speed``, SUMO step by SUMO step (h seconds each, Euler: it moves by its new speed)."""
+    v = x = 0.0
+    for _ in range(sumo_steps):
+        v = min(speed, v + accel * h)
+        x += v * h
+    return x
+
+
 def check_log(path: Path, lanes) -> RunLog:
-    """From the log alone: tester positions are the strategy's commands, SUT positions SUMO's."""
+    """From the log alone: tester positions are the strategy's commands realized by SUMO's
+    dynamics within the testers' limits, SUT positions SUMO's."""
     log = RunLog.open(path)
     meta, steps = log.meta, log.steps
     name, network = meta["case"], meta["network"]
@@ -75,8 +86,15 @@ def check_log(path: Path, lanes) -> RunLog:
         assert step["k"] == k
         for x, t in step["testers"].items():
             # the strategy's plan, rebuilt from the commands logged so far
-            plan = 0.0 if x not in released else speed * g["dt"] * (k - released[x])
+            n = 0 if x not in released else round((k - released[x]) * g["dt"] / g["sim_step"])
+            plan = _kinematic_plan(speed, g["tester_accel"], g["sim_step"], n)
             assert t["planned_distance"] == pytest.approx(plan, abs=1e-6)
+            if "speed" in t:  # within the declared limits
+                assert t["speed"] <= speed + 1e-9
+                if k and "speed" in steps[k - 1]["testers"][x]:
+                    dv = t["speed"] - steps[k - 1]["testers"][x]["speed"]
+                    assert -g["tester_decel"] * g["dt"] - 1e-9 <= dv
+                    assert dv <= g["tester_accel"] * g["dt"] + 1e-9
             if "distance" in t:  # SUMO's odometer equals the plan (it is still on the network)
                 assert t["distance"] == pytest.approx(plan, abs=1e-6), (name, k, x)
                 assert _on_sumo_lane(lanes, network, t), (name, k, x)

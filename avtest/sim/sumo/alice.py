@@ -22,10 +22,12 @@ DT / SIM_STEP SUMO steps, every label read back from SUMO:
   its rear has left the junction, then ``gone``; T junction: a released car is ``coming``
   before the junction and ``conflict`` in it; ``traffic`` is the most critical of them.
 
-The testers are driven by avtest only (speed mode 0, no SUMO model): a waiting tester is held
-at speed 0, a released one drives a constant speed (setSpeed: SUMO applies it from the next
-simulation step), so its odometer is exactly the strategy's plan, ``planned_distance`` in the
-log (speed × DT × steps since it was released). The barrier is a static obstacle (a SUMO
+The testers are commanded by avtest and moved by SUMO's dynamics: a waiting tester is held at
+speed 0, a released one is given its cruising speed (setSpeed) and SUMO accelerates it there
+within the tester type's limits (TESTER_ACCEL, TESTER_DECEL; speed mode TESTER_SPEED_MODE keeps
+the safe distance to a leader and the limits, and skips SUMO's junction checks: the testers
+have the right of way in both cases). Its odometer is the strategy's kinematic plan,
+``planned_distance`` in the log (the acceleration ramp, then the cruising speed). The barrier is a static obstacle (a SUMO
 polygon, which no SUMO model sees): the simulator reports its distance along the system's
 planned path and straight along its heading (the :class:`~avtest.sim.views.IntersectionView`'s
 ``path_clear`` and ``ahead_clear``), and component-av's emergency stop uses one of them
@@ -86,22 +88,37 @@ SENSOR_RANGE = 50.0  # metres: the distance sensor's range (and "clear")
 HALF_WIDTH = 1.0  # metres: the car's half width, for the barrier on its path
 BARRIER = ((-12.0, 4.0), (12.0, 4.0))  # the concrete barrier, beyond the through road
 TESTER_TYPE = "tester_car"
+TESTER_ACCEL = 2.6  # m/s²: the testers' declared acceleration limit (SUMO's default car)
+TESTER_DECEL = 4.5  # m/s²: … and braking limit
+# SUMO speed mode of a tester: safe speed to its leader, the type's acceleration and braking
+# limits; no junction checks: the testers have the right of way here (at the all-way stop they
+# arrived first, at the T junction they are on the through road)
+TESTER_SPEED_MODE = 0b00110
 THROUGH_STEPS = 4  # the run ends after this many steps through the intersection
 STRANDED_STEPS = 12  # T junction: ... or once the system has stood this long inside it
 
 
 class _Tester:
-    """A tester car held by avtest until released, then driven at a constant speed."""
+    """A tester car held at speed 0 by avtest until released, then driven towards a constant
+    speed by SUMO's own dynamics: it accelerates at the tester type's TESTER_ACCEL at most
+    (speed mode TESTER_SPEED_MODE), so its odometer after release is the kinematic plan
+    :meth:`planned`."""
 
     def __init__(self, name: str, route: list[str], speed: float, depart: float):
         self.name, self.route, self.speed, self.depart = name, route, speed, depart
         self.released_at: int | None = None  # the step whose command released it
 
     def planned(self, k: int) -> float:
-        """Its odometer at step k as the strategy's commands make it."""
+        """Its odometer at step k as the strategy's commands make it: from standing, SUMO's
+        speed rises by TESTER_ACCEL · SIM_STEP per SUMO step up to ``speed`` (Euler update:
+        each SUMO step moves it by its new speed · SIM_STEP)."""
         if self.released_at is None or k <= self.released_at:
             return 0.0
-        return self.speed * DT * (k - self.released_at)
+        n = round((k - self.released_at) * DT / SIM_STEP)
+        dv = TESTER_ACCEL * SIM_STEP
+        ramp = min(n, math.ceil(self.speed / dv - 1e-9))  # SUMO steps still accelerating
+        rising = sum(min(self.speed, dv * i) for i in range(1, ramp + 1))
+        return (rising + self.speed * (n - ramp)) * SIM_STEP
 
     def read(self, sim: SumoSession) -> dict | None:
         return sim.vehicle_state(self.name) if self.name in sim.vehicles() else None
@@ -111,7 +128,9 @@ class _Tester:
             return
         if go and self.released_at is None:
             self.released_at = k
-        sim.command_speed(self.name, self.speed if self.released_at is not None else 0.0)
+        target = self.speed if self.released_at is not None else 0.0
+        sim.ts.vehicle.setSpeedMode(self.name, TESTER_SPEED_MODE)
+        sim.ts.vehicle.setSpeed(self.name, target)
 
 
 def _zone(state: dict | None, in_edge: str, out_edge: str) -> str:
@@ -166,7 +185,14 @@ class AliceGrounding(SumoGrounding):
         self.strategy = self.library_case.strategy(self.strategy_name)()
         self.synthesis_seconds = getattr(self.strategy, "seconds", 0.0)
         sut_vehicle_type(sim, 10.0 if self.own_driver else 12.5)
-        sim.vehicle_type(TESTER_TYPE, sigma=0.0, speed_factor=1.0, speed_deviation=0.0)
+        sim.vehicle_type(
+            TESTER_TYPE,
+            sigma=0.0,
+            speed_factor=1.0,
+            speed_deviation=0.0,
+            accel=TESTER_ACCEL,
+            decel=TESTER_DECEL,
+        )
         self.sut_start = self.scenario["sut_start"]
         sim.add_vehicle("ego", self.sut_route, "sut", depart_pos=self.sut_start, depart_speed=0.0)
         for x, t in self.testers.items():
@@ -188,6 +214,8 @@ class AliceGrounding(SumoGrounding):
             "stop_line": self.line,
             "sut_start": self.sut_start,
             "tester_speed": self.tester_speed,
+            "tester_accel": TESTER_ACCEL,
+            "tester_decel": TESTER_DECEL,
             **geometry,
         }
         return {"grounding": grounding, "strategy": self.strategy.summary()}
@@ -465,6 +493,11 @@ class TJunctionGrounding(AliceGrounding):
             "strategy": {"source": self.strategy.source, "release": self.released_now},
             "sensing": {"path_clear": view.path_clear, "ahead_clear": view.ahead_clear},
         }
+
+    def _through(self, labels: dict) -> bool:
+        """Through, and no tester coming or in the junction (a released car that is still
+        accelerating has left the through road)."""
+        return labels["sys"] == "done" and labels["traffic"] == "none"
 
     def finished(self, step: Step) -> bool:
         """Through for more than THROUGH_STEPS steps, or stranded (standing) in the junction."""
