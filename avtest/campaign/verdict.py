@@ -9,6 +9,10 @@ its last step). In order:
    where it first fails;
 3. the test objective: not observed → ``inconclusive`` (never blamed on the system);
 4. otherwise ``pass``: the objective was observed and the system was correct.
+
+Besides the test structure's own guarantees, a run whose trace has the simulator's
+``collision`` label (SUMO: the system's car in a collision SUMO reported, at any SUMO step) is
+judged with the safety guarantee every system has, :data:`NO_COLLISION` (``G !collision``).
 """
 
 from __future__ import annotations
@@ -20,7 +24,9 @@ from avtest.contracts.structure import TestStructure
 from avtest.logic.ltl import TRUE, And, Formula, Globally
 from avtest.logic.monitor import positions
 
-__all__ = ["judge", "VERDICTS"]
+__all__ = ["judge", "VERDICTS", "NO_COLLISION"]
+
+NO_COLLISION = "G !collision"  # the safety guarantee of every system (simulator's collisions)
 
 VERDICTS = ("pass", "fail", "inconclusive", "error")
 
@@ -55,6 +61,12 @@ def judge(structure: TestStructure, arena: Arena, trace: Sequence[dict]) -> dict
         for c in _conjuncts(formula):
             step = _first_failure(c, arena, trace)
             entry = {"role": role, "formula": str(c), "holds": step is None, "step": step}
+            monitors.append(entry)
+            if step is not None:
+                failed[role].append(entry)
+        if role == "guarantee" and trace and "collision" in trace[0]:
+            step = next((k for k, s in enumerate(trace) if s["collision"]), None)
+            entry = {"role": role, "formula": NO_COLLISION, "holds": step is None, "step": step}
             monitors.append(entry)
             if step is not None:
                 failed[role].append(entry)

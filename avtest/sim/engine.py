@@ -128,6 +128,11 @@ class Grounding(ABC):
         """True when the run ends after this logged step (default: never before max_steps)."""
         return False
 
+    def annotate(self, sim: Any, step: Step) -> Step:
+        """What the simulator itself reports about the step, added to every case's labels and
+        record (default: nothing; SUMO: its collision reports)."""
+        return step
+
     def meta(self, sim: Any) -> dict:
         """Meta keys of the simulator (network, backend, versions)."""
         return {}
@@ -159,6 +164,7 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
             step = grounding.observe(sim, k)
             if step is None:
                 break
+            step = grounding.annotate(sim, step)
             command = sut.act(step.observation) if step.observation is not None else None
             stamp = round(step.time, 6)
             writer.step(

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from avtest.errors import SimulationError
-from avtest.sim.engine import Grounding
+from avtest.sim.engine import Grounding, Step
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command
 from avtest.sim.systems import is_own_driver
@@ -39,6 +39,7 @@ PEDESTRIAN_TYPE = "tester_ped"
 CAR_LENGTH = 5.0  # SUMO's default passenger car
 V_STAND = 0.05  # m/s: slower than this is standing
 LINE_ZONE = 4.0  # metres before a stop line where a car has arrived at it
+EGO = "ego"  # the system under test's vehicle id in every SUMO grounding
 # the striping pedestrian model without random slow-downs (its default dawdling is 0.2)
 DETERMINISTIC_PEDESTRIANS = (
     "--pedestrian.model",
@@ -153,5 +154,21 @@ class SumoGrounding(Grounding):
     def session(self) -> SumoSession:
         return SumoSession(self.net_file, SIM_STEP, self.setup.seed, extra=self.extra)
 
+    #: the ``collision`` label (SUMO's collision reports of the system's car) judges the run
+    #: (G !collision, :mod:`avtest.campaign.verdict`); False where the case's own labels judge
+    #: collisions with who caused them (the lane change)
+    collision_label = True
+
     def meta(self, sim: Any) -> dict:
         return {"network": Path(self.setup.network).name, "backend": sim.backend}
+
+    def annotate(self, sim: SumoSession, step: Step) -> Step:
+        """SUMO's collisions since the last discrete step (every SUMO step in between), in the
+        record (``sumo_collisions``) and, as ``collision`` (the system's car in one), in the
+        labels; then collected afresh."""
+        pairs = sim.collisions()
+        sim.clear_collisions()
+        step.record["sumo_collisions"] = [list(p) for p in pairs]
+        if self.collision_label:
+            step.labels["collision"] = any(EGO in p for p in pairs)
+        return step

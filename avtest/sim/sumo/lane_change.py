@@ -237,6 +237,7 @@ class LaneChangeGrounding(SumoGrounding):
     dt = ROUND
     max_steps = MAX_STEPS
     extra = EXTRA
+    collision_label = False  # blame (SUMO's reports, footprints, who caused it) judges collisions
 
     def __init__(self, setup: RunSetup):
         super().__init__(setup)

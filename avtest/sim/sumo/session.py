@@ -68,6 +68,7 @@ class SumoSession:
         self.ts, self.backend = _load_backend()
         self._running = False
         self._commanded: set[str] = set()  # vehicles whose speed mode is already 0
+        self._collisions: list[tuple[str, str]] = []
 
     def __enter__(self) -> SumoSession:
         if _OPEN:
@@ -123,20 +124,15 @@ class SumoSession:
         return float(self.ts.simulation.getTime())
 
     def step(self, n: int = 1) -> None:
-        """Advance n simulation steps.
-
-        More than one step is one ``simulationStep(until)`` call: SUMO runs the same n steps in
-        its own loop (no binding call per step, subscriptions updated once). The target lies half
-        a step before the n-th step's time, so rounding to SUMO's milliseconds cannot add or drop
-        a step.
-        """
-        if n < 1:
-            return
+        """Advance n simulation steps, one ``simulationStep`` call each, collecting SUMO's
+        collision reports of every step (:meth:`collisions`)."""
         try:
-            if n == 1:
+            for _ in range(n):
                 self.ts.simulationStep()
-            else:
-                self.ts.simulationStep(self.ts.simulation.getTime() + (n - 0.5) * self.step_length)
+                for c in self.ts.simulation.getCollisions():
+                    pair = (c.collider, c.victim)
+                    if pair not in self._collisions:
+                        self._collisions.append(pair)
         except Exception as e:
             raise SimulationError(f"SUMO stopped at t={self.time:.2f} s: {_message(e)}") from None
 
@@ -268,11 +264,13 @@ class SumoSession:
         self.ts.person.setSpeed(pid, speed)
 
     def collisions(self) -> list[tuple[str, str]]:
-        """Collisions of the last step as (collider, victim) pairs."""
-        try:
-            return [(c.collider, c.victim) for c in self.ts.simulation.getCollisions()]
-        except Exception:  # pragma: no cover - older SUMO
-            return []
+        """SUMO's collisions (collider, victim) reported at any step since
+        :meth:`clear_collisions` (vehicles and pedestrians, on lanes and in junctions)."""
+        return list(self._collisions)
+
+    def clear_collisions(self) -> None:
+        """Start collecting collisions afresh (the engine does it after every discrete step)."""
+        self._collisions.clear()
 
 
 def _message(e: BaseException) -> str:
