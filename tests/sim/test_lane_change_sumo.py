@@ -98,14 +98,16 @@ def _check_tester_limits(log: RunLog) -> None:
     """Every step: each tester's speed and acceleration (logged SUMO step by SUMO step) within
     its declared limits, and the logged range holds the step's mean acceleration."""
     g = log.meta["grounding"]
-    lim, tol = g["tester_limits"], g["tolerance"]
-    assert lim["speed"] == g["cruise"] and lim["accel"] > 0 and lim["decel"] > 0
+    limits, tol = g["tester_limits"], g["tolerance"]
     steps = log.steps
     for prev, now in zip(steps, steps[1:]):
         for n in ("t1", "t2"):
+            lim = limits[n]
+            assert lim["max_speed"] == g["cruise"] and lim["max_accel"] > 0 < lim["max_decel"]
             t = now["testers"][n]
-            assert 0.0 <= t["speed"] <= t["max_speed"] <= lim["speed"] + tol, (now["k"], n)
-            assert -lim["decel"] - tol <= t["accel_min"] <= t["accel_max"] <= lim["accel"] + tol
+            assert 0.0 <= t["speed"] <= t["max_speed"] <= lim["max_speed"] + tol, (now["k"], n)
+            assert -lim["max_decel"] - tol <= t["accel_min"]
+            assert t["accel_min"] <= t["accel_max"] <= lim["max_accel"] + tol
             mean = (t["speed"] - prev["testers"][n]["speed"]) / g["round"]
             assert t["accel_min"] - 1e-6 <= mean <= t["accel_max"] + 1e-6, (now["k"], n)
         assert now["labels"]["testers_ok"]

@@ -166,7 +166,7 @@ def test_testers_keep_their_declared_limits_and_never_jump(campaign):
     for run in campaign["runs"]:
         log = RunLog.open(run["log"])
         g, steps = log.meta["grounding"], log.steps
-        car_limits, ped_limits = g["limits"]["car"], g["limits"]["ped"]
+        car_limits, ped_limits = g["tester_limits"]["car"], g["tester_limits"]["ped"]
         dt, tol = g["dt"], 1e-6
         assert car_limits == {
             "max_speed": CAR_MAX_SPEED,

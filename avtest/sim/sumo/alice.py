@@ -216,6 +216,10 @@ class AliceGrounding(SumoGrounding):
             "tester_speed": self.tester_speed,
             "tester_accel": TESTER_ACCEL,
             "tester_decel": TESTER_DECEL,
+            "tester_limits": {
+                x: {"max_speed": t.speed, "max_accel": TESTER_ACCEL, "max_decel": TESTER_DECEL}
+                for x, t in self.testers.items()
+            },
             **geometry,
         }
         return {"grounding": grounding, "strategy": self.strategy.summary()}

@@ -282,7 +282,10 @@ class LaneChangeGrounding(SumoGrounding):
             "car_length": CAR_LENGTH,
             "min_gap": MIN_GAP,
             "tolerance": TOLERANCE,
-            "tester_limits": {"speed": g.cruise, "accel": TESTER_ACCEL, "decel": TESTER_DECEL},
+            "tester_limits": {
+                name: {"max_speed": g.cruise, "max_accel": TESTER_ACCEL, "max_decel": TESTER_DECEL}
+                for name in ("t1", "t2")
+            },
         }
 
     def _place_cars(self, sim: SumoSession, route: list[str]) -> None:

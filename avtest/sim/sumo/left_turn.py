@@ -478,7 +478,7 @@ class LeftTurnGrounding(SumoGrounding):
                 "sim_step": SIM_STEP,
                 "round_steps": ROUND_STEPS,
                 "sut_start": self.sut_start,
-                "limits": {
+                "tester_limits": {
                     "car": {
                         "max_speed": CAR_MAX_SPEED,
                         "max_accel": CAR_MAX_ACCEL,

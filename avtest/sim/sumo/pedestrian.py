@@ -145,6 +145,8 @@ class PedestrianGrounding(SumoGrounding):
             "grounding": {
                 "cell": self.cells.cell,
                 "speed_unit": self.cells.speed_unit,
+                # SUMO's pedestrians change speed at once (no acceleration model)
+                "tester_limits": {"ped": {"max_speed": WALK_SPEED}},
                 "dt": DT,
                 "sim_step": SIM_STEP,
                 "road_end": g.road_end,
