@@ -14,7 +14,7 @@ from __future__ import annotations
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Boolean
 from avtest.contracts.structure import TestStructure
-from avtest.scenarios.case import Case, register
+from avtest.scenarios.case import Case, Parameter, register
 
 PROPOSITIONS = ("school_zone", "work_zone", "goal")
 
@@ -69,6 +69,37 @@ def flow_strategy(mode: str):
     return build
 
 
+def scenario_parameters() -> dict[str, Parameter]:
+    """What each seed of a route run draws (docs/propositions.md): where the system's car
+    starts on its start edge, its top speed, and SUMO's driver imperfection for sumo-default."""
+    return {
+        "sut_depart": Parameter(
+            "sut_depart",
+            0.0,
+            0.0,
+            30.0,
+            sampled=True,
+            doc="metres along the start edge where the car's front starts (at rest)",
+        ),
+        "sut_speed": Parameter(
+            "sut_speed",
+            13.89,
+            10.0,
+            13.89,
+            sampled=True,
+            doc="the car's top (cruising) speed in m/s (the streets' limit is 13.89)",
+        ),
+        "sigma": Parameter(
+            "sigma",
+            0.0,
+            0.0,
+            0.5,
+            sampled=True,
+            doc="SUMO's driver imperfection (Krauss sigma) of the car when sumo-default drives",
+        ),
+    }
+
+
 def _route_case(name: str, mode: str, strategy: str, title: str) -> Case:
     return register(
         Case(
@@ -77,6 +108,7 @@ def _route_case(name: str, mode: str, strategy: str, title: str) -> Case:
             make_arena=lambda: arena(name),
             make_units=unit_tests,
             strategies={strategy: flow_strategy(mode)},
+            parameters=scenario_parameters(),
             simulators=("sumo",),
         )
     )

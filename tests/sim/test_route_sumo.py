@@ -110,3 +110,49 @@ def test_route_map_draws_closures_and_path(campaign):
     _, summary = campaign
     png = run_map_png(RunLog.open(summary["runs"][0]["log"]))
     assert png and png.startswith(b"\x89PNG")
+
+
+def test_seeds_sample_the_scenario_and_give_distinct_runs():
+    """Each seed draws where the car starts, its top speed and (sumo-default) SUMO's sigma: the
+    logged car starts there and never drives faster; 30 seeds give >= 10 distinct runs."""
+    for case, sut in (("route_static", "sumo-default"), ("route_agent", "component-av")):
+        runs = set()
+        for seed in range(1, 31):
+            writer = Recorder()
+            result = run_case(case, make_sut(sut, {}, []), seed, writer)
+            sc = result.scenario
+            assert writer.data["scenario"] == sc
+            assert set(sc) == {"sut_depart", "sut_speed", "sigma"}
+            first = writer.steps[0]["sut"]
+            assert first["edge"] == "start" and abs(first["lane_pos"] - sc["sut_depart"]) < 0.1
+            assert max(s["sut"]["speed"] for s in writer.steps) <= sc["sut_speed"] + 1e-6
+            path = tuple((round(s["sut"]["x"], 3), round(s["sut"]["y"], 3)) for s in writer.steps)
+            runs.add((tuple(sorted(sc.items())), path))
+        assert len(runs) >= 10, (case, len(runs))
+
+
+def test_tester_moves_are_checked_against_driving_limits():
+    """Every commanded tester move is checked against a tester that drives on the network's
+    connections within TESTER_MAX_SPEED / ACCEL / DECEL; the move out of the dead-end park spur
+    has no drivable route and is a run event, as is a move that matters but is not in time."""
+    from avtest.sim.sumo import route as grounding
+
+    writer = Recorder()
+    result = run_case("route_agent", make_sut("component-av", {}, []), 2, writer)
+    limits = writer.data["grounding"]["tester"]["drive_check"]
+    assert limits["max_speed"] == grounding.TESTER_MAX_SPEED
+    moves = [s["testers"]["blocker"]["move"] for s in writer.steps]
+    moves = [m for m in moves if m is not None]
+    assert moves and moves[0]["from"] == "park_east" and not moves[0]["drivable"]
+    for m in moves:
+        if m["drivable"]:
+            assert m["route"][0] == m["from"] and m["route"][-1] == m["to"]
+            assert m["need_s"] >= m["distance_m"] / grounding.TESTER_MAX_SPEED - 1e-6
+            assert m["in_time"] == (m["need_s"] <= m["window_s"])
+        late = not m["drivable"] or (m["matters"] and not m["in_time"])
+        said = [e for e in result.events if e.startswith(f"step {m['step']}: tester move")]
+        assert bool(said) == late, (m, result.events)
+    # the profile: 0.5 * a * t² up and down, or a plateau at the top speed
+    t = grounding.drive_time(10.0, 100.0, 5.0, 5.0)
+    assert abs(t - 2 * (2 * 5.0 / 5.0) ** 0.5) < 1e-9
+    assert abs(grounding.drive_time(100.0, 10.0, 5.0, 5.0) - (2 + 2 + 80 / 10)) < 1e-9

@@ -20,7 +20,7 @@ mode (:class:`RouteGrounding`):
 * ``route_agent`` (MILP-AGENT + GR(1), Sec. 4.7): the static area's cuts are road works from
   the start; the reactive ones are realized by a tester vehicle that the agent's GR(1) strategy
   moves one place (edge) per system move, standing still in the middle of its edge: it blocks
-  a connection (s, t) by standing on t.
+  a connection (s, t) by standing on t (placed there, not driven: see below).
 
 A closure (s, t) is realized in SUMO while the car is on s, by disallowing the car's vehicle
 class on the lanes of t (``lane.setDisallowed``): only the car drives on the network, so while
@@ -31,12 +31,31 @@ its edge (the signs at the junction ahead) and vehicles standing on the edges ah
 avtest/sim/route_planner.py; ``sumo-default``: SUMO's ``rerouteTraveltime`` on the
 permissions, in ``apply``) and never knows the test objective.
 
+Scenario (each seed, :func:`avtest.scenarios.route.scenario_parameters`): where the car's front
+starts on the start edge (``sut_depart``), its top speed (``sut_speed``) and, when SUMO's own
+driver is the SUT, its imperfection (``sigma``); the seed also breaks ties between equal routes.
+
+The tester does not drive yet (issue 16, item 1): it is *placed* in the middle of its commanded
+edge every step. Every commanded move is checked against a tester that would drive on the
+network's connections (SUMO's ``findRoute``, vClass authority) within TESTER_MAX_SPEED,
+TESTER_ACCEL, TESTER_DECEL from standstill to standstill (:func:`drive_time`), against the time
+the car needs at its top speed to reach the junction at the end of its new edge, where the block
+matters; the check is logged with the step (``testers.blocker.move``) and a move that has no
+drivable route, or matters and is not in time, is a run event. On the grid it fails: the park
+spur is a dead end and the network has no turnarounds (``--no-turnarounds``), so the GR(1)
+strategy's first move out of ``park_east`` has no route at all, a move between two edges into
+n23 is a loop of ~300 m, and even a move through n23 (~75 m, >= 9.5 s) takes longer than the
+car's ~5 s along its edge. The tester model of :func:`avtest.synthesis.road_network.edge_tester`
+(any two places sharing a junction, one move per system move) is not realizable by a vehicle on
+this network's connections; see docs/propositions.md.
+
 Options: ``closures=False`` runs the same system without any obstacle or tester (the control
 run that shows the obstacles matter).
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 from avtest.errors import SimulationError
@@ -64,6 +83,12 @@ __all__ = [
 SUT_CLASS = "passenger"
 TESTER_CLASS = "authority"  # the tester vehicle: closures do not apply to it
 TESTER = "blocker"
+# The limits of a tester that would drive between its places (the streets' limit, and the
+# acceleration and braking of the other cases' tester cars): the realizability check of each
+# commanded move uses them (see the module docstring).
+TESTER_MAX_SPEED = 13.89  # m/s
+TESTER_ACCEL = 2.6  # m/s²
+TESTER_DECEL = 4.5  # m/s²
 
 
 class RouteGrounding(SumoGrounding):
@@ -100,8 +125,10 @@ class RouteGrounding(SumoGrounding):
     def _place_vehicles(self, sim: SumoSession) -> None:
         """The SUT's car on its first shortest route; in agent mode the tester at its start."""
         lib = sim.ts
+        self.sut_speed = float(self.scenario["sut_speed"])
+        sigma = float(self.scenario["sigma"]) if self.own_driver else 0.0
         sim.vehicle_type(
-            "sut", accel=2.5, decel=4.5, max_speed=13.89, sigma=0.0, speed_deviation=0.0
+            "sut", accel=2.5, decel=4.5, max_speed=self.sut_speed, sigma=sigma, speed_deviation=0.0
         )
         lib.vehicletype.setVehicleClass("sut", SUT_CLASS)
         first = shortest_route(
@@ -109,9 +136,11 @@ class RouteGrounding(SumoGrounding):
         )
         if first is None:
             raise SimulationError(f"no route from {self.start_edge} to {self.goal}")
-        sim.add_vehicle("ego", first, "sut", depart_pos=0.0, depart_speed=0.0)
+        depart = float(self.scenario["sut_depart"])
+        sim.add_vehicle("ego", first, "sut", depart_pos=depart, depart_speed=0.0)
         self.tester_state: dict | None = None
         self.memory = 0
+        self.move: dict | None = None  # the realizability check of this step's tester move
         if self.agent:
             sim.vehicle_type("tester", max_speed=13.89, sigma=0.0, speed_deviation=0.0)
             lib.vehicletype.setVehicleClass("tester", TESTER_CLASS)
@@ -124,10 +153,20 @@ class RouteGrounding(SumoGrounding):
             k: v for k, v in self.rs.summary.items() if k not in ("times", "synthesis_seconds")
         }
         closures = "lane.setDisallowed on the target edge while the SUT is on the source edge"
+        grounding = {"dt": DT, "sim_step": SIM_STEP, "states": "edges", "closures": closures}
         if self.agent:
-            closures += "; reactive cuts by the tester vehicle"
+            grounding["closures"] += "; reactive cuts by the tester vehicle"
+            grounding["tester"] = {
+                "realization": "placed at the middle of its commanded edge (moveToXY) each step",
+                "drive_check": {
+                    "max_speed": TESTER_MAX_SPEED,
+                    "accel": TESTER_ACCEL,
+                    "decel": TESTER_DECEL,
+                    "route": "SUMO's findRoute on the network's connections (vClass authority)",
+                },
+            }
         return {
-            "grounding": {"dt": DT, "sim_step": SIM_STEP, "states": "edges", "closures": closures},
+            "grounding": grounding,
             "start_edge": self.start_edge,
             "goal_edge": self.goal,
             "closures_enabled": self.closures,
@@ -145,7 +184,7 @@ class RouteGrounding(SumoGrounding):
         entered_closed = False
         if here and here != self.edge:
             entered_closed = (self.edge, here) in self.active  # closed when the car committed
-            self._enter(here, k)
+            self._enter(lib, here, k)
         self._realize(lib)
         testers = self._tester_log(sim)
         label = self.ts.label(self.edge)
@@ -174,7 +213,7 @@ class RouteGrounding(SumoGrounding):
         state = {"k": k, "on_junction": on_junction, "reroute": reroute}
         return Step(labels, obs, record, sim.time, state)
 
-    def _enter(self, edge: str, k: int) -> None:
+    def _enter(self, lib, edge: str, k: int) -> None:
         """The car committed to ``edge``: the history variable, the tester's move, Obs(σ_k)."""
         self.edge = edge
         self.run_edges += 1
@@ -183,10 +222,43 @@ class RouteGrounding(SumoGrounding):
         if self.agent:
             if self.node is None or prev is None:
                 raise SimulationError(f"step {k}: the SUT left the product graph at {edge}")
+            before = self.tester_state["tester"]
             self.tester_state, self.memory = self.rs.tester_move(
                 {"node": prev, **self.tester_state}, self.node, self.memory
             )
+            if self.tester_state["tester"] != before:
+                self.move = self._check_move(lib, before, self.tester_state["tester"], k)
         self.active = self._active()
+
+    def _check_move(self, lib, old: str, new: str, k: int) -> dict:
+        """Could a tester driving on the network's connections within its limits
+        (TESTER_MAX_SPEED, TESTER_ACCEL, TESTER_DECEL) stand on ``new`` by the time the car,
+        at its top speed, reaches the junction at the end of its new edge? A move that is not
+        drivable, or not in time where its block matters there, is a run event."""
+        route = lib.simulation.findRoute(old, new, vType="tester")
+        edges = [str(e) for e in route.edges]
+        check = {"step": k, "from": old, "to": new, "route": edges}
+        window = self.net.lengths[self.edge] / self.sut_speed
+        check["window_s"] = round(window, 3)
+        check["matters"] = new in self.ts.successors(self.edge) and new != self.edge
+        if not edges:
+            check.update(drivable=False, in_time=False)
+            self.events.append(f"step {k}: tester move {old} -> {new}: no drivable route")
+            return check
+        distance = route.length - (self.net.lengths[old] + self.net.lengths[new]) / 2
+        need = drive_time(distance, TESTER_MAX_SPEED, TESTER_ACCEL, TESTER_DECEL)
+        check.update(
+            drivable=True,
+            distance_m=round(distance, 3),
+            need_s=round(need, 3),
+            in_time=need <= window,
+        )
+        if check["matters"] and not check["in_time"]:
+            self.events.append(
+                f"step {k}: tester move {old} -> {new} needs {need:.1f} s over {distance:.0f} m;"
+                f" the SUT reaches the junction in {window:.1f} s"
+            )
+        return check
 
     def _active(self) -> frozenset[tuple[str, str]]:
         """Obs(σ_k): the restrictions in force — static obstacles, C(q) (reactive), or the moves
@@ -223,9 +295,18 @@ class RouteGrounding(SumoGrounding):
         """The tester vehicle's edge (read back from SUMO), command and position (agent mode)."""
         if not self.agent:
             return {}
-        state = sim.ts.vehicle.getRoadID(TESTER)
+        lib = sim.ts
+        state = lib.vehicle.getRoadID(TESTER)
         commanded = self.tester_state["tester"]
-        return {TESTER: {"state": state, "commanded": commanded, **sim.vehicle_state(TESTER)}}
+        record = {
+            "state": state,
+            "commanded": commanded,
+            **sim.vehicle_state(TESTER),
+            "accel": float(lib.vehicle.getAcceleration(TESTER)),
+            "move": self.move,
+        }
+        self.move = None
+        return {TESTER: record}
 
     def _view(self, lib, testers: dict) -> RouteView:
         """What the car sees: the closed connections out of its edge, vehicles on edges ahead."""
@@ -281,6 +362,18 @@ class RouteAgentGrounding(RouteGrounding):
 
     case = "route_agent"
     mode = "agent"
+
+
+def drive_time(distance: float, max_speed: float, accel: float, decel: float) -> float:
+    """The least time (s) to drive ``distance`` metres from standstill to standstill within a
+    top speed, an acceleration and a braking limit (trapezoid or triangle speed profile)."""
+    if distance <= 0:
+        return 0.0
+    ramp = max_speed**2 / (2 * accel) + max_speed**2 / (2 * decel)
+    if distance >= ramp:
+        return max_speed / accel + max_speed / decel + (distance - ramp) / max_speed
+    peak = math.sqrt(2 * distance * accel * decel / (accel + decel))
+    return peak / accel + peak / decel
 
 
 def _discrete_edge(lib, road: str) -> str:
