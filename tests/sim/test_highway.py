@@ -1,10 +1,12 @@
-"""Quick checks in highway-env (the real one): tester positions follow the strategy, the
+"""Quick checks in highway-env (the real one): testers driven by highway-env's dynamics realize
+the strategy's cells within their limits, the
 built-in policy merges between the testers and waits for each left-turn tester on its own,
 verdicts, MCAP logs, the animation, and one-line errors for bad user policies."""
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -79,12 +81,15 @@ def test_lane_change_testers_follow_the_strategy_and_the_ego_merges_between(tmp_
         mcts = MCTSStrategy(game, lc.random_system, lc.merge_cell, seed=seed)
         history = [game.initial]
         decisions = 0
+        cell = log.meta["grounding"]["cell"]
+        assert cell == pytest.approx(log.meta["scenario"]["cruise"] * hw_lc.ROUND)
         for step in log.steps:
-            t = tuple(step["game"]["testers"])
+            t = tuple(step["testers"][n]["commanded"] for n in ("t1", "t2"))
+            assert step["game"]["unrealized"] == []
             for i, name in enumerate(("t1", "t2")):
                 tester = step["testers"][name]
-                assert tester["cell"] == t[i] == step["labels"][f"x_{name}"]
-                assert tester["x"] == pytest.approx(hw_lc.X0 + t[i] * hw_lc.CELL, abs=1e-6)
+                read_back = math.floor((tester["x"] - hw_lc.X0) / cell)
+                assert tester["cell"] == read_back == t[i] == step["labels"][f"x_{name}"]
                 assert tester["y"] == pytest.approx(hw_lc.LANE_Y[2], abs=1e-6)
             s = tuple(step["game"]["system"])
             if step["game"]["decision"] == "mcts":
@@ -103,6 +108,31 @@ def test_lane_change_testers_follow_the_strategy_and_the_ego_merges_between(tmp_
         assert len(log.components["policy"]) == len(log.steps)  # it acts at every step
         actions = [s["command"]["action"] for s in log.steps]
         assert actions == [c["outputs"]["action"] for c in log.components["policy"]]
+
+
+def test_lane_change_testers_move_by_dynamics_within_their_limits(tmp_path):
+    summary = run_quick(_campaign(tmp_path, LANE_CHANGE, "3, 4"), tmp_path / "out")
+    assert [r["verdict"] for r in summary["runs"]] == ["pass", "pass"]
+    cruises = set()
+    for log in _logs(summary):
+        g = log.meta["grounding"]
+        lim, dt = g["tester_limits"], log.meta["step_length"]
+        cruises.add(g["cruise"])
+        assert lim["max_speed"] == g["cruise"] == log.meta["scenario"]["cruise"]
+        assert lim["rate"] <= min(lim["accel"], lim["decel"])
+        moved = False
+        for before, step in zip(log.steps, log.steps[1:]):
+            for name in ("t1", "t2"):
+                a, b = before["testers"][name], step["testers"][name]
+                assert 0.0 <= b["speed"] <= b["max_speed"] <= lim["max_speed"] + 1e-6
+                assert -lim["decel"] - 1e-6 <= b["accel_min"] <= b["accel_max"]
+                assert b["accel_max"] <= lim["accel"] + 1e-6
+                assert -lim["decel"] - 1e-6 <= b["acceleration"] <= lim["accel"] + 1e-6
+                dx = math.hypot(b["x"] - a["x"], b["y"] - a["y"])
+                assert dx <= lim["max_speed"] * dt + 0.05
+                moved = moved or dx > 1.0
+        assert moved  # the testers drive, they are not left standing
+    assert len(cruises) == 2  # each seed samples its own merge zone
 
 
 def test_left_turn_waits_for_each_tester_on_its_own(tmp_path):

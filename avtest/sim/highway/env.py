@@ -5,9 +5,11 @@ highway-env (gymnasium API, headless) simulates the system under test, the *ego*
 policy ``obs -> action`` (:mod:`avtest.sim.highway.policy`): it gets highway-env's Kinematics
 observation (absolute ``presence, x, y, vx, vy`` rows, the ego first, unnormalized) in a
 :class:`~avtest.sim.views.KinematicsView` and returns an action of the environment's action
-space (DiscreteMetaAction). The testers are plain kinematic
-:class:`~highway_env.vehicle.kinematics.Vehicle` objects, never highway-env's IDM: the grounding
-sets their position (and speed) at every discrete step from the strategy.
+space (DiscreteMetaAction). The testers are kinematic highway-env vehicles
+(:func:`tester_vehicle`, a :class:`~highway_env.vehicle.kinematics.Vehicle` stepped by
+highway-env's own ``step()``), never highway-env's IDM: a small speed controller turns the
+grounding's target speed into an acceleration every simulation step, rate-limited and clipped to
+the tester's declared :class:`TesterLimits`. :func:`place` is for the start (reset) only.
 
 One discrete step = one round of the game (Def. 3.14) = one ``env.step`` = DT seconds (policy
 frequency 1 Hz, SIM_FREQUENCY simulation steps). The round is grounded as: the ego acts for DT;
@@ -17,10 +19,12 @@ the testers, Def. 3.15) and the grounding puts each tester exactly on its comman
 
 from __future__ import annotations
 
+import functools
 import os
 from abc import abstractmethod
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # headless pygame (rendering to arrays)
@@ -38,6 +42,8 @@ __all__ = [
     "HighwayGrounding",
     "config",
     "tester",
+    "tester_vehicle",
+    "TesterLimits",
     "place",
     "pose",
     "frame",
@@ -93,8 +99,82 @@ def tester(road: Any, x: float, y: float, heading: float, size: float | None = N
     return v
 
 
+@dataclass(frozen=True)
+class TesterLimits:
+    """A tester's declared limits: top speed (m/s), strongest acceleration and braking (m/s²),
+    and the rate its controller ramps the speed at (``rate`` <= both)."""
+
+    max_speed: float
+    accel: float
+    decel: float
+    rate: float
+
+    def to_json(self) -> dict:
+        return {
+            "max_speed": self.max_speed,
+            "accel": self.accel,
+            "decel": self.decel,
+            "rate": self.rate,
+        }
+
+
+@functools.cache
+def _tester_class() -> type:
+    from highway_env.vehicle.kinematics import Vehicle
+
+    class TesterVehicle(Vehicle):
+        """A kinematic vehicle driven by highway-env's ``step()`` with an acceleration from a
+        speed controller: the speed ramps to ``target_speed`` at ``limits.rate``, the
+        acceleration clipped to the declared limits; it records its motion per window."""
+
+        limits: TesterLimits
+
+        def act(self, action: dict | str | None = None) -> None:
+            dt = 1.0 / SIM_FREQUENCY
+            v, lim = float(self.speed), self.limits
+            step = lim.rate * dt
+            want = min(max(self.target_speed, v - step), v + step)
+            want = min(max(want, 0.0), lim.max_speed)
+            a = min(max((want - v) / dt, -lim.decel), lim.accel)
+            self.action = {"steering": 0.0, "acceleration": a}
+
+        def step(self, dt: float) -> None:
+            a = float(self.action["acceleration"])
+            super().step(dt)
+            lo, hi = self.accel_range
+            self.accel_range = (min(lo, a), max(hi, a))
+            self.top_speed = max(self.top_speed, float(self.speed))
+
+        def motion(self) -> dict:
+            """The window's acceleration range and top speed (then a new window)."""
+            lo, hi = self.accel_range
+            out = {
+                "accel_min": round(lo, 6),
+                "accel_max": round(hi, 6),
+                "max_speed": round(self.top_speed, 6),
+            }
+            self.accel_range, self.top_speed = (0.0, 0.0), float(self.speed)
+            return out
+
+    return TesterVehicle
+
+
+def tester_vehicle(
+    road: Any, x: float, y: float, heading: float, limits: TesterLimits, size: float | None = None
+) -> Any:
+    """A tester moved by highway-env's dynamics: at rest at (x, y), its speed controller aimed
+    at ``target_speed`` (0 until the grounding sets it); ``size``: a square object."""
+    v = _tester_class()(road, np.array([x, y], dtype=float), heading, 0.0)
+    v.route = []
+    v.limits, v.target_speed = limits, 0.0
+    v.accel_range, v.top_speed = (0.0, 0.0), 0.0
+    if size is not None:
+        v.LENGTH = v.WIDTH = size
+    return v
+
+
 def place(v: Any, x: float, y: float, speed: float) -> None:
-    """Put a vehicle at (x, y) with a speed (its collision flag cleared)."""
+    """Put a vehicle at (x, y) with a speed (its collision flag cleared): for the start only."""
     v.position = np.array([x, y], dtype=float)
     v.speed = float(speed)
     v.crashed = False
@@ -102,12 +182,13 @@ def place(v: Any, x: float, y: float, speed: float) -> None:
 
 
 def pose(v: Any) -> dict:
-    """A vehicle's pose and speed as highway-env has it, for the step message."""
+    """A vehicle's pose, speed and acceleration as highway-env has it, for the step message."""
     return {
         "x": round(float(v.position[0]), 4),
         "y": round(float(v.position[1]), 4),
         "speed": round(float(v.speed), 4),
         "heading": round(float(v.heading), 4),
+        "acceleration": round(float(v.action.get("acceleration", 0.0)), 4),
     }
 
 
@@ -202,5 +283,5 @@ class HighwayGrounding(Grounding):
             "network": None,
             "versions": versions(),
             "policy": self.sut.name,
-            "step_length": DT,
+            "step_length": self.dt,
         }
