@@ -205,13 +205,7 @@ def trace_arena(track: int = 10) -> Arena:
     shared = "y_sys = 2 & (x_sys = x_t1 | x_sys = x_t2)"
     testers = " & ".join(["x_t1 < x_t2", _moves("x_t1", 0, hi, hi), _moves("x_t2", 0, hi, hi)])
     return Arena(
-        variables={
-            "x_sys": cells,
-            "y_sys": IntRange(1, 2),
-            "x_t1": cells,
-            "x_t2": cells,
-            "blame": Enum(("none", "sys", "test")),
-        },
+        variables={**_cell_variables(cells), "blame": Enum(("none", "sys", "test"))},
         definitions={
             "in_front_of_t1": _beside("t1", +1, -1, hi),
             "behind_t2": _beside("t2", -1, -1, hi),
@@ -223,6 +217,11 @@ def trace_arena(track: int = 10) -> Arena:
         },
         name="lane_change",
     )
+
+
+def _cell_variables(cells: IntRange) -> dict:
+    """The game's cells and lanes, in both of the lane change's arenas."""
+    return {"x_sys": cells, "y_sys": IntRange(1, 2), "x_t1": cells, "x_t2": cells}
 
 
 @dataclass(frozen=True)
@@ -253,10 +252,7 @@ def geometric_arena(track: int = 10) -> Arena:
     testers = Enum(("none", "t1", "t2"))
     return Arena(
         variables={
-            "x_sys": cells,
-            "y_sys": IntRange(1, 2),
-            "x_t1": cells,
-            "x_t2": cells,
+            **_cell_variables(cells),
             "follower": testers,
             "leader": testers,
             "blame": Enum(("none", "sys", "test")),

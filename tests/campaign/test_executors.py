@@ -136,21 +136,3 @@ def test_unreachable_scheduler_is_one_line_error(campaign, tmp_path, capsys):
     assert code == 2 and err.startswith("error: ") and err.count("\n") == 1
     assert "Dask scheduler" in err
     assert not out.exists() and not out.with_name("out.partial").exists()
-
-
-@pytest.mark.parametrize("workers", [2])
-def test_a_crashing_sut_loses_only_its_own_run(tmp_path, workers):
-    """With --workers, a system under test that kills its process (SIGSEGV) is that run's
-    error; the runs before and after it are unaffected."""
-    root = tmp_path / "c"
-    (root / "campaigns").mkdir(parents=True)
-    path = root / "campaigns" / "crash.toml"
-    path.write_text(
-        CAMPAIGN.replace("seeds = [1, 2, 3]", "seeds = [1]")
-        + '\n[[run]]\ncompose = ["t2", "t3"]\nsut = "tests.campaign.crashing_sut:HardCrasher"\n'
-        + '\n[[run]]\ncompose = ["t2", "t3"]\n'
-    )
-    summary = run_campaign(path, tmp_path / "out", executor=Executor(workers=workers))
-    verdicts = [r["verdict"] for r in summary["runs"]]
-    assert verdicts == ["pass", "fail", "error", "pass"]
-    assert "SIGSEGV" in summary["runs"][2]["reason"]

@@ -19,8 +19,6 @@ from avtest.campaign.executors import Executor
 from avtest.campaign.runner import run_campaign
 from avtest.logs.mcap_log import RunLog
 
-REPO = Path(__file__).resolve().parents[2]
-
 CAMPAIGN = """
 [campaign]
 name = "interrupts"
