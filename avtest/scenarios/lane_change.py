@@ -9,13 +9,16 @@ every behaviour). Unit tests (Table 3.3): merge in front of tester 1, merge behi
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Boolean, Enum, IntRange
 from avtest.contracts.structure import TestStructure
+from avtest.errors import SpecError
+from avtest.logic.ltl import And, Finally, Formula, is_propositional, parse
+from avtest.logic.monitor import evaluate
 from avtest.scenarios.case import Case, GameSearch, Parameter, register
 from avtest.synthesis.game import TurnGame
 from avtest.synthesis.mcts import MCTSStrategy
@@ -84,7 +87,9 @@ def unit_tests() -> dict[str, TestStructure]:
 # --- the game of Section 3.6 (Example 3.3, continued) -------------------------------------------
 
 
-def lane_change_game(track: int = 10, system_start: int = -1) -> TurnGame:
+def lane_change_game(
+    track: int = 10, system_start: int = -1, goal: Callable[[tuple, tuple], bool] | None = None
+) -> TurnGame:
     """The lane-change game graph (Defs. 3.14, 3.15): testers start at cells 0 and 1 of the lower
     lane, the system at ``system_start`` of the top lane; cells run to ``track``.
 
@@ -97,6 +102,9 @@ def lane_change_game(track: int = 10, system_start: int = -1) -> TurnGame:
     The system starts one cell behind tester 1: level with it (``system_start = 0``), a system
     that moves forward every turn keeps tester 1 from ever getting ahead, and the objective cannot
     be forced (Lemma 3.4 then rejects the test).
+
+    ``goal``: the merge states the test objective asks for (:func:`objective_goal`); default
+    Eq. (3.9)'s, between the testers.
     """
     systems = [(x, y) for x in range(system_start, track + 1) for y in (1, 2)]
     testers = [(a, b) for a in range(track + 1) for b in range(track + 1) if a < b]
@@ -119,8 +127,10 @@ def lane_change_game(track: int = 10, system_start: int = -1) -> TurnGame:
                     out.append((a, b))
         return out
 
-    def goal(s, t):
+    def between(s, t):
         return s[1] == 2 and s[0] == t[0] + 1 == t[1] - 1
+
+    goal = goal or between
 
     def avoid(s, t):
         return (s[1] == 1 and s[0] == track) or (s[1] == 2 and not goal(s, t))
@@ -135,6 +145,35 @@ def lane_change_game(track: int = 10, system_start: int = -1) -> TurnGame:
         avoid,
         progress=lambda s, t: s[1] == 2,
     )
+
+
+def objective_goal(objective: Formula | str, track: int = 10) -> Callable[[tuple, tuple], bool]:
+    """The game's goal for a run's test objective (Sec. 3.6: the tester's game is the case's
+    discrete model with the objective's automaton): the merge states where every φ of the
+    objective's ``F φ`` conjuncts holds (``F in_front_of_t1`` alone: the system merges in front
+    of tester 1, wherever tester 2 is; Eq. 3.9's composition: between them). A SpecError if the
+    objective is not a conjunction of ``F φ`` over the cells (the game has no other goals)."""
+    arena = trace_arena(track)
+    wanted = []
+    for c in _conjuncts(parse(str(objective))):
+        inner = arena.expand(c.arg) if isinstance(c, Finally) else None
+        if inner is None or not is_propositional(inner):
+            raise SpecError(
+                f"the lane-change testers' game has merge goals only (F φ over the cells), not {c}"
+            )
+        wanted.append(inner)
+
+    def goal(s: tuple, t: tuple) -> bool:
+        if s[1] != 2:
+            return False
+        state = {"x_sys": s[0], "y_sys": s[1], "x_t1": t[0], "x_t2": t[1], "blame": "none"}
+        return all(evaluate(f, [state]) for f in wanted)
+
+    return goal
+
+
+def _conjuncts(f: Formula) -> list[Formula]:
+    return list(f.args) if isinstance(f, And) else [f]
 
 
 def random_system(s, t, rng):

@@ -230,3 +230,32 @@ def test_an_unknown_strategy_or_track_is_refused():
         run_case("lane_change", make_sut("component-av", {}, []), 1, None, strategy="random")
     with pytest.raises(SpecError, match="track must be between"):
         run_case("lane_change", make_sut("component-av", {}, []), 1, None, track=2)
+
+
+def _testers_commanded(path: Path, structure) -> list:
+    with RunLogWriter(path) as writer:
+        run_case(
+            "lane_change", make_sut("component-av", {}, []), 1, campaign_log(writer),
+            structure=structure,
+        )  # fmt: skip
+    return [
+        tuple(s["testers"][x]["commanded"] for x in ("t1", "t2")) for s in RunLog.open(path).steps
+    ]
+
+
+def test_the_testers_play_the_runs_own_objective(tmp_path):
+    """An inline objective (merge at cell 3) gives other tester decisions than Eq. 3.9's; one
+    the game cannot force from the start is refused before the run (Infeasible)."""
+    from avtest.contracts.algebra import Contract
+    from avtest.contracts.structure import TestStructure
+    from avtest.errors import Infeasible
+
+    default = _structure()
+    early = TestStructure(Contract("true", "F (y_sys = 2 & x_sys = 3)"), default.system, "early")
+    between = _testers_commanded(tmp_path / "between.mcap", default)
+    at_three = _testers_commanded(tmp_path / "early.mcap", early)
+    assert between != at_three
+    assert at_three[1] == at_three[0]  # the testers hold back to leave cell 3 free in time
+    stuck = TestStructure(Contract("true", "F (y_sys = 2 & x_sys = 0)"), default.system, "stuck")
+    with pytest.raises(Infeasible, match="no tester strategy forces"):
+        _testers_commanded(tmp_path / "stuck.mcap", stuck)
