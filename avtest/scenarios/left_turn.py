@@ -257,6 +257,22 @@ def strategy_summary(
     }
 
 
+def realized_state(commanded: tuple, car: str, ped: str) -> tuple:
+    """The game's tester state from the testers' states read back from a simulator
+    (``unknown``: between cells, the commanded state is kept): a round counter of 1 for a state
+    not yet commanded, the commanded counter where the state is the commanded one."""
+    car_c, kc, ped_c, kp, r = commanded
+
+    def counter(state: str, was: str, k: int) -> int:
+        if state == was:
+            return k
+        return 1 if state in ("conflict", "crossing") else 0
+
+    c = car if car != "unknown" else car_c
+    p = ped if ped != "unknown" else ped_c
+    return (c, counter(c, car_c, kc), p, counter(p, ped_c, kp), r)
+
+
 def clear_out(t: tuple, sys: str) -> tuple:
     """The testers' move off the game graph (a system move the game does not have): a tester in
     the path leaves; one not yet in it waits while the system is not done, then passes (so both

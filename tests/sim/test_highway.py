@@ -19,6 +19,7 @@ from avtest.scenarios import lane_change as lc
 from avtest.scenarios import left_turn as lt
 from avtest.sim.highway import lane_change as hw_lc
 from avtest.sim.highway import left_turn as hw_lt
+from avtest.sim.highway.policy import LeftTurnRule
 from avtest.synthesis.mcts import MCTSStrategy
 
 LANE_CHANGE = """
@@ -135,24 +136,50 @@ def test_lane_change_testers_move_by_dynamics_within_their_limits(tmp_path):
     assert len(cruises) == 2  # each seed samples its own merge zone
 
 
+def _round_starts(steps: list[dict], round_steps: int) -> list[int]:
+    """The steps a game round starts at: step 0, a change of the ego's state, ROUND_STEPS after
+    the last one."""
+    starts, last, sys = [0], 0, steps[0]["labels"]["sys"]
+    for s in steps[1:]:
+        if s["labels"]["sys"] != sys or s["k"] - last >= round_steps:
+            starts.append(s["k"])
+            last = s["k"]
+        sys = s["labels"]["sys"]
+    return starts
+
+
 def test_left_turn_waits_for_each_tester_on_its_own(tmp_path):
     summary = run_quick(_campaign(tmp_path, LEFT_TURN), tmp_path / "out")
     assert [r["verdict"] for r in summary["runs"]] == ["pass"]
     assert any("strategy 'rule'" in n for n in summary["notes"])
     (log,) = _logs(summary)
+    g = log.meta["grounding"]
+    cells = {n: {(c["state"], c["k"]): c for c in g["cells"][n]} for n in ("car", "ped")}
+    starts = _round_starts(log.steps, g["round_steps"])
     _, mcts = lt.tester_strategy(1)
     history = [(tuple(log.steps[0]["game"]["system"]), tuple(log.steps[0]["game"]["testers"]))]
     car_only, ped_only = [], []
     for step in log.steps:
         t = tuple(step["game"]["testers"])
+        commanded = {"car": cells["car"][t[0], t[1]], "ped": cells["ped"][t[2], t[3]]}
         for name in ("car", "ped"):
-            tester, cmd = step["testers"][name], step["testers"][name]["commanded"]
-            assert (tester["x"], tester["y"]) == pytest.approx((cmd["x"], cmd["y"]), abs=1e-6)
-            assert tester["state"] == cmd["state"] == step["labels"][name]
+            tester = step["testers"][name]
+            assert tester["commanded"] == commanded[name]
+            # the label is the cell the tester's simulated position is in (a range)
+            inside = {
+                c["state"]
+                for c in cells[name].values()
+                if (c["lo"] is None or tester["along"] >= c["lo"])
+                and (c["hi"] is None or tester["along"] < c["hi"])
+            }
+            assert inside == {tester["state"]} and step["labels"][name] == tester["state"]
+        decision = step["game"]["decision"]
+        assert (decision != "held") == (step["k"] in starts), step["k"]
+        assert step["game"]["unrealized"] == []  # every move realized by the next round
         s = tuple(step["game"]["system"])
-        if step["game"]["decision"] == "mcts":
+        if decision == "mcts":
             assert mcts.decide(s, history[-1][1], history) == t
-        if step["k"] > 0:
+        if decision in ("mcts", "off-game"):
             history.append((s, t))
         lab = step["labels"]
         if lab["sys"] == "wait":
@@ -164,7 +191,62 @@ def test_left_turn_waits_for_each_tester_on_its_own(tmp_path):
         if lab["sys"] in ("turn", "done"):
             assert lab["car"] == lab["ped"] == "gone"
     assert car_only and ped_only and not set(car_only) & set(ped_only)
+    assert len(history) >= 8  # the strategy answered at many rounds
     assert log.steps[-1]["labels"]["sys"] == "done"
+
+
+def test_left_turn_testers_move_by_dynamics_within_their_limits(tmp_path):
+    summary = run_quick(_campaign(tmp_path, LEFT_TURN, "2, 3"), tmp_path / "out")
+    assert [r["verdict"] for r in summary["runs"]] == ["pass", "pass"]
+    for log in _logs(summary):
+        g, dt = log.meta["grounding"], log.meta["step_length"]
+        limits = g["tester_limits"]
+        assert limits["car"] == {"max_speed": 10.0, "max_accel": 3.0, "max_decel": 4.5}
+        assert limits["ped"]["max_speed"] == 1.5
+        # every move fits in a round with the declared limits
+        assert max(g["move_seconds"].values()) < g["round_steps"] * dt
+        first = log.steps[0]["testers"]
+        # the car stands at its own stop line (its front 0.3 m before the junction)
+        assert first["car"]["along"] == pytest.approx(-g["junction"] - 0.3, abs=1e-6)
+        assert first["car"]["speed"] == first["ped"]["speed"] == 0.0
+        travelled = {"car": 0.0, "ped": 0.0}
+        for before, step in zip(log.steps, log.steps[1:]):
+            for name, x in (("car", g["car_x"]), ("ped", g["cross_x"])):
+                lim, a, b = limits[name], before["testers"][name], step["testers"][name]
+                assert 0.0 <= b["speed"] <= b["max_speed"] <= lim["max_speed"] + 1e-6
+                assert -lim["max_decel"] - 1e-6 <= b["accel_min"] <= b["accel_max"]
+                assert b["accel_max"] <= lim["max_accel"] + 1e-6
+                assert -lim["max_decel"] - 1e-6 <= b["acceleration"] <= lim["max_accel"] + 1e-6
+                d = math.hypot(b["x"] - a["x"], b["y"] - a["y"])
+                assert d <= lim["max_speed"] * dt + 0.05, (name, step["k"])
+                assert b["x"] == pytest.approx(x, abs=1e-6) and b["y"] >= a["y"] - 1e-6
+                travelled[name] += d
+        # the testers really drive: the car through the junction, the pedestrian over the lane
+        assert travelled["car"] > 30.0 and travelled["ped"] > 5.0, travelled
+        last = log.steps[-1]["testers"]
+        assert last["car"]["state"] == last["ped"]["state"] == "gone"
+
+
+#: a left-turn system that waits for the oncoming car only (its pedestrian check never fires)
+ignores_pedestrians = LeftTurnRule(hw_lt.STOP_Y, hw_lt.CAR_X, math.inf, 2 * hw_lt.SPEEDS[1])
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_left_turn_policy_that_ignores_the_pedestrian_fails(tmp_path, seed):
+    # seeds where the strategy sends the car first and then the pedestrian
+    summary = run_quick(
+        _campaign(tmp_path, LEFT_TURN, str(seed)),
+        tmp_path / "o",
+        policy="tests.sim.test_highway:ignores_pedestrians",
+    )
+    (run,) = summary["runs"]
+    assert run["verdict"] == "fail" and "G yield" in run["reason"], run["reason"]
+    step = next(m["step"] for m in run["monitors"] if m["formula"] == "G yield")
+    s = RunLog.open(run["log"]).steps[step]
+    assert s["labels"]["sys"] == "turn" and s["labels"]["ped"] == "crossing"
+    # the pedestrian is on the exit lane where highway-env moved it, not placed there
+    lo, hi = RunLog.open(run["log"]).meta["grounding"]["exit_lane"]
+    assert lo <= s["testers"]["ped"]["y"] < hi and s["game"]["unrealized"] == []
 
 
 def test_quick_true_makes_avtest_run_use_highway_env(tmp_path):
@@ -175,8 +257,9 @@ def test_quick_true_makes_avtest_run_use_highway_env(tmp_path):
     assert (tmp_path / "out" / "report.html").read_text().count("highway-env") >= 1
 
 
-def test_same_seed_same_log_bytes(tmp_path):
-    path = _campaign(tmp_path, LANE_CHANGE)
+@pytest.mark.parametrize("text", [LANE_CHANGE, LEFT_TURN], ids=["lane_change", "left_turn"])
+def test_same_seed_same_log_bytes(tmp_path, text):
+    path = _campaign(tmp_path, text)
     a = run_quick(path, tmp_path / "a")["runs"][0]["log"]
     b = run_quick(path, tmp_path / "b")["runs"][0]["log"]
     assert Path(a).read_bytes() == Path(b).read_bytes()

@@ -40,6 +40,7 @@ from avtest.sim.views import KinematicsView  # noqa: E402
 
 __all__ = [
     "HighwayGrounding",
+    "tester_class",
     "config",
     "tester",
     "tester_vehicle",
@@ -119,7 +120,9 @@ class TesterLimits:
 
 
 @functools.cache
-def _tester_class() -> type:
+def tester_class() -> type:
+    """The class of avtest's tester vehicles in highway-env (built once: highway-env is
+    imported on first use); subclass it to give a tester another controller (``act``)."""
     from highway_env.vehicle.kinematics import Vehicle
 
     class TesterVehicle(Vehicle):
@@ -164,7 +167,7 @@ def tester_vehicle(
 ) -> Any:
     """A tester moved by highway-env's dynamics: at rest at (x, y), its speed controller aimed
     at ``target_speed`` (0 until the grounding sets it); ``size``: a square object."""
-    v = _tester_class()(road, np.array([x, y], dtype=float), heading, 0.0)
+    v = tester_class()(road, np.array([x, y], dtype=float), heading, 0.0)
     v.route = []
     v.limits, v.target_speed = limits, 0.0
     v.accel_range, v.top_speed = (0.0, 0.0), 0.0

@@ -589,7 +589,7 @@ class LeftTurnGrounding(SumoGrounding):
                 f"step {k}: the {u['tester']} tester was not yet {u['commanded']['state']} "
                 f"(read back {u['read']})"
             )
-        t = _realized(self.t, labels) if unrealized else self.t
+        t = lt.realized_state(self.t, labels["car"], labels["ped"]) if unrealized else self.t
         s2 = (sys, self.s_game[1] | lt.progress_mask(self.s_game[0], t))
         options = [list(o) for o in _options(self.game, s2, t)]
         if options:
@@ -622,21 +622,6 @@ def _clear_out(t: tuple, sys: str, stood: bool) -> tuple:
     if stood and sys == "turn" and t2[2] == "away" and t2[0] != "conflict":
         return (*t2[:2], "crossing", 1, t2[4])
     return t2
-
-
-def _realized(t: tuple, labels: dict) -> tuple:
-    """The game's tester state from the states read back (a round counter of 1 for a state
-    not yet commanded, the commanded counter where the state is the commanded one)."""
-    car, kc, ped, kp, r = t
-
-    def counter(state: str, commanded: str, k: int) -> int:
-        if state == commanded:
-            return k
-        return 1 if state in ("conflict", "crossing") else 0
-
-    c = labels["car"] if labels["car"] != "unknown" else car
-    p = labels["ped"] if labels["ped"] != "unknown" else ped
-    return (c, counter(c, car, kc), p, counter(p, ped, kp), r)
 
 
 def _add_actors(sim: SumoSession, cells: LeftTurnCells, sut_start: float) -> None:
