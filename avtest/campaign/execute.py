@@ -209,20 +209,27 @@ def _monitor_step(result: dict) -> int | None:
 def _diagnose(system: Path, folder: Path, log: str, monitor_step: int | None) -> dict[str, Any]:
     """Chapter 5 on a failed run: which component is to blame (its report beside the log).
 
-    The diagnosis examines the first step where the components' values violate a guarantee of
-    the system file (Alg. 5.1's input); the monitor judged the trace's propositions, so the two
-    steps can differ by the time a violation takes to show in the components: both are kept."""
+    The diagnosis examines the step where the monitor found the run's guarantee failing. When
+    the components' values at that step violate no guarantee of the system file (the system
+    file does not model the failed guarantee, or the violation shows in the components a step
+    later), it examines the first step where they do (Alg. 5.1's input) and says so."""
     from avtest.diagnostics.log_diagnosis import diagnose_file
 
     report = Path(log).with_suffix(".diagnosis.html").name
+    where = {"run": folder / log, "report": folder / "runs" / report}
     try:
-        d = diagnose_file(system, run=folder / log, report=folder / "runs" / report)
+        d = diagnose_file(system, step=monitor_step, **where) if monitor_step is not None else {}
+        examined = "monitor step"
+        if not d.get("violated"):
+            d = diagnose_file(system, **where)
+            examined = "first violation in the components"
     except AvtestError as e:
         return {"error": e.one_line()}
     return {
         "system": str(system),
         "step": d.get("step"),
         "monitor_step": monitor_step,
+        "examined": examined,
         "violated": d.get("violated"),
         "blamed": d.get("blamed"),
         "checked": d.get("checked"),

@@ -152,7 +152,10 @@ class ConflictPlanner:
         }
         emergency = self._emergency(obs, target)
         command = 0.0 if emergency else target
-        safety = {"inputs": {"target_speed": target_r}, "outputs": {"emergency": emergency}}
+        safety = {
+            "inputs": {"target_speed": target_r},
+            "outputs": {"emergency": emergency, "command": round(command, 4)},
+        }
         sent = overshoot(command, av.faults)  # tracker: follow the commanded speed
         # brake: the tracker keeps to the commanded speed when the planner asks for a stop
         brake = int(stop == 1 and sent <= command + 1e-9)
@@ -160,10 +163,15 @@ class ConflictPlanner:
             "inputs": {"command": round(command, 4), "stop": stop},
             "outputs": {"speed": round(sent, 4), "brake": brake},
         }
-        # the reaction to a pedestrian in range, as the system-level measure of Chapter 5
+        # the reaction to an obstacle in range, as the system-level measure of Chapter 5
         reaction = {
             "inputs": {"n_T": present, "brake": brake},
             "outputs": {"ok": 1 - present + brake},
+        }
+        # the pace: the weather's limit minus the speed sent, the system-level measure of speed
+        pace = {
+            "inputs": {"limit": limit, "speed": round(sent, 4)},
+            "outputs": {"slack": round(limit - sent, 4)},
         }
         components = {
             "perception": perception,
@@ -171,12 +179,14 @@ class ConflictPlanner:
             "safety": safety,
             "tracker": tracker,
             "reaction": reaction,
+            "pace": pace,
         }
         return Command(sent, emergency), components
 
     def _perceive(self, obs: Observation) -> tuple[dict, list[dict], int]:
         """Detections of obstacles on the path within the visibility's range (cells ahead);
-        n_T (a pedestrian in range: ground truth) and n_P (a pedestrian perceived)."""
+        n_T (an obstacle, pedestrian or vehicle, on the path in range: ground truth) and n_P
+        (one perceived)."""
         av, view, faults = self.av, obs.view, self.av.faults
         straight_ahead = "sensor_straight_ahead" in faults
         decelerating = self.previous_speed is not None and obs.speed < self.previous_speed - 1e-6
@@ -190,11 +200,11 @@ class ConflictPlanner:
             d = o.heading_distance if straight_ahead else o.path_distance
             if 0 <= d <= reach:
                 detections.append({"id": o.id, "kind": o.kind, "distance": round(d, 3)})
-            if o.kind == "pedestrian" and 0 <= o.path_distance <= reach:
+            if 0 <= o.path_distance <= reach:
                 present = 1
         if decelerating and "perception_dropout" in faults:
             detections = []
-        perceived = int(any(d["kind"] == "pedestrian" for d in detections))
+        perceived = int(bool(detections))
         perception = {
             "inputs": {
                 "obstacles": [o.__dict__ for o in view.obstacles],

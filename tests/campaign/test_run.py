@@ -130,7 +130,17 @@ def test_pass_run_from_the_log_alone(demo):
 
 def test_components_are_logged(demo):
     log = RunLog.open(demo["runs"][1]["log"])
-    assert set(log.components) == {"perception", "planner", "safety", "tracker", "reaction"}
+    assert set(log.components) == {
+        "perception",
+        "planner",
+        "safety",
+        "tracker",
+        "reaction",
+        "pace",
+    }
+    for m in log.components["pace"]:  # the limit minus the speed sent, a correct tracker's
+        assert m["outputs"]["slack"] == round(m["inputs"]["limit"] - m["inputs"]["speed"], 4)
+        assert m["outputs"]["slack"] >= 0
     planner = log.components["planner"]
     assert any(m["outputs"]["mode"] == "cruise" for m in planner)
     # the faulty planner never plans a stop although the pedestrian is detected
