@@ -24,8 +24,18 @@ from typing import Any
 from avtest.contracts.arena import Arena
 from avtest.contracts.structure import TestStructure
 from avtest.errors import SpecError
+from avtest.logic.ltl import And, Finally, Formula, is_propositional, parse
 
-__all__ = ["Case", "Parameter", "GameSearch", "register", "case", "case_names", "LIBRARY"]
+__all__ = [
+    "Case",
+    "Parameter",
+    "GameSearch",
+    "register",
+    "case",
+    "case_names",
+    "eventual_goals",
+    "LIBRARY",
+]
 
 # the case modules of the library, in the order ``avtest`` lists them
 LIBRARY = ("pedestrian", "aircraft", "lane_change", "left_turn", "alice", "route", "stop_sign")
@@ -211,3 +221,17 @@ def case(name: str) -> Case:
     if not isinstance(name, str) or name not in cases:
         raise SpecError(f"unknown case {name!r}: the library has {', '.join(cases)}")
     return cases[name]
+
+
+def eventual_goals(objective: Formula | str, arena: Arena, game: str) -> list[Formula]:
+    """The state formulas φ of a test objective that is a conjunction of ``F φ`` (Sec. 3.6: the
+    goals a testers' game can play), expanded over the case's arena; a SpecError naming the
+    ``game`` for any other objective."""
+    f = parse(str(objective))
+    goals = []
+    for c in list(f.args) if isinstance(f, And) else [f]:
+        inner = arena.expand(c.arg) if isinstance(c, Finally) else None
+        if inner is None or not is_propositional(inner):
+            raise SpecError(f"the {game} testers' game plays goals F φ over its states, not {c}")
+        goals.append(inner)
+    return goals

@@ -16,10 +16,9 @@ from typing import Any
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Boolean, Enum, IntRange
 from avtest.contracts.structure import TestStructure
-from avtest.errors import SpecError
-from avtest.logic.ltl import And, Finally, Formula, is_propositional, parse
+from avtest.logic.ltl import Formula
 from avtest.logic.monitor import evaluate
-from avtest.scenarios.case import Case, GameSearch, Parameter, register
+from avtest.scenarios.case import Case, GameSearch, Parameter, eventual_goals, register
 from avtest.synthesis.game import TurnGame
 from avtest.synthesis.mcts import MCTSStrategy
 
@@ -153,15 +152,7 @@ def objective_goal(objective: Formula | str, track: int = 10) -> Callable[[tuple
     objective's ``F φ`` conjuncts holds (``F in_front_of_t1`` alone: the system merges in front
     of tester 1, wherever tester 2 is; Eq. 3.9's composition: between them). A SpecError if the
     objective is not a conjunction of ``F φ`` over the cells (the game has no other goals)."""
-    arena = trace_arena(track)
-    wanted = []
-    for c in _conjuncts(parse(str(objective))):
-        inner = arena.expand(c.arg) if isinstance(c, Finally) else None
-        if inner is None or not is_propositional(inner):
-            raise SpecError(
-                f"the lane-change testers' game has merge goals only (F φ over the cells), not {c}"
-            )
-        wanted.append(inner)
+    wanted = eventual_goals(objective, trace_arena(track), "lane-change merge")
 
     def goal(s: tuple, t: tuple) -> bool:
         if s[1] != 2:
@@ -170,10 +161,6 @@ def objective_goal(objective: Formula | str, track: int = 10) -> Callable[[tuple
         return all(evaluate(f, [state]) for f in wanted)
 
     return goal
-
-
-def _conjuncts(f: Formula) -> list[Formula]:
-    return list(f.args) if isinstance(f, And) else [f]
 
 
 def random_system(s, t, rng):

@@ -18,14 +18,15 @@ block forever. The difficulty (Def. 3.18) is the number of rounds the system wai
 from __future__ import annotations
 
 import random
+from collections.abc import Callable
 from functools import cache
 
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Enum
 from avtest.contracts.structure import TestStructure
-from avtest.errors import SpecError
+from avtest.errors import Infeasible, SpecError
 from avtest.logic.monitor import evaluate
-from avtest.scenarios.case import Case, GameSearch, Parameter, register
+from avtest.scenarios.case import Case, GameSearch, Parameter, eventual_goals, register
 from avtest.synthesis.auxiliary import auxiliary_game, lift_policy, project, seen
 from avtest.synthesis.game import TurnGame
 from avtest.synthesis.mcts import MCTSStrategy
@@ -91,27 +92,35 @@ def blocked(t: tuple) -> bool:
 
 
 @cache
-def _props() -> tuple:
-    """p_1 = wait for the car alone, p_2 = wait for the pedestrian alone, over game states."""
+def _props(objective: str | None = None) -> tuple:
+    """The progress propositions of the auxiliary game over game states: the φ of the test
+    objective's ``F φ`` conjuncts (default: the refined composition of Prop. 3.3, p_1 = wait for
+    the car alone, p_2 = wait for the pedestrian alone)."""
     a = arena()
+    texts = (WAIT_CAR_ONLY, WAIT_PED_ONLY) if objective is None else None
+    formulas = (
+        [a.expand(t) for t in texts]
+        if texts is not None
+        else eventual_goals(objective, a, "left-turn")
+    )
     out = []
-    for text in (WAIT_CAR_ONLY, WAIT_PED_ONLY):
-        formula, cache = a.expand(text), {}
+    for formula in formulas:
+        memo: dict = {}
 
-        def prop(s, t, formula=formula, cache=cache):
+        def prop(s, t, formula=formula, memo=memo):
             key = (s, t[0], t[2])
-            if key not in cache:
-                cache[key] = evaluate(formula, [labels(s, t)])
-            return cache[key]
+            if key not in memo:
+                memo[key] = evaluate(formula, [labels(s, t)])
+            return memo[key]
 
         out.append(prop)
     return tuple(out)
 
 
-def progress_mask(s: str, t: tuple) -> int:
-    """The progress propositions (p_1 car alone, p_2 pedestrian alone) holding at a state of
-    the base game, as the bits the auxiliary game's copy index adds (Fig. 3.5)."""
-    return sum(1 << i for i, prop in enumerate(_props()) if prop(s, t))
+def progress_mask(s: str, t: tuple, objective: str | None = None) -> int:
+    """The progress propositions (default: p_1 car alone, p_2 pedestrian alone) holding at a
+    state of the base game, as the bits the auxiliary game's copy index adds (Fig. 3.5)."""
+    return sum(1 << i for i, prop in enumerate(_props(objective)) if prop(s, t))
 
 
 def _agent_moves(mode: str, k: int, idle: str, busy: str, rounds: int) -> list[tuple[str, int]]:
@@ -176,11 +185,14 @@ def left_turn_base_game(conflict_rounds: int = 3, reaction_delay: int = 0) -> Tu
     )
 
 
-def left_turn_game(conflict_rounds: int = 3, reaction_delay: int = 0) -> TurnGame:
-    """The auxiliary game graph G_aux (Sec. 3.6, Fig. 3.5) of the left turn with the temporal
-    constraint of Proposition 3.3: goal = the turn is done after the system waited for the car
-    alone and for the pedestrian alone (two progress propositions, four copies)."""
-    return auxiliary_game(left_turn_base_game(conflict_rounds, reaction_delay), _props())
+def left_turn_game(
+    conflict_rounds: int = 3, reaction_delay: int = 0, objective: str | None = None
+) -> TurnGame:
+    """The auxiliary game graph G_aux (Sec. 3.6, Fig. 3.5) of the left turn for a test objective
+    (its F φ conjuncts are the progress propositions). Default: the temporal constraint of
+    Proposition 3.3, goal = the turn is done after the system waited for the car alone and for
+    the pedestrian alone (two progress propositions, four copies)."""
+    return auxiliary_game(left_turn_base_game(conflict_rounds, reaction_delay), _props(objective))
 
 
 def random_base_system(s: str, t: tuple, rng: random.Random) -> str:
@@ -193,9 +205,9 @@ def random_base_system(s: str, t: tuple, rng: random.Random) -> str:
     return "done"
 
 
-def random_system(s: tuple, t: tuple, rng: random.Random) -> tuple:
+def random_system(s: tuple, t: tuple, rng: random.Random, objective: str | None = None) -> tuple:
     """:func:`random_base_system` on the states of the auxiliary game (the copy index follows)."""
-    return lift_policy(random_base_system, _props())(s, t, rng)
+    return lift_policy(random_base_system, _props(objective))(s, t, rng)
 
 
 def waiting_rounds(execution) -> int:
@@ -225,15 +237,47 @@ CONFLICT_ROUNDS = 3  # rounds a tester may stay in the system's path (the ground
 
 
 def tester_strategy(
-    seed: int, rollouts: int = 200, conflict_rounds: int = CONFLICT_ROUNDS
+    seed: int,
+    rollouts: int = 200,
+    conflict_rounds: int = CONFLICT_ROUNDS,
+    objective: str | None = None,
 ) -> tuple[TurnGame, MCTSStrategy]:
     """The game and the testers' strategy (Sec. 3.6): Monte Carlo search over the exact winning
-    set of :func:`left_turn_game`, as ``avtest strategy left_turn`` builds it (every simulator)."""
-    game = left_turn_game(conflict_rounds=conflict_rounds)
+    set of :func:`left_turn_game` for the run's test objective (default: the refined
+    composition), as ``avtest strategy left_turn`` builds it (every simulator)."""
+    game = left_turn_game(conflict_rounds=conflict_rounds, objective=objective)
     game.solve()
+
+    def system(s: tuple, t: tuple, rng: random.Random) -> tuple:
+        return random_system(s, t, rng, objective)
+
     strategy = MCTSStrategy(
-        game, random_system, waiting_rounds, rollouts=rollouts, seed=seed, winning_filter=game
+        game, system, waiting_rounds, rollouts=rollouts, seed=seed, winning_filter=game
     )
+    return game, strategy
+
+
+def run_objective(structure: TestStructure | None) -> str | None:
+    """The objective a run's testers play: its test structure's (None: the refined
+    composition of the case, the default game)."""
+    return None if structure is None else str(structure.objective.guarantee)
+
+
+def forcing_strategy(
+    factory: Callable, seed: int, rollouts: int, rounds: int | None, objective: str | None
+) -> tuple[TurnGame, MCTSStrategy]:
+    """The game and strategy of ``factory`` for the objective; Infeasible when the game cannot
+    play the objective or no tester strategy forces it from the start (Lemma 3.4)."""
+    options = {} if rounds is None else {"conflict_rounds": rounds}
+    try:
+        game, strategy = factory(seed, rollouts, objective=objective, **options)
+    except SpecError as e:
+        raise Infeasible(e.one_line()) from None
+    if not game.winning(game.initial):
+        raise Infeasible(
+            f"no tester strategy forces {objective} from the start (the system approaching, "
+            "the car far, the pedestrian away)"
+        )
     return game, strategy
 
 

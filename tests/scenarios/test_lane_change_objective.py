@@ -55,5 +55,5 @@ def test_a_wider_objective_wins_from_more_states():
 
 @pytest.mark.parametrize("objective", ["G merged", "F (merged U behind_t2)", "in_front_of_t1"])
 def test_objectives_the_game_cannot_play_are_refused(objective):
-    with pytest.raises(SpecError, match="merge goals only"):
+    with pytest.raises(SpecError, match="plays goals F φ over its states"):
         objective_goal(objective, TRACK)

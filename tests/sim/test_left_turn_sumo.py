@@ -33,6 +33,8 @@ from avtest.sim.systems import make_sut
 
 from .writers import Recorder, campaign_log
 
+REPO = Path(__file__).resolve().parents[2]
+
 ROOT = Path(__file__).resolve().parents[2]
 CAMPAIGN = ROOT / "campaigns" / "left_turn.toml"
 NET_DIR = networks.network_path("four_way").parent
@@ -235,3 +237,36 @@ def test_same_seed_gives_identical_log_bytes(tmp_path):
             writer.verdict({"verdict": "pass"})
         logs.append(path.read_bytes())
     assert logs[0] == logs[1]
+
+
+def _tester_states(path: Path, structure) -> tuple[str, list]:
+    with RunLogWriter(path) as writer:
+        sut = make_sut("component-av", {"visibility": "high"}, [])
+        run = run_case("left_turn", sut, 1, campaign_log(writer), structure=structure)
+        verdict = judge(structure, run.arena, run.trace)["verdict"]
+    seq: list = []
+    for s in RunLog.open(path).steps:
+        now = (s["testers"]["car"]["state"], s["testers"]["ped"]["state"])
+        if not seq or seq[-1] != now:
+            seq.append(now)
+    return verdict, seq
+
+
+def test_the_testers_play_the_runs_own_objective(tmp_path):
+    """The unit test wait_car alone gives other tester decisions than the refined composition
+    (whose game is the library's), both pass; objectives the game cannot force are refused
+    before the run."""
+    from avtest.contracts.algebra import Contract
+    from avtest.contracts.structure import TestStructure
+    from avtest.errors import Infeasible
+
+    cf = load_campaign(REPO / "campaigns" / "left_turn.toml")
+    both, car = cf.tests["both"].structure, cf.tests["wait_car"].structure
+    v_both, seq_both = _tester_states(tmp_path / "both.mcap", both)
+    v_car, seq_car = _tester_states(tmp_path / "car.mcap", car)
+    assert v_both == v_car == "pass" and seq_both != seq_car
+    assert ("conflict", "away") in seq_both and ("gone", "crossing") in seq_both  # alone, each
+    for objective in ("F (sys = turn & car = conflict)", "G car = far"):
+        bad = TestStructure(Contract("true", objective), both.system, "bad")
+        with pytest.raises(Infeasible):
+            _tester_states(tmp_path / "bad.mcap", bad)

@@ -259,7 +259,10 @@ class LeftTurnGrounding(HighwayGrounding):
         seed = self.setup.seed
         rollouts = self.library_case.parameter("rollouts", self.options.get("rollouts"))
         t0 = time.perf_counter()
-        self.game, self.mcts = self.library_case.strategy(self.strategy_name)(seed, rollouts)
+        self.objective = lt.run_objective(self.setup.structure)
+        self.game, self.mcts = lt.forcing_strategy(
+            self.library_case.strategy(self.strategy_name), seed, rollouts, None, self.objective
+        )
         self.synthesis_seconds = time.perf_counter() - t0
         env.reset(seed=seed)
         self.ego, car, ped = env.unwrapped.road.vehicles[:3]
@@ -365,7 +368,7 @@ class LeftTurnGrounding(HighwayGrounding):
                 f"(read back {u['read']})"
             )
         t = lt.realized_state(self.t, labels["car"], labels["ped"]) if unrealized else self.t
-        s2 = (self.sys, self.s[1] | lt.progress_mask(self.s[0], t))
+        s2 = (self.sys, self.s[1] | lt.progress_mask(self.s[0], t, self.objective))
         options = _options(self.game, s2, t)
         if options:
             t2, source = self.mcts.decide(s2, t, self.history), "mcts"

@@ -455,8 +455,9 @@ class LeftTurnGrounding(SumoGrounding):
         self.cells = dataclasses.replace(cells_of(Path(self.setup.network)), conflict_rounds=rounds)
         seed = self.setup.seed
         t0 = time.perf_counter()  # solving the game is the strategy's offline synthesis
-        self.game, self.mcts = self.library_case.strategy(self.strategy_name)(
-            seed, rollouts, rounds
+        self.objective = lt.run_objective(self.setup.structure)
+        self.game, self.mcts = lt.forcing_strategy(
+            self.library_case.strategy(self.strategy_name), seed, rollouts, rounds, self.objective
         )
         self.synthesis_seconds = time.perf_counter() - t0
         self.sut_start = self.cells.stop_line - self.scenario["sut_start"]
@@ -590,7 +591,7 @@ class LeftTurnGrounding(SumoGrounding):
                 f"(read back {u['read']})"
             )
         t = lt.realized_state(self.t, labels["car"], labels["ped"]) if unrealized else self.t
-        s2 = (sys, self.s_game[1] | lt.progress_mask(self.s_game[0], t))
+        s2 = (sys, self.s_game[1] | lt.progress_mask(self.s_game[0], t, self.objective))
         options = [list(o) for o in _options(self.game, s2, t)]
         if options:
             t2, source = self.mcts.decide(s2, t, self.history), "mcts"
