@@ -209,25 +209,28 @@ def _monitor_step(result: dict) -> int | None:
 def _diagnose(system: Path, folder: Path, log: str, monitor_step: int | None) -> dict[str, Any]:
     """Chapter 5 on a failed run: which component is to blame (its report beside the log).
 
-    The diagnosis examines the step where the monitor found the run's guarantee failing. When
-    the components' values at that step violate no guarantee of the system file (the system
-    file does not model the failed guarantee, or the violation shows in the components a step
-    later), it examines the first step where they do (Alg. 5.1's input) and says so."""
+    The diagnosis examines the first step where the components' values violate a guarantee of
+    the system file (Alg. 5.1's input). The monitor judged the run's own guarantee, which may be
+    temporal (``G(p -> F q)`` fails where p holds) while the system file's measures are
+    instantaneous, and a component's fault may show before its effect: ``examined`` says
+    whether the two steps agree, and by how many steps they differ if not."""
     from avtest.diagnostics.log_diagnosis import diagnose_file
 
     report = Path(log).with_suffix(".diagnosis.html").name
-    where = {"run": folder / log, "report": folder / "runs" / report}
     try:
-        d = diagnose_file(system, step=monitor_step, **where) if monitor_step is not None else {}
-        examined = "monitor step"
-        if not d.get("violated"):
-            d = diagnose_file(system, **where)
-            examined = "first violation in the components"
+        d = diagnose_file(system, run=folder / log, report=folder / "runs" / report)
     except AvtestError as e:
         return {"error": e.one_line()}
+    step = d.get("step")
+    if monitor_step is None or step is None or step == monitor_step:
+        examined = "monitor step"
+    else:
+        gap = step - monitor_step
+        when = f"{abs(gap)} step{'s' if abs(gap) > 1 else ''} {'after' if gap > 0 else 'before'}"
+        examined = f"first violation in the components, {when} the monitor's"
     return {
         "system": str(system),
-        "step": d.get("step"),
+        "step": step,
         "monitor_step": monitor_step,
         "examined": examined,
         "violated": d.get("violated"),

@@ -294,8 +294,9 @@ def write_report(summary: dict, folder: Path) -> Path:
             elif d.get("monitor_step") is not None:
                 steps += (
                     f" (the first step where the components' values violate the system file's "
-                    f"guarantee: at step {d['monitor_step']}, where the monitor found the run's "
-                    "guarantee failing, they violate none)"
+                    f"guarantee; the monitor found the run's guarantee failing at step "
+                    f"{d['monitor_step']}: the run's guarantee is judged over time, the "
+                    "components' measures at one instant)"
                 )
             diag = (
                 f"<p><b>Diagnosis</b> (Chapter 5): {html.escape(blamed)} to blame for "

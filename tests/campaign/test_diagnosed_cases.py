@@ -1,6 +1,6 @@
 """The lane change and the left turn have system files: every fail of component-av in their
-campaigns names the component to blame (Chapter 5), examined at the monitor's failing step (or,
-where the components' values violate nothing there, at their first violation, said so)."""
+campaigns names the component to blame (Chapter 5), at the components' first violation (the
+summary says how far that is from the monitor's failing step)."""
 
 from __future__ import annotations
 
@@ -35,9 +35,13 @@ def _examined_at_the_monitors_step(d: dict) -> None:
     assert d["monitor_step"] is not None
     if d["examined"] == "monitor step":
         assert d["step"] == d["monitor_step"]
-    else:  # the components show it a little later (their measure is instantaneous)
-        assert d["examined"] == "first violation in the components"
-        assert d["monitor_step"] < d["step"] <= d["monitor_step"] + 3, d
+    else:  # the components show it some steps apart, and the summary says how many
+        gap = d["step"] - d["monitor_step"]
+        side = "after" if gap > 0 else "before"
+        unit = "steps" if abs(gap) > 1 else "step"
+        assert d["examined"] == (
+            f"first violation in the components, {abs(gap)} {unit} {side} the monitor's"
+        )
 
 
 FAULTS = """
