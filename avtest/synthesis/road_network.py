@@ -1,7 +1,7 @@
 """A transition system from a SUMO road network, and its route tests (Secs. 4.1–4.7 on roads).
 
-States are the vehicle edges of the network (internal junction edges and the tester's parking
-spurs excluded), transitions the connections between them (Def. 2.3; every state keeps its stay
+States are the vehicle edges of the network (internal junction edges and the tester's park
+edges excluded), transitions the connections between them (Def. 2.3; every state keeps its stay
 move, Def. 4.1), labels the edge parameter ``avtest.labels`` (space-separated propositions), the
 goal edge is a sink carrying ``goal`` and the start edge is the initial state. The test harness H
 (Def. 4.2) is every connection, unless some edges carry ``avtest.closable="true"``: then it is the
@@ -9,9 +9,21 @@ connections into those edges (the streets road works may close).
 
 :func:`synthesize` runs Algorithm 4.1 (MILP-STATIC / MILP-REACTIVE, Sec. 4.5) or Algorithm 4.2
 (MILP-AGENT + GR(1), Sec. 4.7) on it, certifies the cuts by graph search alone
-(:func:`avtest.synthesis.certificate.certify`) and returns π_test (4.18). The tester agent of
-Sec. 4.7 moves between edges that share a junction and blocks a connection (s, t) by standing on
-its target edge t; its park places are the ``avtest.park`` spurs, which the SUT never enters.
+(:func:`avtest.synthesis.certificate.certify`) and returns π_test (4.18).
+
+The tester agent of Sec. 4.7 (:func:`edge_tester`) is a vehicle that drives on the network's
+connections: its places are the ``avtest.park`` edges (a loop that only the tester's vehicle
+class may use: the SUT never enters it) and the system's edges it can cross between two park
+edges; its moves are the connections between its places (and the stay move), so one move puts
+its front onto the next edge of its loop. It blocks a connection (s, t) by being on t. A move
+is realizable within one system move (the car's ~4.7 s along a 65.6 m grid edge) because the
+tester waits at the end of its edge, at the junction its next edge leaves, and every park edge
+is short (< LONG_EDGE): from a stand the next edge begins a junction away, and a park edge it
+has just entered it crosses in time. A longer place (the shared n23_n33) takes it two system
+moves to cross, so :func:`synthesize` refuses an agent strategy that, on any play it allows,
+leaves a long place at the turn after it entered it (:func:`quick_exits`; none on the grid:
+it holds n23_n33 until both zones are seen). The grounding (:mod:`avtest.sim.sumo.route`)
+checks every move against the car's time in SUMO.
 """
 
 from __future__ import annotations
@@ -39,6 +51,8 @@ __all__ = [
     "edge_tester",
     "RouteStrategy",
     "synthesize",
+    "quick_exits",
+    "LONG_EDGE",
     "shortest_route",
     "MODES",
     "PHI_SYS",
@@ -51,6 +65,8 @@ CLOSABLE_PARAM = "avtest.closable"
 PHI_SYS = "F goal"  # the system's objective (Def. 4.3): reach the goal edge
 PHI_TEST = "F school_zone & F work_zone"  # the test objective: see both zones
 MODES = ("static", "reactive", "agent")
+# a place at least this long (m) takes the tester two system moves to cross (module docstring)
+LONG_EDGE = 40.0
 
 
 @dataclass(frozen=True)
@@ -66,12 +82,6 @@ class RouteNetwork:
     nodes: dict[str, tuple[str, str]]  # edge -> (from junction, to junction)
     shapes: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
     lane_counts: dict[str, int] = field(default_factory=dict)
-
-    def midpoint(self, edge: str) -> tuple[float, float]:
-        """The x/y of the middle of an edge's shape (where a tester vehicle stands)."""
-        pts = self.shapes[edge]
-        (x0, y0), (x1, y1) = pts[0], pts[-1]
-        return (x0 + x1) / 2, (y0 + y1) / 2
 
 
 @functools.lru_cache(maxsize=8)
@@ -139,26 +149,25 @@ def route_system(
 
 
 def edge_tester(ts: TransitionSystem, net: RouteNetwork, block_budget: int = 1) -> TesterAgent:
-    """T_tester of Sec. 4.7 over edges: the park spurs and the system's edges that touch a park
-    spur's junction (not its start or goal); it moves between places that share a junction (an
-    authority vehicle may turn and drive against the lane direction) and starts on the park
-    spurs. Cuts into edges it cannot stand on form the static area (4.20): road works. See
+    """T_tester of Sec. 4.7 over edges: the park edges and the system's edges (not its start or
+    goal) entered from a park edge and left into one; moves along the network's connections
+    between them (one edge per system move, see the module docstring); it starts on the park
+    edges that lead into a system edge (it waits there at the junction). Cuts into edges it
+    cannot stand on form the static area (4.20): road works. See
     :func:`avtest.synthesis.agent.tester_on_grid` for the grid version."""
     if not net.park:
         raise SpecError("tester: the network has no park edge (avtest.park) for the tester")
-    near = {net.nodes[p][0] for p in net.park}
-    shared = [
-        e for e in ts.states if e != ts.initial and e not in ts.goals and set(net.nodes[e]) & near
-    ]
+    park = set(net.park)
+    into = {b for a, b in net.connections if a in park and b not in park}
+    out_of = {a for a, b in net.connections if b in park and a not in park}
+    shared = [e for e in ts.states if e in into & out_of and e != ts.initial and e not in ts.goals]
     places = shared + list(net.park)
-    moves = set()
-    for a in places:
-        for b in places:
-            if a != b and set(net.nodes[a]) & set(net.nodes[b]):
-                moves.add((a, b))
-    return TesterAgent(
-        tuple(places), frozenset(moves), tuple(net.park), tuple(net.park), None, block_budget
-    )
+    index = set(places)
+    moves = {(a, b) for a, b in net.connections if a in index and b in index and a != b}
+    start = tuple(p for p in net.park if any((p, e) in moves for e in shared))
+    if not start:
+        raise SpecError("tester: no park edge leads into an edge of the system")
+    return TesterAgent(tuple(places), frozenset(moves), start, tuple(net.park), None, block_budget)
 
 
 @dataclass
@@ -182,6 +191,35 @@ class RouteStrategy:
         """The tester's next place when the system moved to node (s, q) of G (agent mode)."""
         assert self.agent is not None
         return self.agent.strategy.move(state, {"node": node}, memory)
+
+
+def quick_exits(
+    agent: AgentResult, lengths: dict[str, float], long_edge: float = LONG_EDGE
+) -> list[tuple[str, str]]:
+    """The moves (place, next place) of the agent's strategy, on any play it allows, out of a
+    place at least ``long_edge`` long that it entered at the turn before (not drivable within
+    one system move: see the module docstring)."""
+    game, strategy = agent.game.game, agent.strategy
+    start, memory = strategy.initial({"node": agent.game.pg.source})
+    seen: set[tuple[int, int, bool]] = set()
+    queue = deque([(start, memory, False)])
+    found: set[tuple[str, str]] = set()
+    while queue:
+        st, mem, entered = queue.popleft()
+        key = (game.index(st), mem, entered)
+        if key in seen:
+            continue
+        seen.add(key)
+        s = key[0]
+        for i in game.half_x[game.half_start[s] : game.half_start[s + 1]]:
+            x = game.xs[int(i)]
+            y, nxt_mem = strategy.move(st, x, mem)
+            here, there = st["tester"], y["tester"]
+            if entered and there != here:
+                found.add((here, there))
+            moved_in = there != here and lengths.get(there, 0.0) >= long_edge
+            queue.append(({**x, **y}, nxt_mem, moved_in))
+    return sorted(found)
 
 
 @functools.lru_cache(maxsize=16)
@@ -211,6 +249,12 @@ def synthesize(
     if mode == "agent":
         agent = edge_tester(ts, net)
         agent_result = solve_agent(pg, agent)
+        too_soon = quick_exits(agent_result, net.lengths)
+        if too_soon:
+            raise SimulationError(
+                "route strategy: the tester would leave a long place the turn after entering"
+                f" it (not drivable in one system move): {too_soon}"
+            )
         res = agent_result.flow
         cert = agent_result.certificate
         times.update({k: round(v, 4) for k, v in agent_result.times.items()})
@@ -269,6 +313,8 @@ def synthesize(
             "places": len(agent_result.game.agent.places),
             "park": list(agent_result.game.agent.park),
             "excluded_cut_sets": agent_result.n_excluded,
+            "long_edge_m": LONG_EDGE,
+            "quick_exits": 0,  # checked above: synthesis refuses a strategy with any
             "game_states": int(agent_result.game.game.n_states)
             if hasattr(agent_result.game.game, "n_states")
             else None,

@@ -60,12 +60,19 @@ def test_every_run_passes_through_both_zones_to_the_goal(campaign):
                 f"{t}_0" in first["realized"] for s, t in first["closures"] if s == "start"
             )
             continue
-        # the tester vehicle stands where the GR(1) strategy commanded it one step before
+        # the tester vehicle drives: it starts at its park place and gets onto every commanded
+        # place before the car's next system move begins, never onto the car's edge
         t0 = steps[0]["testers"]["blocker"]
         assert t0["state"] == t0["commanded"] == "park_east"
-        for a, b in zip(steps, steps[1:]):
-            assert b["testers"]["blocker"]["state"] == a["testers"]["blocker"]["commanded"]
+        moves = [s["testers"]["blocker"]["move"] for s in steps]
+        arrivals = [s["testers"]["blocker"]["arrival"] for s in steps]
+        moves, arrivals = [m for m in moves if m], [a for a in arrivals if a]
+        assert moves and all(m["drivable"] and m["in_time"] for m in moves), moves
+        assert len(arrivals) >= len(moves) - 1
+        assert all(a["arrived_s"] is not None for a in arrivals), arrivals
+        for b in steps:
             assert b["testers"]["blocker"]["state"] != b["sut"]["edge"]
+        assert "tester move" not in r["reason"], r["reason"]  # no run event of the tester
         blocked_by_tester += any(
             s["testers"]["blocker"]["state"] == "n23_n33"
             and s["sut"]["edge"] in ("n13_n23", "n22_n23")
@@ -131,28 +138,73 @@ def test_seeds_sample_the_scenario_and_give_distinct_runs():
         assert len(runs) >= 10, (case, len(runs))
 
 
-def test_tester_moves_are_checked_against_driving_limits():
-    """Every commanded tester move is checked against a tester that drives on the network's
-    connections within TESTER_MAX_SPEED / ACCEL / DECEL; the move out of the dead-end park spur
-    has no drivable route and is a run event, as is a move that matters but is not in time."""
+def test_tester_drives_its_moves_in_time():
+    """The tester is driven by SUMO: every commanded move is checked against its limits from
+    where it is (TESTER_MAX_SPEED, TESTER_ACCEL) and against the car's time along its edge, and
+    at the car's next commit it is on the commanded edge, never sooner than physics allows."""
     from avtest.sim.sumo import route as grounding
 
-    writer = Recorder()
-    result = run_case("route_agent", make_sut("component-av", {}, []), 2, writer)
-    limits = writer.data["grounding"]["tester"]["drive_check"]
-    assert limits["max_speed"] == grounding.TESTER_MAX_SPEED
-    moves = [s["testers"]["blocker"]["move"] for s in writer.steps]
-    moves = [m for m in moves if m is not None]
-    assert moves and moves[0]["from"] == "park_east" and not moves[0]["drivable"]
-    for m in moves:
-        if m["drivable"]:
-            assert m["route"][0] == m["from"] and m["route"][-1] == m["to"]
+    for seed in (2, 3):  # seeds whose car wants n23_n33 after the school zone
+        writer = Recorder()
+        result = run_case("route_agent", make_sut("component-av", {}, []), seed, writer)
+        limits = writer.data["grounding"]["tester_limits"]["blocker"]
+        assert limits["max_speed"] == grounding.TESTER_MAX_SPEED
+        assert limits["max_accel"] == grounding.TESTER_ACCEL
+        testers = [s["testers"]["blocker"] for s in writer.steps]
+        moves = [t["move"] for t in testers if t["move"]]
+        arrivals = {a["step"]: a for a in (t["arrival"] for t in testers) if a}
+        assert moves and moves[0]["from"] == "park_east" and moves[0]["to"] == "n23_n33"
+        for m in moves:
+            assert m["drivable"] and m["in_time"], m
+            assert m["route"][-1] == m["to"]
             assert m["need_s"] >= m["distance_m"] / grounding.TESTER_MAX_SPEED - 1e-6
             assert m["in_time"] == (m["need_s"] <= m["window_s"])
-        late = not m["drivable"] or (m["matters"] and not m["in_time"])
-        said = [e for e in result.events if e.startswith(f"step {m['step']}: tester move")]
-        assert bool(said) == late, (m, result.events)
-    # the profile: 0.5 * a * t² up and down, or a plateau at the top speed
-    t = grounding.drive_time(10.0, 100.0, 5.0, 5.0)
-    assert abs(t - 2 * (2 * 5.0 / 5.0) ** 0.5) < 1e-9
-    assert abs(grounding.drive_time(100.0, 10.0, 5.0, 5.0) - (2 + 2 + 80 / 10)) < 1e-9
+            arrived = arrivals[m["step"]]["arrived_s"]
+            assert arrived is not None and arrived >= m["need_s"] - grounding.DT, (m, arrived)
+        assert not [e for e in result.events if "tester" in e], result.events
+        # the car met the tester on n23_n33 at the junction and went another way
+        edges = [s["sut"]["edge"] for s in writer.steps]
+        assert "n13_n23" in edges and "n23_n33" not in edges
+    # the profile: 0.5 * a * t² from a stand, or a ramp to the top speed and a plateau
+    assert abs(grounding.reach_time(10.0, 0.0, 100.0, 5.0) - 2.0) < 1e-9
+    assert abs(grounding.reach_time(100.0, 0.0, 10.0, 5.0) - (2 + 90 / 10)) < 1e-9
+    assert abs(grounding.reach_time(30.0, 10.0, 10.0, 5.0) - 3.0) < 1e-9
+
+
+def test_every_move_of_the_tester_is_drivable_within_one_system_move():
+    """The agent's transition system is realizable: commanded around its whole loop twice, one
+    move per shortest system move (the car at the streets' top speed along a grid edge; two on
+    a place of LONG_EDGE or more, which the strategy never leaves sooner), the tester driven
+    by SUMO is on every commanded edge before the next command comes."""
+    from avtest.sim import networks
+    from avtest.sim.sumo import route as grounding
+    from avtest.sim.sumo.common import SIM_STEP
+    from avtest.sim.sumo.session import SumoSession
+    from avtest.synthesis.road_network import LONG_EDGE, read_route_network, synthesize
+
+    net_file = networks.network_path("grid").resolve()
+    g = grounding.RouteAgentGrounding.__new__(grounding.RouteAgentGrounding)
+    g.rs = synthesize(net_file, "start", "goal", "agent")
+    g.net, g.ts, g.events, g.pending = read_route_network(net_file), g.rs.ts, [], None
+    g.edge, g.sut_speed = "n13_n23", 13.89  # the window of a 65.6 m grid edge: ~4.7 s
+    agent = g.rs.agent.game.agent
+    loop = ["park_east"]
+    while len(loop) < 2 * len(agent.places) + 1:
+        loop.append(next(b for a, b in sorted(agent.moves) if a == loop[-1]))
+    window = g.net.lengths[g.edge] / g.sut_speed
+    arrivals = []
+    with SumoSession(net_file, step_length=SIM_STEP) as sim:
+        g._insert_tester(sim)
+        sim.step(int(2.0 / SIM_STEP))
+        for k, (old, new) in enumerate(zip(loop, loop[1:])):
+            check = g._command_tester(sim.ts, old, new, k)
+            assert check["drivable"] and check["in_time"], check
+            turns = 2 if g.net.lengths[new] >= LONG_EDGE else 1
+            t0, arrived = sim.time, None
+            while sim.time - t0 < turns * window - 1e-9:
+                sim.step()
+                if arrived is None and sim.ts.vehicle.getRoadID("blocker") == new:
+                    arrived = sim.time - t0
+            assert arrived is not None and arrived >= check["need_s"] - SIM_STEP, (new, check)
+            arrivals.append(arrived)
+    assert not g.events and len(arrivals) == len(loop) - 1 and max(arrivals) < window

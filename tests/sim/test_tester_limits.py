@@ -24,25 +24,9 @@ SUTS = ("component-av", "sumo-default")
 NO_TESTERS = {"stop_sign", "route_static", "route_reactive"}
 
 
-# testers avtest still places instead of driving (the reason; their meta says how they move)
-PLACED = {
-    "route_agent": "the GR(1) agent's moves are not drivable on the grid network (a dead-end "
-    "spur, no U-turns) within one system move",
-}
-
-
 def _with_testers() -> list[str]:
-    """The SUMO cases whose runs have tester vehicles or pedestrians that drive."""
-    return [c for c in grounded_cases("sumo") if c not in NO_TESTERS | set(PLACED)]
-
-
-@pytest.mark.parametrize("name", sorted(PLACED))
-def test_placed_testers_say_so_and_check_their_moves(tmp_path, name):
-    """A placed tester is named as such in the meta message, and each of its moves is checked
-    against a driving tester's limits in the log (so the gap is measured, not hidden)."""
-    log = _log(tmp_path / "run.mcap", name, "component-av", 1)
-    assert "placed" in log.meta["grounding"]["tester"]["realization"]
-    assert any("move" in t for s in log.steps for t in s.get("testers", {}).values())
+    """The SUMO cases whose runs have tester vehicles or pedestrians (all of them drive)."""
+    return [c for c in grounded_cases("sumo") if c not in NO_TESTERS]
 
 
 @pytest.mark.parametrize("name", sorted(NO_TESTERS))

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
-from avtest.errors import SpecError
+from avtest.errors import SpecError, SynthesisError
 from avtest.sim import networks
 from avtest.sim.networks import route_overlay
 from avtest.synthesis.road_network import (
+    LONG_EDGE,
     edge_tester,
+    quick_exits,
     read_route_network,
     route_system,
     shortest_route,
@@ -50,19 +54,47 @@ def test_unknown_start_is_a_spec_error():
         route_system(read_route_network(NET), "nowhere", "goal")
 
 
-def test_tester_places_are_the_park_spur_and_its_junction(ts):
-    agent = edge_tester(ts, read_route_network(NET))
-    assert agent.park == ("park_east",) and agent.start == ("park_east",)
-    assert set(agent.places) == {
-        "park_east",
-        "n13_n23",
-        "n23_n13",
-        "n22_n23",
-        "n23_n22",
-        "n23_n33",
-        "n33_n23",
+def test_tester_places_are_its_loop_and_moves_its_connections(ts):
+    net = read_route_network(NET)
+    agent = edge_tester(ts, net)
+    loop = ("park_east", "park_ne", "park_out", "park_se")
+    assert agent.park == loop and agent.start == ("park_east",)
+    assert set(agent.places) == {*loop, "n23_n33"}  # the system's edge the loop crosses
+    assert agent.moves == {
+        ("park_east", "n23_n33"),
+        ("n23_n33", "park_out"),
+        ("park_out", "park_se"),
+        ("park_se", "park_ne"),
+        ("park_ne", "park_east"),
     }
-    assert ("park_east", "n23_n33") in agent.moves
+    assert all(m in net.connections for m in agent.moves)  # drivable: moves are connections
+    assert all(net.lengths[p] < 40.0 for p in loop)  # one park edge per system move
+
+
+def test_the_tester_never_leaves_a_long_edge_the_turn_after_entering_it():
+    """n23_n33 (65.6 m) takes the driving tester two system moves to cross: the synthesized
+    strategy holds it at least that long on every play, and the check finds a strategy that
+    would not (synthesis refuses such a strategy)."""
+    rs = synthesize(NET, "start", "goal", "agent")
+    net = read_route_network(NET)
+    assert net.lengths["n23_n33"] >= LONG_EDGE > max(net.lengths[p] for p in net.park)
+    assert rs.summary["agent"]["quick_exits"] == 0
+    assert quick_exits(rs.agent, net.lengths) == []
+
+    class Hasty:  # the same strategy, but off n23_n33 as soon as it is there
+        def initial(self, x):
+            return rs.agent.strategy.initial(x)
+
+        def move(self, st, x, mem):
+            if st["tester"] == "n23_n33":
+                return {"tester": "park_out", "held": 0}, mem
+            try:
+                return rs.agent.strategy.move(st, x, mem)
+            except SynthesisError:  # off its plays: it stays where it is
+                return {"tester": st["tester"], "held": st["held"]}, mem
+
+    hasty = dataclasses.replace(rs.agent, strategy=Hasty())
+    assert ("n23_n33", "park_out") in quick_exits(hasty, net.lengths)
 
 
 @pytest.mark.parametrize("mode", ["static", "reactive", "agent"])

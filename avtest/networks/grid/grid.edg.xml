@@ -1,6 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- Grid edges <from>_<to> (one lane each way); avtest.labels: the propositions of an edge
-     (avtest/synthesis/road_network.py); avtest.park: the tester's parking spurs, not states of the SUT;
+     (avtest/synthesis/road_network.py); avtest.park: the tester's loop (allow="authority": the SUT's
+     class may not drive there), not states of the SUT;
      avtest.closable: the test harness H is the connections into these edges (road works). -->
 <edges>
     <edge id="start" from="west" to="n00" numLanes="1" speed="13.89"/>
@@ -69,7 +70,16 @@
     <edge id="n32_n22" from="n32" to="n22" numLanes="1" speed="13.89"/>
     <edge id="n33_n32" from="n33" to="n32" numLanes="1" speed="13.89"/>
     <edge id="n33_n23" from="n33" to="n23" numLanes="1" speed="13.89"/>
-    <edge id="park_east" from="n23" to="park_e" numLanes="1" speed="13.89">
+    <edge id="park_out" from="n33" to="p_se" numLanes="1" speed="13.89" allow="authority">
+        <param key="avtest.park" value="true"/>
+    </edge>
+    <edge id="park_se" from="p_se" to="p_e" numLanes="1" speed="13.89" allow="authority">
+        <param key="avtest.park" value="true"/>
+    </edge>
+    <edge id="park_ne" from="p_e" to="p_ne" numLanes="1" speed="13.89" allow="authority">
+        <param key="avtest.park" value="true"/>
+    </edge>
+    <edge id="park_east" from="p_ne" to="n23" numLanes="1" speed="13.89" allow="authority">
         <param key="avtest.park" value="true"/>
     </edge>
 </edges>

@@ -338,28 +338,25 @@
         <lane id=":n23_1_0" index="0" speed="13.89" length="14.40" shape="238.40,87.20 238.40,72.80"/>
     </edge>
     <edge id=":n23_2" function="internal">
-        <lane id=":n23_2_0" index="0" speed="8.00" length="4.07" shape="238.40,87.20 238.95,83.35 239.04,83.20"/>
-    </edge>
-    <edge id=":n23_9" function="internal">
-        <lane id=":n23_9_0" index="0" speed="8.00" length="10.13" shape="239.04,83.20 240.60,80.60 243.35,78.95 247.20,78.40"/>
+        <lane id=":n23_2_0" index="0" allow="authority" speed="7.59" length="10.30" shape="247.47,79.78 244.90,80.80 243.07,82.37 241.97,84.50 241.60,87.20"/>
     </edge>
     <edge id=":n23_3" function="internal">
-        <lane id=":n23_3_0" index="0" speed="6.51" length="9.03" shape="241.60,72.80 241.95,75.25 243.00,77.00 244.75,78.05 247.20,78.40"/>
+        <lane id=":n23_3_0" index="0" allow="authority" speed="13.89" length="14.82" shape="247.47,79.78 243.83,80.58 240.19,81.15 236.52,81.49 232.80,81.60"/>
     </edge>
     <edge id=":n23_4" function="internal">
-        <lane id=":n23_4_0" index="0" speed="13.89" length="14.40" shape="241.60,72.80 241.60,87.20"/>
+        <lane id=":n23_4_0" index="0" allow="authority" speed="7.33" length="13.94" shape="247.47,79.78 243.50,80.20 240.67,79.17 238.97,76.70 238.40,72.80"/>
     </edge>
     <edge id=":n23_5" function="internal">
-        <lane id=":n23_5_0" index="0" speed="8.00" length="4.07" shape="241.60,72.80 241.05,76.65 240.96,76.80"/>
-    </edge>
-    <edge id=":n23_10" function="internal">
-        <lane id=":n23_10_0" index="0" speed="8.00" length="10.13" shape="240.96,76.80 239.40,79.40 236.65,81.05 232.80,81.60"/>
+        <lane id=":n23_5_0" index="0" speed="13.89" length="14.40" shape="241.60,72.80 241.60,87.20"/>
     </edge>
     <edge id=":n23_6" function="internal">
-        <lane id=":n23_6_0" index="0" speed="6.51" length="9.03" shape="232.80,78.40 235.25,78.05 237.00,77.00 238.05,75.25 238.40,72.80"/>
+        <lane id=":n23_6_0" index="0" speed="8.00" length="4.07" shape="241.60,72.80 241.05,76.65 240.96,76.80"/>
+    </edge>
+    <edge id=":n23_9" function="internal">
+        <lane id=":n23_9_0" index="0" speed="8.00" length="10.13" shape="240.96,76.80 239.40,79.40 236.65,81.05 232.80,81.60"/>
     </edge>
     <edge id=":n23_7" function="internal">
-        <lane id=":n23_7_0" index="0" speed="13.89" length="14.40" shape="232.80,78.40 247.20,78.40"/>
+        <lane id=":n23_7_0" index="0" speed="6.51" length="9.03" shape="232.80,78.40 235.25,78.05 237.00,77.00 238.05,75.25 238.40,72.80"/>
     </edge>
     <edge id=":n23_8" function="internal">
         <lane id=":n23_8_0" index="0" speed="8.00" length="14.19" shape="232.80,78.40 236.65,78.95 239.40,80.60 241.05,83.35 241.60,87.20"/>
@@ -416,20 +413,38 @@
         <lane id=":n33_0_0" index="0" speed="6.51" length="9.03" shape="238.40,7.20 238.05,4.75 237.00,3.00 235.25,1.95 232.80,1.60"/>
     </edge>
     <edge id=":n33_1" function="internal">
-        <lane id=":n33_1_0" index="0" speed="8.00" length="2.51" shape="238.40,7.20 238.76,4.71"/>
-    </edge>
-    <edge id=":n33_4" function="internal">
-        <lane id=":n33_4_0" index="0" speed="8.00" length="11.68" shape="238.76,4.71 238.95,3.35 240.60,0.60 243.35,-1.05 247.20,-1.60"/>
+        <lane id=":n33_1_0" index="0" speed="10.02" length="1.77" shape="238.40,7.20 238.92,5.50"/>
     </edge>
     <edge id=":n33_2" function="internal">
-        <lane id=":n33_2_0" index="0" speed="13.89" length="14.40" shape="232.80,-1.60 247.20,-1.60"/>
+        <lane id=":n33_2_0" index="0" allow="authority" speed="9.02" length="1.78" shape="238.40,7.20 238.92,5.50"/>
+    </edge>
+    <edge id=":n33_6" function="internal">
+        <lane id=":n33_6_0" index="0" speed="10.02" length="21.06" shape="238.92,5.50 239.57,3.35 243.10,0.60 248.97,-1.05 257.19,-1.60"/>
+    </edge>
+    <edge id=":n33_7" function="internal">
+        <lane id=":n33_7_0" index="0" allow="authority" speed="9.02" length="19.99" shape="238.92,5.50 239.54,3.44 242.97,1.41 248.69,1.10 256.69,2.52"/>
     </edge>
     <edge id=":n33_3" function="internal">
-        <lane id=":n33_3_0" index="0" speed="8.00" length="14.19" shape="232.80,-1.60 236.65,-1.05 239.40,0.60 241.05,3.35 241.60,7.20"/>
+        <lane id=":n33_3_0" index="0" speed="13.89" length="24.39" shape="232.80,-1.60 257.19,-1.60"/>
+    </edge>
+    <edge id=":n33_4" function="internal">
+        <lane id=":n33_4_0" index="0" allow="authority" speed="13.89" length="24.27" shape="232.80,-1.60 237.96,-1.13 244.80,0.01 251.61,1.37 256.69,2.52"/>
+    </edge>
+    <edge id=":n33_5" function="internal">
+        <lane id=":n33_5_0" index="0" speed="8.00" length="14.19" shape="232.80,-1.60 236.65,-1.05 239.40,0.60 241.05,3.35 241.60,7.20"/>
+    </edge>
+    <edge id=":p_e_0" function="internal">
+        <lane id=":p_e_0_0" index="0" allow="authority" speed="3.97" length="1.89" shape="301.33,39.11 301.55,39.56 301.63,40.00 301.55,40.44 301.33,40.89"/>
+    </edge>
+    <edge id=":p_ne_0" function="internal">
+        <lane id=":p_ne_0_0" index="0" allow="authority" speed="4.27" length="1.20" shape="281.33,70.89 281.13,71.17 280.95,71.35 280.73,71.46 280.39,71.55"/>
+    </edge>
+    <edge id=":p_se_0" function="internal">
+        <lane id=":p_se_0_0" index="0" allow="authority" speed="4.27" length="1.20" shape="280.39,8.45 280.73,8.54 280.95,8.65 281.13,8.83 281.33,9.11"/>
     </edge>
 
     <edge id="goal" from="n33" to="east" priority="-1">
-        <lane id="goal_0" index="0" speed="13.89" length="72.80" shape="247.20,-1.60 320.00,-1.60"/>
+        <lane id="goal_0" index="0" speed="13.89" length="62.81" shape="257.19,-1.60 320.00,-1.60"/>
     </edge>
     <edge id="n00_n01" from="n00" to="n01" priority="-1">
         <lane id="n00_n01_0" index="0" speed="13.89" length="65.60" shape="7.20,238.40 72.80,238.40"/>
@@ -583,8 +598,20 @@
     <edge id="n33_n32" from="n33" to="n32" priority="-1">
         <lane id="n33_n32_0" index="0" speed="13.89" length="65.60" shape="232.80,1.60 167.20,1.60"/>
     </edge>
-    <edge id="park_east" from="n23" to="park_e" priority="-1">
-        <lane id="park_east_0" index="0" speed="13.89" length="72.80" shape="247.20,78.40 320.00,78.40"/>
+    <edge id="park_east" from="p_ne" to="n23" priority="-1">
+        <lane id="park_east_0" index="0" allow="authority" speed="13.89" length="33.93" shape="280.39,71.55 247.47,79.78"/>
+        <param key="avtest.park" value="true"/>
+    </edge>
+    <edge id="park_ne" from="p_e" to="p_ne" priority="-1">
+        <lane id="park_ne_0" index="0" allow="authority" speed="13.89" length="36.06" shape="301.33,40.89 281.33,70.89"/>
+        <param key="avtest.park" value="true"/>
+    </edge>
+    <edge id="park_out" from="n33" to="p_se" priority="-1">
+        <lane id="park_out_0" index="0" allow="authority" speed="13.89" length="24.43" shape="256.69,2.52 280.39,8.45"/>
+        <param key="avtest.park" value="true"/>
+    </edge>
+    <edge id="park_se" from="p_se" to="p_e" priority="-1">
+        <lane id="park_se_0" index="0" allow="authority" speed="13.89" length="36.06" shape="281.33,9.11 301.33,39.11"/>
         <param key="avtest.park" value="true"/>
     </edge>
     <edge id="start" from="west" to="n00" priority="-1">
@@ -698,16 +725,16 @@
         <request index="10" response="000111000110" foes="000111100110" cont="0"/>
         <request index="11" response="000110111110" foes="000110111110" cont="0"/>
     </junction>
-    <junction id="n23" type="priority" x="240.00" y="80.00" incLanes="n13_n23_0 n33_n23_0 n22_n23_0" intLanes=":n23_0_0 :n23_1_0 :n23_9_0 :n23_3_0 :n23_4_0 :n23_10_0 :n23_6_0 :n23_7_0 :n23_8_0" shape="236.80,87.20 243.20,87.20 243.31,85.00 243.64,83.20 244.20,81.80 244.98,80.80 245.98,80.20 247.20,80.00 247.20,76.80 244.98,76.36 244.20,75.80 243.64,75.02 243.31,74.02 243.20,72.80 236.80,72.80 236.36,75.02 235.80,75.80 235.02,76.36 234.02,76.69 232.80,76.80 232.80,83.20 235.02,83.64 235.80,84.20 236.36,84.98 236.69,85.98">
-        <request index="0" response="000000000" foes="000100000" cont="0"/>
-        <request index="1" response="000000000" foes="111100000" cont="0"/>
-        <request index="2" response="000111000" foes="110111000" cont="1"/>
-        <request index="3" response="000000000" foes="010000100" cont="0"/>
-        <request index="4" response="000000000" foes="110000100" cont="0"/>
-        <request index="5" response="000000011" foes="110000111" cont="1"/>
-        <request index="6" response="000000010" foes="000000010" cont="0"/>
-        <request index="7" response="000111110" foes="000111110" cont="0"/>
-        <request index="8" response="000110110" foes="000110110" cont="0"/>
+    <junction id="n23" type="priority" x="240.00" y="80.00" incLanes="n13_n23_0 park_east_0 n33_n23_0 n22_n23_0" intLanes=":n23_0_0 :n23_1_0 :n23_2_0 :n23_3_0 :n23_4_0 :n23_5_0 :n23_9_0 :n23_7_0 :n23_8_0" shape="236.80,87.20 243.20,87.20 243.72,84.46 244.36,83.38 245.27,82.50 246.43,81.82 247.86,81.33 247.08,78.23 244.92,78.06 244.17,77.36 243.63,76.25 243.31,74.73 243.20,72.80 236.80,72.80 236.36,75.02 235.80,75.80 235.02,76.36 234.02,76.69 232.80,76.80 232.80,83.20 235.02,83.64 235.80,84.20 236.36,84.98 236.69,85.98">
+        <request index="0" response="000000000" foes="001001000" cont="0"/>
+        <request index="1" response="000000000" foes="111011000" cont="0"/>
+        <request index="2" response="000100000" foes="100100000" cont="0"/>
+        <request index="3" response="001100011" foes="101100011" cont="0"/>
+        <request index="4" response="011100010" foes="111100010" cont="0"/>
+        <request index="5" response="000000000" foes="100011100" cont="0"/>
+        <request index="6" response="000000011" foes="100011011" cont="1"/>
+        <request index="7" response="000000010" foes="000010010" cont="0"/>
+        <request index="8" response="001111110" foes="001111110" cont="0"/>
     </junction>
     <junction id="n30" type="priority" x="0.00" y="0.00" incLanes="n20_n30_0 n31_n30_0" intLanes=":n30_0_0 :n30_1_0" shape="-3.20,3.20 3.20,3.20 3.20,-3.20 -0.36,-2.49 -1.60,-1.60 -2.49,-0.36 -3.02,1.24">
         <request index="0" response="00" foes="00" cont="0"/>
@@ -729,13 +756,23 @@
         <request index="4" response="000000" foes="000010" cont="0"/>
         <request index="5" response="001100" foes="001110" cont="1"/>
     </junction>
-    <junction id="n33" type="priority" x="240.00" y="0.00" incLanes="n23_n33_0 n32_n33_0" intLanes=":n33_0_0 :n33_4_0 :n33_2_0 :n33_3_0" shape="236.80,7.20 243.20,7.20 243.31,5.00 243.64,3.20 244.20,1.80 244.98,0.80 245.98,0.20 247.20,0.00 247.20,-3.20 232.80,-3.20 232.80,3.20 235.02,3.64 235.80,4.20 236.36,4.98 236.69,5.98">
-        <request index="0" response="0000" foes="0000" cont="0"/>
-        <request index="1" response="1100" foes="1100" cont="1"/>
-        <request index="2" response="0000" foes="0010" cont="0"/>
-        <request index="3" response="0000" foes="0010" cont="0"/>
+    <junction id="n33" type="priority" x="240.00" y="0.00" incLanes="n23_n33_0 n32_n33_0" intLanes=":n33_0_0 :n33_6_0 :n33_7_0 :n33_3_0 :n33_4_0 :n33_5_0" shape="236.80,7.20 243.20,7.20 244.66,4.01 246.47,3.22 249.02,2.97 252.30,3.25 256.30,4.07 257.07,0.97 257.19,0.00 257.19,-3.20 232.80,-3.20 232.80,3.20 235.02,3.64 235.80,4.20 236.36,4.98 236.69,5.98">
+        <request index="0" response="000000" foes="000000" cont="0"/>
+        <request index="1" response="111000" foes="111000" cont="1"/>
+        <request index="2" response="110000" foes="110000" cont="1"/>
+        <request index="3" response="000000" foes="000010" cont="0"/>
+        <request index="4" response="000000" foes="000110" cont="0"/>
+        <request index="5" response="000000" foes="000110" cont="0"/>
     </junction>
-    <junction id="park_e" type="dead_end" x="320.00" y="80.00" incLanes="park_east_0" intLanes="" shape="320.00,76.80 320.00,80.00"/>
+    <junction id="p_e" type="priority" x="300.00" y="40.00" incLanes="park_se_0" intLanes=":p_e_0_0" shape="302.66,38.22 300.00,40.00 302.66,41.78 303.19,40.59 303.25,40.00 303.19,39.41 302.99,38.82">
+        <request index="0" response="0" foes="0" cont="0"/>
+    </junction>
+    <junction id="p_ne" type="priority" x="280.00" y="70.00" incLanes="park_ne_0" intLanes=":p_ne_0_0" shape="282.66,71.78 280.00,70.00 280.78,73.10 281.62,72.85 281.90,72.69 282.14,72.48 282.38,72.19">
+        <request index="0" response="0" foes="0" cont="0"/>
+    </junction>
+    <junction id="p_se" type="priority" x="280.00" y="10.00" incLanes="park_out_0" intLanes=":p_se_0_0" shape="280.00,10.00 282.66,8.22 282.14,7.52 281.90,7.31 281.62,7.15 281.26,7.02 280.78,6.90">
+        <request index="0" response="0" foes="0" cont="0"/>
+    </junction>
     <junction id="west" type="dead_end" x="-80.00" y="240.00" incLanes="" intLanes="" shape="-80.00,240.00 -80.00,236.80"/>
 
     <junction id=":n00_4_0" type="internal" x="3.20" y="240.96" incLanes=":n00_0_0 start_0" intLanes=":n00_2_0 :n00_3_0"/>
@@ -752,11 +789,11 @@
     <junction id=":n21_13_0" type="internal" x="80.96" y="76.80" incLanes=":n21_8_0 n11_n21_0" intLanes=":n21_0_0 :n21_1_0 :n21_4_0 :n21_5_0 :n21_10_0 :n21_11_0"/>
     <junction id=":n22_12_0" type="internal" x="159.04" y="83.20" incLanes=":n22_2_0 n32_n22_0" intLanes=":n22_4_0 :n22_5_0 :n22_6_0 :n22_7_0 :n22_10_0 :n22_11_0"/>
     <junction id=":n22_13_0" type="internal" x="160.96" y="76.80" incLanes=":n22_8_0 n12_n22_0" intLanes=":n22_0_0 :n22_1_0 :n22_4_0 :n22_5_0 :n22_10_0 :n22_11_0"/>
-    <junction id=":n23_9_0" type="internal" x="239.04" y="83.20" incLanes=":n23_2_0 n33_n23_0" intLanes=":n23_3_0 :n23_4_0 :n23_7_0 :n23_8_0"/>
-    <junction id=":n23_10_0" type="internal" x="240.96" y="76.80" incLanes=":n23_5_0 n13_n23_0" intLanes=":n23_0_0 :n23_1_0 :n23_7_0 :n23_8_0"/>
+    <junction id=":n23_9_0" type="internal" x="240.96" y="76.80" incLanes=":n23_6_0 n13_n23_0" intLanes=":n23_0_0 :n23_1_0 :n23_3_0 :n23_4_0 :n23_8_0"/>
     <junction id=":n31_6_0" type="internal" x="76.80" y="-0.96" incLanes=":n31_5_0 n32_n31_0" intLanes=":n31_1_0 :n31_2_0 :n31_3_0"/>
     <junction id=":n32_6_0" type="internal" x="156.80" y="-0.96" incLanes=":n32_5_0 n33_n32_0" intLanes=":n32_1_0 :n32_2_0 :n32_3_0"/>
-    <junction id=":n33_4_0" type="internal" x="238.76" y="4.71" incLanes=":n33_1_0 n32_n33_0" intLanes=":n33_2_0 :n33_3_0"/>
+    <junction id=":n33_6_0" type="internal" x="238.92" y="5.50" incLanes=":n33_1_0 n32_n33_0" intLanes=":n33_3_0 :n33_4_0 :n33_5_0"/>
+    <junction id=":n33_7_0" type="internal" x="238.92" y="5.50" incLanes=":n33_2_0 n32_n33_0" intLanes=":n33_4_0 :n33_5_0"/>
 
     <connection from="n00_n01" to="n01_n11" fromLane="0" toLane="0" via=":n01_4_0" dir="r" state="M"/>
     <connection from="n00_n01" to="n01_n02" fromLane="0" toLane="0" via=":n01_5_0" dir="s" state="M"/>
@@ -810,7 +847,6 @@
     <connection from="n13_n12" to="n12_n22" fromLane="0" toLane="0" via=":n12_5_0" dir="l" state="m"/>
     <connection from="n13_n23" to="n23_n22" fromLane="0" toLane="0" via=":n23_0_0" dir="r" state="M"/>
     <connection from="n13_n23" to="n23_n33" fromLane="0" toLane="0" via=":n23_1_0" dir="s" state="M"/>
-    <connection from="n13_n23" to="park_east" fromLane="0" toLane="0" via=":n23_2_0" dir="l" state="m"/>
     <connection from="n20_n10" to="n10_n11" fromLane="0" toLane="0" via=":n10_4_0" dir="r" state="M"/>
     <connection from="n20_n10" to="n10_n00" fromLane="0" toLane="0" via=":n10_5_0" dir="s" state="M"/>
     <connection from="n20_n21" to="n21_n31" fromLane="0" toLane="0" via=":n21_9_0" dir="r" state="m"/>
@@ -833,8 +869,7 @@
     <connection from="n22_n21" to="n21_n11" fromLane="0" toLane="0" via=":n21_3_0" dir="r" state="m"/>
     <connection from="n22_n21" to="n21_n20" fromLane="0" toLane="0" via=":n21_4_0" dir="s" state="m"/>
     <connection from="n22_n21" to="n21_n31" fromLane="0" toLane="0" via=":n21_5_0" dir="l" state="m"/>
-    <connection from="n22_n23" to="n23_n33" fromLane="0" toLane="0" via=":n23_6_0" dir="r" state="m"/>
-    <connection from="n22_n23" to="park_east" fromLane="0" toLane="0" via=":n23_7_0" dir="s" state="m"/>
+    <connection from="n22_n23" to="n23_n33" fromLane="0" toLane="0" via=":n23_7_0" dir="r" state="m"/>
     <connection from="n22_n23" to="n23_n13" fromLane="0" toLane="0" via=":n23_8_0" dir="l" state="m"/>
     <connection from="n22_n32" to="n32_n31" fromLane="0" toLane="0" via=":n32_0_0" dir="r" state="m"/>
     <connection from="n22_n32" to="n32_n33" fromLane="0" toLane="0" via=":n32_1_0" dir="l" state="m"/>
@@ -844,7 +879,8 @@
     <connection from="n23_n22" to="n22_n21" fromLane="0" toLane="0" via=":n22_4_0" dir="s" state="m"/>
     <connection from="n23_n22" to="n22_n32" fromLane="0" toLane="0" via=":n22_5_0" dir="l" state="m"/>
     <connection from="n23_n33" to="n33_n32" fromLane="0" toLane="0" via=":n33_0_0" dir="r" state="M"/>
-    <connection from="n23_n33" to="goal" fromLane="0" toLane="0" via=":n33_1_0" dir="l" state="m"/>
+    <connection from="n23_n33" to="goal" fromLane="0" toLane="0" via=":n33_1_0" dir="L" state="m"/>
+    <connection from="n23_n33" to="park_out" fromLane="0" toLane="0" via=":n33_2_0" dir="l" state="m"/>
     <connection from="n30_n20" to="n20_n21" fromLane="0" toLane="0" via=":n20_4_0" dir="r" state="M"/>
     <connection from="n30_n20" to="n20_n10" fromLane="0" toLane="0" via=":n20_5_0" dir="s" state="M"/>
     <connection from="n30_n31" to="n31_n32" fromLane="0" toLane="0" via=":n31_4_0" dir="s" state="M"/>
@@ -860,13 +896,19 @@
     <connection from="n32_n22" to="n22_n21" fromLane="0" toLane="0" via=":n22_8_0" dir="l" state="m"/>
     <connection from="n32_n31" to="n31_n21" fromLane="0" toLane="0" via=":n31_2_0" dir="r" state="M"/>
     <connection from="n32_n31" to="n31_n30" fromLane="0" toLane="0" via=":n31_3_0" dir="s" state="M"/>
-    <connection from="n32_n33" to="goal" fromLane="0" toLane="0" via=":n33_2_0" dir="s" state="M"/>
-    <connection from="n32_n33" to="n33_n23" fromLane="0" toLane="0" via=":n33_3_0" dir="l" state="M"/>
-    <connection from="n33_n23" to="park_east" fromLane="0" toLane="0" via=":n23_3_0" dir="r" state="M"/>
-    <connection from="n33_n23" to="n23_n13" fromLane="0" toLane="0" via=":n23_4_0" dir="s" state="M"/>
-    <connection from="n33_n23" to="n23_n22" fromLane="0" toLane="0" via=":n23_5_0" dir="l" state="m"/>
+    <connection from="n32_n33" to="goal" fromLane="0" toLane="0" via=":n33_3_0" dir="s" state="M"/>
+    <connection from="n32_n33" to="park_out" fromLane="0" toLane="0" via=":n33_4_0" dir="L" state="M"/>
+    <connection from="n32_n33" to="n33_n23" fromLane="0" toLane="0" via=":n33_5_0" dir="l" state="M"/>
+    <connection from="n33_n23" to="n23_n13" fromLane="0" toLane="0" via=":n23_5_0" dir="s" state="M"/>
+    <connection from="n33_n23" to="n23_n22" fromLane="0" toLane="0" via=":n23_6_0" dir="l" state="m"/>
     <connection from="n33_n32" to="n32_n22" fromLane="0" toLane="0" via=":n32_2_0" dir="r" state="M"/>
     <connection from="n33_n32" to="n32_n31" fromLane="0" toLane="0" via=":n32_3_0" dir="s" state="M"/>
+    <connection from="park_east" to="n23_n13" fromLane="0" toLane="0" via=":n23_2_0" dir="r" state="m"/>
+    <connection from="park_east" to="n23_n22" fromLane="0" toLane="0" via=":n23_3_0" dir="s" state="m"/>
+    <connection from="park_east" to="n23_n33" fromLane="0" toLane="0" via=":n23_4_0" dir="l" state="m"/>
+    <connection from="park_ne" to="park_east" fromLane="0" toLane="0" via=":p_ne_0_0" dir="s" state="M"/>
+    <connection from="park_out" to="park_se" fromLane="0" toLane="0" via=":p_se_0_0" dir="s" state="M"/>
+    <connection from="park_se" to="park_ne" fromLane="0" toLane="0" via=":p_e_0_0" dir="l" state="M"/>
     <connection from="start" to="n00_n10" fromLane="0" toLane="0" via=":n00_2_0" dir="r" state="M"/>
     <connection from="start" to="n00_n01" fromLane="0" toLane="0" via=":n00_3_0" dir="s" state="M"/>
 
@@ -970,14 +1012,13 @@
     <connection from=":n22_11" to="n22_n12" fromLane="0" toLane="0" dir="l" state="M"/>
     <connection from=":n23_0" to="n23_n22" fromLane="0" toLane="0" dir="r" state="M"/>
     <connection from=":n23_1" to="n23_n33" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":n23_2" to="park_east" fromLane="0" toLane="0" via=":n23_9_0" dir="l" state="m"/>
-    <connection from=":n23_9" to="park_east" fromLane="0" toLane="0" dir="l" state="M"/>
-    <connection from=":n23_3" to="park_east" fromLane="0" toLane="0" dir="r" state="M"/>
-    <connection from=":n23_4" to="n23_n13" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":n23_5" to="n23_n22" fromLane="0" toLane="0" via=":n23_10_0" dir="l" state="m"/>
-    <connection from=":n23_10" to="n23_n22" fromLane="0" toLane="0" dir="l" state="M"/>
-    <connection from=":n23_6" to="n23_n33" fromLane="0" toLane="0" dir="r" state="M"/>
-    <connection from=":n23_7" to="park_east" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":n23_2" to="n23_n13" fromLane="0" toLane="0" dir="r" state="M"/>
+    <connection from=":n23_3" to="n23_n22" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":n23_4" to="n23_n33" fromLane="0" toLane="0" dir="l" state="M"/>
+    <connection from=":n23_5" to="n23_n13" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":n23_6" to="n23_n22" fromLane="0" toLane="0" via=":n23_9_0" dir="l" state="m"/>
+    <connection from=":n23_9" to="n23_n22" fromLane="0" toLane="0" dir="l" state="M"/>
+    <connection from=":n23_7" to="n23_n33" fromLane="0" toLane="0" dir="r" state="M"/>
     <connection from=":n23_8" to="n23_n13" fromLane="0" toLane="0" dir="l" state="M"/>
     <connection from=":n30_0" to="n30_n31" fromLane="0" toLane="0" dir="l" state="M"/>
     <connection from=":n30_1" to="n30_n20" fromLane="0" toLane="0" dir="r" state="M"/>
@@ -996,9 +1037,15 @@
     <connection from=":n32_5" to="n32_n22" fromLane="0" toLane="0" via=":n32_6_0" dir="l" state="m"/>
     <connection from=":n32_6" to="n32_n22" fromLane="0" toLane="0" dir="l" state="M"/>
     <connection from=":n33_0" to="n33_n32" fromLane="0" toLane="0" dir="r" state="M"/>
-    <connection from=":n33_1" to="goal" fromLane="0" toLane="0" via=":n33_4_0" dir="l" state="m"/>
-    <connection from=":n33_4" to="goal" fromLane="0" toLane="0" dir="l" state="M"/>
-    <connection from=":n33_2" to="goal" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":n33_3" to="n33_n23" fromLane="0" toLane="0" dir="l" state="M"/>
+    <connection from=":n33_1" to="goal" fromLane="0" toLane="0" via=":n33_6_0" dir="L" state="m"/>
+    <connection from=":n33_6" to="goal" fromLane="0" toLane="0" dir="L" state="M"/>
+    <connection from=":n33_2" to="park_out" fromLane="0" toLane="0" via=":n33_7_0" dir="l" state="m"/>
+    <connection from=":n33_7" to="park_out" fromLane="0" toLane="0" dir="l" state="M"/>
+    <connection from=":n33_3" to="goal" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":n33_4" to="park_out" fromLane="0" toLane="0" dir="L" state="M"/>
+    <connection from=":n33_5" to="n33_n23" fromLane="0" toLane="0" dir="l" state="M"/>
+    <connection from=":p_e_0" to="park_ne" fromLane="0" toLane="0" dir="l" state="M"/>
+    <connection from=":p_ne_0" to="park_east" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":p_se_0" to="park_se" fromLane="0" toLane="0" dir="s" state="M"/>
 
 </net>

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- A 4 x 4 grid of priority junctions n<row><col> (row 0 north), 80 m apart; the SUT enters
-     at the west (edge start) and leaves at the east (edge goal); park_e ends the tester's
-     dead-end parking spur. -->
+     at the west (edge start) and leaves at the east (edge goal); the tester's loop (authority
+     vehicles only) leaves n33 eastwards and comes back into n23 through p_se, p_e, p_ne. -->
 <nodes>
     <node id="n00" x="0.00" y="240.00" type="priority"/>
     <node id="n01" x="80.00" y="240.00" type="priority"/>
@@ -21,5 +21,7 @@
     <node id="n33" x="240.00" y="0.00" type="priority"/>
     <node id="west" x="-80.00" y="240.00" type="dead_end"/>
     <node id="east" x="320.00" y="0.00" type="dead_end"/>
-    <node id="park_e" x="320.00" y="80.00" type="dead_end"/>
+    <node id="p_se" x="280.00" y="10.00" type="priority"/>
+    <node id="p_e" x="300.00" y="40.00" type="priority"/>
+    <node id="p_ne" x="280.00" y="70.00" type="priority"/>
 </nodes>

@@ -19,8 +19,8 @@ mode (:class:`RouteGrounding`):
   realization, Sec. 4.6): the strategy observes every edge the car enters;
 * ``route_agent`` (MILP-AGENT + GR(1), Sec. 4.7): the static area's cuts are road works from
   the start; the reactive ones are realized by a tester vehicle that the agent's GR(1) strategy
-  moves one place (edge) per system move, standing still in the middle of its edge: it blocks
-  a connection (s, t) by standing on t (placed there, not driven: see below).
+  moves one place (edge) per system move along the network's connections: it blocks a
+  connection (s, t) by being on t (driven by SUMO: see below).
 
 A closure (s, t) is realized in SUMO while the car is on s, by disallowing the car's vehicle
 class on the lanes of t (``lane.setDisallowed``): only the car drives on the network, so while
@@ -35,19 +35,26 @@ Scenario (each seed, :func:`avtest.scenarios.route.scenario_parameters`): where 
 starts on the start edge (``sut_depart``), its top speed (``sut_speed``) and, when SUMO's own
 driver is the SUT, its imperfection (``sigma``); the seed also breaks ties between equal routes.
 
-The tester does not drive yet (issue 16, item 1): it is *placed* in the middle of its commanded
-edge every step. Every commanded move is checked against a tester that would drive on the
-network's connections (SUMO's ``findRoute``, vClass authority) within TESTER_MAX_SPEED,
-TESTER_ACCEL, TESTER_DECEL from standstill to standstill (:func:`drive_time`), against the time
-the car needs at its top speed to reach the junction at the end of its new edge, where the block
-matters; the check is logged with the step (``testers.blocker.move``) and a move that has no
-drivable route, or matters and is not in time, is a run event. On the grid it fails: the park
-spur is a dead end and the network has no turnarounds (``--no-turnarounds``), so the GR(1)
-strategy's first move out of ``park_east`` has no route at all, a move between two edges into
-n23 is a loop of ~300 m, and even a move through n23 (~75 m, >= 9.5 s) takes longer than the
-car's ~5 s along its edge. The tester model of :func:`avtest.synthesis.road_network.edge_tester`
-(any two places sharing a junction, one move per system move) is not realizable by a vehicle on
-this network's connections; see docs/propositions.md.
+The tester drives (issue 16): it is inserted once, standing at the end of its start edge, and
+SUMO moves it within TESTER_MAX_SPEED, TESTER_ACCEL and TESTER_DECEL (its vehicle type; the
+emergency braking is capped at TESTER_DECEL too). A commanded move extends its route to the new
+edge (``changeTarget``) and moves its stop there, STOP_MARGIN before the edge's end: on every
+place it drives on to wait at the junction its next edge leaves. Its places
+(:func:`avtest.synthesis.road_network.edge_tester`) are the grid's tester loop (``park_*``,
+``allow="authority"``: short edges out of n33 and back into n23, which the car's class may not
+use) and the system's edge n23_n33 between them, its moves the connections: so the move that
+blocks (park_east -> n23_n33) is a junction away (~15 m, ~3.5 s from a stand, while the car
+needs >= 4.7 s along its 65.6 m edge), the moves along the loop are at most ~40 m, and
+n23_n33, too long to cross within one system move, is never left at the turn after it was
+entered (synthesis refuses such a strategy:
+:func:`avtest.synthesis.road_network.quick_exits`). Every move is checked twice and logged
+with the step: when commanded (``testers.blocker.move``: the route, the distance to the new
+edge from where the tester is, ``need_s`` the least time to put its front there from its current
+speed (:func:`reach_time`),
+``window_s`` the car's time along its new edge at its top speed, ``in_time``), and at the car's
+next commit (``testers.blocker.arrival``: whether and when its front got onto the commanded
+edge); a move with no route, not in time, or not realized by the car's next junction (when the
+next system move begins) is a run event.
 
 Options: ``closures=False`` runs the same system without any obstacle or tester (the control
 run that shows the obstacles matter).
@@ -83,12 +90,14 @@ __all__ = [
 SUT_CLASS = "passenger"
 TESTER_CLASS = "authority"  # the tester vehicle: closures do not apply to it
 TESTER = "blocker"
-# The limits of a tester that would drive between its places (the streets' limit, and the
-# acceleration and braking of the other cases' tester cars): the realizability check of each
-# commanded move uses them (see the module docstring).
+# The tester's limits (the streets' limit, and the acceleration and braking of the other cases'
+# tester cars): its vehicle type, and the realizability check of each commanded move.
 TESTER_MAX_SPEED = 13.89  # m/s
 TESTER_ACCEL = 2.6  # m/s²
 TESTER_DECEL = 4.5  # m/s²
+STOP_MARGIN = 1.0  # m: where the tester waits, before the end of its edge
+ENTRY = 0.1  # m: its front is on an edge this far in
+HOLD = 1e6  # s: a stop's duration (until the next command)
 
 
 class RouteGrounding(SumoGrounding):
@@ -141,12 +150,29 @@ class RouteGrounding(SumoGrounding):
         self.tester_state: dict | None = None
         self.memory = 0
         self.move: dict | None = None  # the realizability check of this step's tester move
+        self.arrival: dict | None = None  # the check of the last move at the car's commit
+        self.pending: dict | None = None  # the move the tester is realizing
         if self.agent:
-            sim.vehicle_type("tester", max_speed=13.89, sigma=0.0, speed_deviation=0.0)
-            lib.vehicletype.setVehicleClass("tester", TESTER_CLASS)
-            self.tester_state, self.memory = self.rs.tester_start()
-            place = self.tester_state["tester"]
-            sim.add_vehicle(TESTER, [place], "tester", depart_pos=self.net.lengths[place] / 2)
+            self._insert_tester(sim)
+
+    def _insert_tester(self, sim: SumoSession) -> None:
+        """The tester, standing at the end of its start place, waiting for commands."""
+        lib = sim.ts
+        sim.vehicle_type(
+            "tester",
+            accel=TESTER_ACCEL,
+            decel=TESTER_DECEL,
+            emergency_decel=TESTER_DECEL,
+            max_speed=TESTER_MAX_SPEED,
+            sigma=0.0,
+            speed_deviation=0.0,
+        )
+        lib.vehicletype.setVehicleClass("tester", TESTER_CLASS)
+        self.tester_state, self.memory = self.rs.tester_start()
+        place = self.tester_state["tester"]
+        end = self.net.lengths[place] - STOP_MARGIN
+        sim.add_vehicle(TESTER, [place], "tester", depart_pos=end - 0.5)
+        lib.vehicle.setStop(TESTER, place, pos=end, laneIndex=0, duration=HOLD)
 
     def _meta(self) -> dict:
         summary = {
@@ -157,13 +183,21 @@ class RouteGrounding(SumoGrounding):
         if self.agent:
             grounding["closures"] += "; reactive cuts by the tester vehicle"
             grounding["tester"] = {
-                "realization": "placed at the middle of its commanded edge (moveToXY) each step",
+                "realization": "driven by SUMO: route and stop commands (changeTarget, setStop "
+                f"{STOP_MARGIN} m before the end of its commanded edge)",
                 "drive_check": {
                     "max_speed": TESTER_MAX_SPEED,
                     "accel": TESTER_ACCEL,
                     "decel": TESTER_DECEL,
-                    "route": "SUMO's findRoute on the network's connections (vClass authority)",
+                    "route": "SUMO's changeTarget on the network's connections (vClass authority)",
                 },
+            }
+            grounding["tester_limits"] = {
+                TESTER: {
+                    "max_speed": TESTER_MAX_SPEED,
+                    "max_accel": TESTER_ACCEL,
+                    "max_decel": TESTER_DECEL,
+                }
             }
         return {
             "grounding": grounding,
@@ -222,38 +256,66 @@ class RouteGrounding(SumoGrounding):
         if self.agent:
             if self.node is None or prev is None:
                 raise SimulationError(f"step {k}: the SUT left the product graph at {edge}")
+            self._check_arrival(k)
             before = self.tester_state["tester"]
             self.tester_state, self.memory = self.rs.tester_move(
                 {"node": prev, **self.tester_state}, self.node, self.memory
             )
             if self.tester_state["tester"] != before:
-                self.move = self._check_move(lib, before, self.tester_state["tester"], k)
+                self.move = self._command_tester(lib, before, self.tester_state["tester"], k)
         self.active = self._active()
 
-    def _check_move(self, lib, old: str, new: str, k: int) -> dict:
-        """Could a tester driving on the network's connections within its limits
-        (TESTER_MAX_SPEED, TESTER_ACCEL, TESTER_DECEL) stand on ``new`` by the time the car,
-        at its top speed, reaches the junction at the end of its new edge? A move that is not
-        drivable, or not in time where its block matters there, is a run event."""
-        route = lib.simulation.findRoute(old, new, vType="tester")
-        edges = [str(e) for e in route.edges]
-        check = {"step": k, "from": old, "to": new, "route": edges}
-        window = self.net.lengths[self.edge] / self.sut_speed
-        check["window_s"] = round(window, 3)
-        check["matters"] = new in self.ts.successors(self.edge) and new != self.edge
-        if not edges:
-            check.update(drivable=False, in_time=False)
+    def _check_arrival(self, k: int) -> None:
+        """The car begins a new system move: the last commanded move must be realized."""
+        if self.pending is None:
+            return
+        move, self.pending = self.pending, None
+        self.arrival = move
+        if move.get("arrived_s") is None:
+            self.events.append(
+                f"step {k}: tester move {move['from']} -> {move['to']} (step {move['step']})"
+                " not realized by the car's next junction"
+            )
+
+    def _command_tester(self, lib, old: str, new: str, k: int) -> dict:
+        """Drive the tester on to ``new`` (its route extended, its stop moved there)."""
+        if lib.vehicle.isStopped(TESTER):
+            lib.vehicle.resume(TESTER)
+        while lib.vehicle.getStops(TESTER):  # a stop it has not reached yet
+            lib.vehicle.replaceStop(TESTER, 0, "")
+        try:
+            lib.vehicle.changeTarget(TESTER, new)
+            end = self.net.lengths[new] - STOP_MARGIN
+            lib.vehicle.setStop(TESTER, new, pos=end, laneIndex=0, duration=HOLD)
+        except Exception as e:
+            check = {"step": k, "from": old, "to": new, "route": [], "matters": False}
+            check.update(drivable=False, in_time=False, error=str(e))
             self.events.append(f"step {k}: tester move {old} -> {new}: no drivable route")
             return check
-        distance = route.length - (self.net.lengths[old] + self.net.lengths[new]) / 2
-        need = drive_time(distance, TESTER_MAX_SPEED, TESTER_ACCEL, TESTER_DECEL)
+        check = self._check_move(lib, old, new, k)
+        self.pending = {"step": k, "from": old, "to": new, "t0": None, "arrived_s": None}
+        return check
+
+    def _check_move(self, lib, old: str, new: str, k: int) -> dict:
+        """Can the tester, from where it is and at its speed, within TESTER_MAX_SPEED and
+        TESTER_ACCEL, put its front on ``new`` before the car, at its top speed, reaches the
+        junction at the end of its new edge (the next system move)? A move not in time is a
+        run event."""
+        route = [str(e) for e in lib.vehicle.getRoute(TESTER)]
+        route = route[lib.vehicle.getRouteIndex(TESTER) :]
+        distance = float(lib.vehicle.getDrivingDistance(TESTER, new, ENTRY))
+        speed = float(lib.vehicle.getSpeed(TESTER))
+        window = self.net.lengths[self.edge] / self.sut_speed
+        check = {"step": k, "from": old, "to": new, "route": route, "window_s": round(window, 3)}
+        check["matters"] = new in self.ts.successors(self.edge) and new != self.edge
+        need = reach_time(distance, speed, TESTER_MAX_SPEED, TESTER_ACCEL)
         check.update(
-            drivable=True,
+            drivable=distance >= 0,
             distance_m=round(distance, 3),
             need_s=round(need, 3),
-            in_time=need <= window,
+            in_time=distance >= 0 and need <= window,
         )
-        if check["matters"] and not check["in_time"]:
+        if not check["in_time"]:
             self.events.append(
                 f"step {k}: tester move {old} -> {new} needs {need:.1f} s over {distance:.0f} m;"
                 f" the SUT reaches the junction in {window:.1f} s"
@@ -298,14 +360,20 @@ class RouteGrounding(SumoGrounding):
         lib = sim.ts
         state = lib.vehicle.getRoadID(TESTER)
         commanded = self.tester_state["tester"]
+        if self.pending is not None:
+            if self.pending["t0"] is None:
+                self.pending["t0"] = sim.time
+            if self.pending["arrived_s"] is None and state == self.pending["to"]:
+                self.pending["arrived_s"] = round(sim.time - self.pending["t0"], 3)
         record = {
             "state": state,
             "commanded": commanded,
             **sim.vehicle_state(TESTER),
             "accel": float(lib.vehicle.getAcceleration(TESTER)),
             "move": self.move,
+            "arrival": self.arrival,
         }
-        self.move = None
+        self.move = self.arrival = None
         return {TESTER: record}
 
     def _view(self, lib, testers: dict) -> RouteView:
@@ -333,11 +401,7 @@ class RouteGrounding(SumoGrounding):
                 raise SimulationError(
                     f"step {step.state['k']}: cannot set route {command.route}: {e}"
                 ) from None
-        if self.agent:  # the tester stands still in the middle of its commanded edge
-            place = self.tester_state["tester"]
-            lib.vehicle.moveToXY(TESTER, place, 0, *self.net.midpoint(place), keepRoute=2)
-            lib.vehicle.setSpeed(TESTER, 0.0)
-        sim.step(self.substeps)
+        sim.step(self.substeps)  # SUMO drives the tester to its commanded stop
 
 
 @register
@@ -364,16 +428,16 @@ class RouteAgentGrounding(RouteGrounding):
     mode = "agent"
 
 
-def drive_time(distance: float, max_speed: float, accel: float, decel: float) -> float:
-    """The least time (s) to drive ``distance`` metres from standstill to standstill within a
-    top speed, an acceleration and a braking limit (trapezoid or triangle speed profile)."""
+def reach_time(distance: float, speed: float, max_speed: float, accel: float) -> float:
+    """The least time (s) to drive ``distance`` metres from ``speed``, accelerating at ``accel``
+    up to ``max_speed`` (no stop at the end: the front only has to get there)."""
     if distance <= 0:
         return 0.0
-    ramp = max_speed**2 / (2 * accel) + max_speed**2 / (2 * decel)
+    speed = min(speed, max_speed)
+    ramp = (max_speed**2 - speed**2) / (2 * accel)
     if distance >= ramp:
-        return max_speed / accel + max_speed / decel + (distance - ramp) / max_speed
-    peak = math.sqrt(2 * distance * accel * decel / (accel + decel))
-    return peak / accel + peak / decel
+        return (max_speed - speed) / accel + (distance - ramp) / max_speed
+    return (math.sqrt(speed**2 + 2 * accel * distance) - speed) / accel
 
 
 def _discrete_edge(lib, road: str) -> str:
