@@ -219,8 +219,8 @@ def _diagnose(system: Path, folder: Path, log: str, monitor_step: int | None) ->
     report = Path(log).with_suffix(".diagnosis.html").name
     try:
         d = diagnose_file(system, run=folder / log, report=folder / "runs" / report)
-    except AvtestError as e:
-        return {"error": e.one_line()}
+    except AvtestError as e:  # paths relative to the results folder (this one is temporary)
+        return {"error": e.one_line().replace(f"{folder}/", "")}
     step = d.get("step")
     if monitor_step is None or step is None or step == monitor_step:
         examined = "monitor step"

@@ -34,6 +34,7 @@ __all__ = [
     "case",
     "case_names",
     "eventual_goals",
+    "run_objective",
     "LIBRARY",
 ]
 
@@ -235,3 +236,9 @@ def eventual_goals(objective: Formula | str, arena: Arena, game: str) -> list[Fo
             raise SpecError(f"the {game} testers' game plays goals F φ over its states, not {c}")
         goals.append(inner)
     return goals
+
+
+def run_objective(structure: TestStructure | None) -> str | None:
+    """The objective a run's testers play: its test structure's (None: the case's default
+    game, e.g. the library's composition)."""
+    return None if structure is None else str(structure.objective.guarantee)

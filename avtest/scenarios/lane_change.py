@@ -9,6 +9,7 @@ every behaviour). Unit tests (Table 3.3): merge in front of tester 1, merge behi
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -16,9 +17,16 @@ from typing import Any
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Boolean, Enum, IntRange
 from avtest.contracts.structure import TestStructure
+from avtest.errors import Infeasible, SpecError
 from avtest.logic.ltl import Formula
 from avtest.logic.monitor import evaluate
-from avtest.scenarios.case import Case, GameSearch, Parameter, eventual_goals, register
+from avtest.scenarios.case import (
+    Case,
+    GameSearch,
+    Parameter,
+    eventual_goals,
+    register,
+)
 from avtest.synthesis.game import TurnGame
 from avtest.synthesis.mcts import MCTSStrategy
 
@@ -161,6 +169,25 @@ def objective_goal(objective: Formula | str, track: int = 10) -> Callable[[tuple
         return all(evaluate(f, [state]) for f in wanted)
 
     return goal
+
+
+@functools.lru_cache(maxsize=8)
+def objective_game(track: int, objective: str | None = None) -> TurnGame:
+    """The testers' game for a run's test objective (None: Eq. 3.9's, between the testers),
+    solved; Infeasible if the game cannot play it or no tester strategy forces it from the
+    start (Lemma 3.4). Both simulators' groundings play it."""
+    try:
+        goal = None if objective is None else objective_goal(objective, track)
+    except SpecError as e:
+        raise Infeasible(e.one_line()) from None
+    game = lane_change_game(track, goal=goal)
+    game.solve()
+    if not game.winning(game.initial):
+        raise Infeasible(
+            f"no tester strategy forces {objective} from the start (the system in cell -1 of "
+            "the top lane, the testers in cells 0 and 1)"
+        )
+    return game
 
 
 def random_system(s, t, rng):

@@ -26,7 +26,13 @@ from avtest.contracts.arena import Arena, Enum
 from avtest.contracts.structure import TestStructure
 from avtest.errors import Infeasible, SpecError
 from avtest.logic.monitor import evaluate
-from avtest.scenarios.case import Case, GameSearch, Parameter, eventual_goals, register
+from avtest.scenarios.case import (
+    Case,
+    GameSearch,
+    Parameter,
+    eventual_goals,
+    register,
+)
 from avtest.synthesis.auxiliary import auxiliary_game, lift_policy, project, seen
 from avtest.synthesis.game import TurnGame
 from avtest.synthesis.mcts import MCTSStrategy
@@ -255,12 +261,6 @@ def tester_strategy(
         game, system, waiting_rounds, rollouts=rollouts, seed=seed, winning_filter=game
     )
     return game, strategy
-
-
-def run_objective(structure: TestStructure | None) -> str | None:
-    """The objective a run's testers play: its test structure's (None: the refined
-    composition of the case, the default game)."""
-    return None if structure is None else str(structure.objective.guarantee)
 
 
 def forcing_strategy(

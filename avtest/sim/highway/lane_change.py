@@ -39,6 +39,7 @@ import numpy as np
 
 from avtest.errors import Infeasible
 from avtest.scenarios import lane_change as lc
+from avtest.scenarios.case import run_objective
 from avtest.sim.engine import RunSetup, Step
 from avtest.sim.groundings import register
 from avtest.sim.highway.env import (
@@ -162,8 +163,7 @@ class LaneChangeGrounding(HighwayGrounding):
         seed = self.setup.seed
         rollouts = self.library_case.parameter("rollouts", self.options.get("rollouts"))
         t0 = time.perf_counter()
-        self.game = lc.lane_change_game(TRACK)
-        self.game.solve()
+        self.game = lc.objective_game(TRACK, run_objective(self.setup.structure))
         self.mcts = self.library_case.strategy(self.strategy_name)(self.game, seed, rollouts)
         self.synthesis_seconds = time.perf_counter() - t0
         self.obs, _ = env.reset(seed=seed)

@@ -61,6 +61,7 @@ import numpy as np
 
 from avtest.errors import AvtestError
 from avtest.scenarios import left_turn as lt
+from avtest.scenarios.case import run_objective
 from avtest.sim.engine import Step
 from avtest.sim.groundings import register
 from avtest.sim.highway.env import (
@@ -259,7 +260,7 @@ class LeftTurnGrounding(HighwayGrounding):
         seed = self.setup.seed
         rollouts = self.library_case.parameter("rollouts", self.options.get("rollouts"))
         t0 = time.perf_counter()
-        self.objective = lt.run_objective(self.setup.structure)
+        self.objective = run_objective(self.setup.structure)
         self.game, self.mcts = lt.forcing_strategy(
             self.library_case.strategy(self.strategy_name), seed, rollouts, None, self.objective
         )

@@ -51,16 +51,15 @@ per decision, ROLLOUTS). :meth:`LaneChangeGrounding.model` is the track, as a
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
-from avtest.errors import AvtestError, Infeasible, SimulationError, SpecError
+from avtest.errors import AvtestError, SimulationError
+from avtest.scenarios.case import run_objective
 from avtest.scenarios.lane_change import (
     GeometricTrack,
-    lane_change_game,
     merge_cell,
-    objective_goal,
+    objective_game,
     strategy_summary,
 )
 from avtest.sim.engine import RunSetup, Step
@@ -102,24 +101,6 @@ SUMO_LANE_CHANGES = 1621  # SUMO's default lane-change mode: safe changes, speed
 EXTRA = ("--collision.mingap-factor", "0", "--lanechange.duration", "0")
 
 Cell = tuple[int, int]  # the system's (x, lane) or the testers' (x_t1, x_t2)
-
-
-@functools.lru_cache(maxsize=8)
-def _game(track: int, objective: str | None = None) -> TurnGame:
-    """The testers' game for the run's test objective (None: Eq. 3.9's, between the testers),
-    solved; Infeasible if no tester strategy forces it from the start."""
-    try:
-        goal = None if objective is None else objective_goal(objective, track)
-    except SpecError as e:
-        raise Infeasible(e.one_line()) from None
-    game = lane_change_game(track, goal=goal)
-    game.solve()
-    if not game.winning(game.initial):
-        raise Infeasible(
-            f"no tester strategy forces {objective} from the start (the system in cell -1 of "
-            "the top lane, the testers in cells 0 and 1)"
-        )
-    return game
 
 
 @dataclass(frozen=True)
@@ -264,9 +245,7 @@ class LaneChangeGrounding(SumoGrounding):
         right, left = car["lanes"]  # road_0, road_1
         self.cells = LaneCells({TOP: left, TARGET: right}, self.track, self.geo.cell)
         structure = self.setup.structure
-        self.game = _game(
-            self.track, None if structure is None else str(structure.objective.guarantee)
-        )
+        self.game = objective_game(self.track, run_objective(structure))
         factory = self.library_case.strategy(self.strategy_name)
         self.strategy = factory(self.game, self.setup.seed, self.rollouts)
         self._place_cars(sim, car["route"])

@@ -88,6 +88,7 @@ from typing import Any
 
 from avtest.errors import AvtestError, SimulationError
 from avtest.scenarios import left_turn as lt
+from avtest.scenarios.case import run_objective
 from avtest.sim.engine import Step
 from avtest.sim.groundings import register
 from avtest.sim.left_turn_planner import STOPPED_SPEED
@@ -455,7 +456,7 @@ class LeftTurnGrounding(SumoGrounding):
         self.cells = dataclasses.replace(cells_of(Path(self.setup.network)), conflict_rounds=rounds)
         seed = self.setup.seed
         t0 = time.perf_counter()  # solving the game is the strategy's offline synthesis
-        self.objective = lt.run_objective(self.setup.structure)
+        self.objective = run_objective(self.setup.structure)
         self.game, self.mcts = lt.forcing_strategy(
             self.library_case.strategy(self.strategy_name), seed, rollouts, rounds, self.objective
         )
