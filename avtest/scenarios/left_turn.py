@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import random
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cache
 
 from avtest.contracts.algebra import Contract
@@ -90,6 +91,32 @@ SYSTEM_STATES = ("approach", "wait", "turn", "done")
 def labels(s: str, t: tuple) -> dict[str, str]:
     """The arena valuation of a game state: sys, car and ped (for the monitors)."""
     return {"sys": s, "car": t[0], "ped": t[2]}
+
+
+@dataclass(frozen=True)
+class Cell:
+    """Where a simulator reads a tester's discrete state: the range ``lo <= x < hi`` of its
+    coordinate along its path (None: unbounded) and the ``target`` where its speed profile takes
+    it and it stands (both groundings of the left turn)."""
+
+    state: str
+    k: int
+    lo: float | None
+    hi: float | None
+    target: float
+
+    def holds(self, x: float) -> bool:
+        """The coordinate ``x`` is in this cell's range."""
+        return (self.lo is None or x >= self.lo) and (self.hi is None or x < self.hi)
+
+    def to_json(self) -> dict:
+        return {
+            "state": self.state,
+            "k": self.k,
+            "lo": self.lo,
+            "hi": self.hi,
+            "target": self.target,
+        }
 
 
 def blocked(t: tuple) -> bool:

@@ -54,7 +54,6 @@ import functools
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -62,6 +61,7 @@ import numpy as np
 from avtest.errors import AvtestError
 from avtest.scenarios import left_turn as lt
 from avtest.scenarios.case import run_objective
+from avtest.scenarios.left_turn import Cell
 from avtest.sim.engine import Step
 from avtest.sim.groundings import register
 from avtest.sim.highway.env import (
@@ -121,31 +121,6 @@ DONE_AFTER = 5.0  # metres past the crossing (ego centre) where the turn is done
 LAST_STEP = 60
 SETTLE = 2  # steps with the turn done and both testers gone before the run ends
 TESTERS = ("car", "ped")
-
-
-@dataclass(frozen=True)
-class Cell:
-    """A tester's discrete state: the range ``lo <= x < hi`` of its coordinate along its path
-    where it is read back in that state (None: unbounded) and the ``target`` where it stands."""
-
-    state: str
-    k: int
-    lo: float | None
-    hi: float | None
-    target: float
-
-    def holds(self, x: float) -> bool:
-        """The coordinate ``x`` is in this cell's range."""
-        return (self.lo is None or x >= self.lo) and (self.hi is None or x < self.hi)
-
-    def to_json(self) -> dict:
-        return {
-            "state": self.state,
-            "k": self.k,
-            "lo": self.lo,
-            "hi": self.hi,
-            "target": self.target,
-        }
 
 
 def car_cell(state: str, k: int = 0) -> Cell:

@@ -89,6 +89,7 @@ from typing import Any
 from avtest.errors import AvtestError, SimulationError
 from avtest.scenarios import left_turn as lt
 from avtest.scenarios.case import run_objective
+from avtest.scenarios.left_turn import Cell
 from avtest.sim.engine import Step
 from avtest.sim.groundings import register
 from avtest.sim.left_turn_planner import STOPPED_SPEED
@@ -147,32 +148,6 @@ PED_GONE = 2.4  # metres past the exit lane on the crossing where it stands once
 CAR_LENGTH = 5.0  # SUMO's default passenger car
 TESTER_CAR_TYPE = "tester_car"
 _SAMPLES = 20  # samples per metre where the geometry searches along a lane's shape
-
-
-@dataclass(frozen=True)
-class Cell:
-    """A tester's discrete state on the network: the range ``lo <= x < hi`` of its coordinate
-    along its path where it is read back in that state (None: unbounded) and the ``target``
-    where its speed profile takes it and it stands."""
-
-    state: str
-    k: int
-    lo: float | None
-    hi: float | None
-    target: float
-
-    def holds(self, x: float) -> bool:
-        """The coordinate ``x`` is in this cell's range."""
-        return (self.lo is None or x >= self.lo) and (self.hi is None or x < self.hi)
-
-    def to_json(self) -> dict:
-        return {
-            "state": self.state,
-            "k": self.k,
-            "lo": self.lo,
-            "hi": self.hi,
-            "target": self.target,
-        }
 
 
 @dataclass(frozen=True)
