@@ -344,6 +344,27 @@ def realized_state(commanded: tuple, car: str, ped: str) -> tuple:
     return (c, counter(c, car_c, kc), p, counter(p, ped_c, kp), r)
 
 
+def read_back(
+    t: tuple, commanded: dict[str, Cell], labels: dict, k: int
+) -> tuple[tuple, list[dict], list[str]]:
+    """At a round's start: the game's tester state from the states read back (the strategy's
+    own where every commanded move was realized), the moves not realized and their run
+    events."""
+    unrealized = [
+        {"tester": name, "commanded": cell.to_json(), "read": labels[name]}
+        for name, cell in commanded.items()
+        if labels[name] != cell.state
+    ]
+    events = [
+        f"step {k}: the {u['tester']} tester was not yet {u['commanded']['state']} "
+        f"(read back {u['read']})"
+        for u in unrealized
+    ]
+    if unrealized:
+        t = realized_state(t, labels["car"], labels["ped"])
+    return t, unrealized, events
+
+
 def clear_out(t: tuple, sys: str) -> tuple:
     """The testers' move off the game graph (a system move the game does not have): a tester in
     the path leaves; one not yet in it waits while the system is not done, then passes (so both

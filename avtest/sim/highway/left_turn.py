@@ -333,17 +333,8 @@ class LeftTurnGrounding(HighwayGrounding):
         if k == 0 or not self._round_starts(k):
             return self._game_record("initial" if k == 0 else "held", None, [])
         self.round_start = k
-        unrealized = [
-            {"tester": name, "commanded": cell.to_json(), "read": labels[name]}
-            for name, cell in self.commanded.items()
-            if labels[name] != cell.state
-        ]
-        for u in unrealized:
-            self.events.append(
-                f"step {k}: the {u['tester']} tester was not yet {u['commanded']['state']} "
-                f"(read back {u['read']})"
-            )
-        t = lt.realized_state(self.t, labels["car"], labels["ped"]) if unrealized else self.t
+        t, unrealized, events = lt.read_back(self.t, self.commanded, labels, k)
+        self.events.extend(events)
         s2 = (self.sys, self.s[1] | lt.progress_mask(self.s[0], t, self.objective))
         options = _options(self.game, s2, t)
         if options:

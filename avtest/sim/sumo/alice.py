@@ -107,6 +107,7 @@ class _Tester:
     def __init__(self, name: str, route: list[str], speed: float, depart: float):
         self.name, self.route, self.speed, self.depart = name, route, speed, depart
         self.released_at: int | None = None  # the step whose command released it
+        self.moded = False  # its speed mode is set
 
     def planned(self, k: int) -> float:
         """Its odometer at step k as the strategy's commands make it: from standing, SUMO's
@@ -129,7 +130,9 @@ class _Tester:
         if go and self.released_at is None:
             self.released_at = k
         target = self.speed if self.released_at is not None else 0.0
-        sim.ts.vehicle.setSpeedMode(self.name, TESTER_SPEED_MODE)
+        if not self.moded:  # set once: it keeps the mode
+            sim.ts.vehicle.setSpeedMode(self.name, TESTER_SPEED_MODE)
+            self.moded = True
         sim.ts.vehicle.setSpeed(self.name, target)
 
 

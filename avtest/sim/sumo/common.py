@@ -110,6 +110,23 @@ def line_phase(car: dict, to_line: float, exit_edge: str, line_zone: float = LIN
     return "line" if to_line <= line_zone else "approach"
 
 
+def tester_vehicle_type(
+    sim: SumoSession, name: str, max_speed: float, accel: float, decel: float
+) -> None:
+    """A deterministic tester vehicle type within its declared limits: no driver imperfection
+    or speed deviation, braking (also in an emergency) at most ``decel``."""
+    sim.vehicle_type(
+        name,
+        accel=accel,
+        decel=decel,
+        emergency_decel=decel,
+        max_speed=max_speed,
+        sigma=0.0,
+        speed_factor=1.0,
+        speed_deviation=0.0,
+    )
+
+
 class Standing:
     """Whether the ego stood still at a discrete step: slower than V_STAND at the sample, or
     SUMO counted halting time (below 0.1 m/s) since the last step — SUMO's own driver may stop

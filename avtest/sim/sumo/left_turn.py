@@ -103,6 +103,7 @@ from avtest.sim.sumo.common import (
     load_meta,
     net_file,
     sut_vehicle_type,
+    tester_vehicle_type,
 )
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command, Observation
@@ -556,17 +557,8 @@ class LeftTurnGrounding(SumoGrounding):
         # the system stood still for the whole last round (SUMO's driver yielding to a tester)
         stood = self.round_fastest < STOPPED_SPEED and k - self.round_start >= ROUND_STEPS
         self.round_start, self.round_fastest = k, 0.0
-        unrealized = [
-            {"tester": name, "commanded": cell.to_json(), "read": labels[name]}
-            for name, cell in self.commanded.items()
-            if labels[name] != cell.state
-        ]
-        for u in unrealized:
-            self.events.append(
-                f"step {k}: the {u['tester']} tester was not yet {u['commanded']['state']} "
-                f"(read back {u['read']})"
-            )
-        t = lt.realized_state(self.t, labels["car"], labels["ped"]) if unrealized else self.t
+        t, unrealized, events = lt.read_back(self.t, self.commanded, labels, k)
+        self.events.extend(events)
         s2 = (sys, self.s_game[1] | lt.progress_mask(self.s_game[0], t, self.objective))
         options = [list(o) for o in _options(self.game, s2, t)]
         if options:
@@ -606,16 +598,7 @@ def _add_actors(sim: SumoSession, cells: LeftTurnCells, sut_start: float) -> Non
     mode SPEED_MODE), the pedestrian on the exit arm's sidewalk; one SUMO step."""
     sut_vehicle_type(sim, SUT_TOP_SPEED)
     sim.add_vehicle("ego", cells.sut_route, "sut", depart_pos=sut_start, depart_speed=0.0)
-    sim.vehicle_type(
-        TESTER_CAR_TYPE,
-        accel=CAR_MAX_ACCEL,
-        decel=CAR_MAX_DECEL,
-        emergency_decel=CAR_MAX_DECEL,
-        max_speed=CAR_MAX_SPEED,
-        sigma=0.0,
-        speed_factor=1.0,
-        speed_deviation=0.0,
-    )
+    tester_vehicle_type(sim, TESTER_CAR_TYPE, CAR_MAX_SPEED, CAR_MAX_ACCEL, CAR_MAX_DECEL)
     far = cells.car_cell("far", 0)
     sim.add_vehicle("car", cells.car_route, TESTER_CAR_TYPE, depart_pos=far.target)
     sim.vehicle_type(

@@ -68,7 +68,7 @@ import time
 from avtest.errors import SimulationError
 from avtest.sim.engine import Step
 from avtest.sim.groundings import register
-from avtest.sim.sumo.common import DT, SIM_STEP, SumoGrounding, load_meta
+from avtest.sim.sumo.common import DT, SIM_STEP, SumoGrounding, load_meta, tester_vehicle_type
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command, Observation
 from avtest.sim.views import RouteView
@@ -158,15 +158,7 @@ class RouteGrounding(SumoGrounding):
     def _insert_tester(self, sim: SumoSession) -> None:
         """The tester, standing at the end of its start place, waiting for commands."""
         lib = sim.ts
-        sim.vehicle_type(
-            "tester",
-            accel=TESTER_ACCEL,
-            decel=TESTER_DECEL,
-            emergency_decel=TESTER_DECEL,
-            max_speed=TESTER_MAX_SPEED,
-            sigma=0.0,
-            speed_deviation=0.0,
-        )
+        tester_vehicle_type(sim, "tester", TESTER_MAX_SPEED, TESTER_ACCEL, TESTER_DECEL)
         lib.vehicletype.setVehicleClass("tester", TESTER_CLASS)
         self.tester_state, self.memory = self.rs.tester_start()
         place = self.tester_state["tester"]
