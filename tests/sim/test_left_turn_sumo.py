@@ -42,8 +42,9 @@ NET_DIR = networks.network_path("four_way").parent
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory) -> dict:
-    """The campaign with seed 1: fault-free component-av, the faulty planner, sumo-default."""
-    return run_campaign(CAMPAIGN, out=tmp_path_factory.mktemp("left_turn") / "out", seed=1)
+    """The campaign with seed 5 (the pedestrian crosses first): fault-free component-av, the
+    faulty planner, sumo-default."""
+    return run_campaign(CAMPAIGN, out=tmp_path_factory.mktemp("left_turn") / "out", seed=5)
 
 
 def _cell_table(meta: dict) -> dict[str, dict[tuple[str, int], dict]]:
@@ -71,29 +72,67 @@ def test_fault_free_passes_and_waits_for_each_tester_on_its_own(campaign):
     assert positions(arena.expand(lt.OBJECTIVE), trace)[0]
 
 
-def test_the_faulty_planner_turns_into_the_pedestrian(campaign):
+def test_the_faulty_planner_drives_off_while_the_pedestrian_crosses(campaign):
     run = campaign["runs"][1]
     assert run["faults"] == ["planner_ignores_pedestrians"]
     assert run["verdict"] == "fail"
     assert "G yield at step" in run["reason"]
     step = next(m["step"] for m in run["monitors"] if m["formula"] == "G yield")
-    labels = RunLog.open(run["log"]).steps[step]["labels"]
-    assert labels["sys"] == "turn" and labels["ped"] == "crossing"
+    log = RunLog.open(run["log"])
+    s = log.steps[step]
+    assert s["labels"]["sys"] == "turn" and s["labels"]["ped"] == "crossing"
+    # on geometry: blind to the pedestrian, it drives off and its front bumper reaches the path
+    # of the tester car, which still stands at its line (the safety layer stops it short of
+    # the crossing later)
+    assert s["sut"]["position"] >= log.meta["grounding"]["car_entry"] and s["labels"]["car"] == "far"
+    assert 0.0 <= s["testers"]["ped"]["along"] < log.meta["grounding"]["cells"]["ped"][-1]["lo"]
+
+
+def _first_violation(run: dict, formula: str) -> dict:
+    step = next(m["step"] for m in run["monitors"] if m["formula"] == formula)
+    return RunLog.open(run["log"]).steps[step]
 
 
 def test_sumo_default_is_driven_by_sumo_and_fails_only_by_its_own_driving(campaign):
+    """Seed 5: the pedestrian crosses first while the tester car, at the all-way stop before
+    the system, stands at its line; SUMO's driver drives through the car's path."""
     run = campaign["runs"][2]
-    assert run["sut"] == "sumo-default" and run["verdict"] in ("pass", "fail")
-    steps = RunLog.open(run["log"]).steps
-    assert all(s["command"]["speed"] is None for s in steps)  # SUMO's driver drives the ego
-    if run["verdict"] == "fail":
-        # G yield: SUMO's driver moved off the stop line while the tester car was in the
-        # junction, a real SUMO vehicle driven there by its speed commands (not placed)
-        step = next(m["step"] for m in run["monitors"] if m["formula"] == "G yield")
-        s = steps[step]
-        assert s["labels"]["sys"] == "turn" and s["sut"]["speed"] > 0.0
-        assert s["labels"]["car"] == "conflict" and s["testers"]["car"]["speed"] > 0.0
-        assert s["labels"]["car"] == s["testers"]["car"]["state"]
+    assert run["sut"] == "sumo-default" and run["verdict"] == "fail"
+    log = RunLog.open(run["log"])
+    assert all(s["command"]["speed"] is None for s in log.steps)  # SUMO's driver drives the ego
+    s = _first_violation(run, "G yield")
+    geometry = log.meta["grounding"]
+    assert s["labels"]["sys"] == "turn" and s["sut"]["speed"] > 0.0
+    assert s["sut"]["position"] >= geometry["car_entry"] and s["labels"]["car"] == "far"
+    assert s["testers"]["car"]["speed"] == 0.0 and s["testers"]["car"]["lane"] == "north_in_1"
+    assert not s["sumo_collisions"]
+
+
+def test_sumo_default_yields_inside_the_junction_and_passes(tmp_path):
+    """Seed 1: the car crosses first. SUMO's driver creeps past its stop line while the car
+    crosses and waits for the pedestrian inside the junction, short of both paths: that is
+    waiting (geometry, not the stop line), and the run passes."""
+    campaign = tmp_path / "sumo_default.toml"
+    campaign.write_text(
+        '[campaign]\nname = "lt"\nnetwork = "four_way"\nseeds = [1]\n'
+        '[sut]\nkind = "sumo-default"\n'
+        '[tests]\nc = { case = "left_turn", unit = "wait_car" }\n'
+        'p = { case = "left_turn", unit = "wait_ped" }\n'
+        '[[run]]\ncompose = ["c", "p"]\n'
+    )
+    summary = run_campaign(campaign, out=tmp_path / "out")
+    (run,) = summary["runs"]
+    assert run["verdict"] == "pass", run["reason"]
+    log = RunLog.open(run["log"])
+    geometry = log.meta["grounding"]
+    creeping = [
+        s
+        for s in log.steps
+        if s["labels"]["sys"] == "wait" and s["sut"]["position"] > geometry["stop_line"] + 1.0
+    ]
+    assert creeping and all(s["sut"]["position"] < geometry["ped_entry"] for s in creeping)
+    assert any(s["labels"]["car"] == "conflict" for s in creeping)
+    assert any(s["labels"]["ped"] == "crossing" for s in creeping)
 
 
 def _round_starts(steps: list[dict], round_steps: int) -> list[int]:

@@ -9,10 +9,13 @@ is its geometry, read from the network by :func:`cells_of`.
 
 Grounding (one discrete step = DT seconds = DT / SIM_STEP SUMO steps):
 
-* the system's state is read from SUMO every step: ``approach`` on ``south_in``, ``wait`` once it
-  has stood still (below 0.1 m/s) within WAIT_ZONE metres of the stop line, ``turn`` once it
-  moves off it again (or is past the line), ``done`` once the whole car is on ``west_out`` past
-  the crossing (the order is monotone: the state never goes back);
+* the system's state is read from SUMO every step, from its geometry
+  (:meth:`LeftTurnCells.sut_state`): ``approach`` on ``south_in``, ``wait`` once it has stood
+  still (below 0.1 m/s) within WAIT_ZONE metres of the stop line and for as long as it yields
+  (it may creep, as SUMO's driver does, but its front bumper reaches neither the crossing,
+  ``ped_entry``, nor the tester car's path, ``car_entry``, while the car has not gone),
+  ``turn`` once it has reached one of them, ``done`` once the whole car is on ``west_out``
+  past the crossing (the order is monotone: the state never goes back);
 * the testers' moves are the strategy's: the Monte Carlo strategy of Sec. 3.6 (Algorithm 3.1)
   restricted to the exact winning set of the auxiliary game graph ``left_turn_game`` (Fig. 3.5,
   the two progress propositions of Prop. 3.3's refinement: wait for the car alone, wait for the
@@ -133,6 +136,8 @@ SUT_EXIT = "west"  # its left turn's exit arm
 CAR_FROM, CAR_TO = "north", "south"  # the oncoming tester car goes straight
 SUT_TOP_SPEED = 10.0  # m/s, the system's vehicle type's top speed
 SUT_HALF = 0.9  # half the width of SUMO's default car
+CAR_HALF = 0.9  # … and of the tester car
+CAR_MARGIN = 0.5  # metres beside the tester car's body that count as in its path
 WAIT_ZONE = 3.0  # metres before the stop line where standing still is waiting at it
 CAR_MAX_SPEED = 10.0  # m/s, the tester car's top speed
 CAR_MAX_ACCEL = 3.0  # m/s², its strongest acceleration
@@ -231,15 +236,24 @@ class LeftTurnCells:
         return _state_of(x, [self.ped_cell(s, 0) for s in ("away", "crossing", "gone")])
 
     def sut_state(
-        self, lane: str, lane_pos: float, position: float, speed: float, last: str
+        self, lane: str, lane_pos: float, position: float, speed: float, last: str, car: str
     ) -> str:
-        """The system's discrete state (monotone: never before ``last``)."""
+        """The system's discrete state from its geometry (monotone: never before ``last``).
+
+        ``wait`` once it has stood still within WAIT_ZONE of the stop line, and for as long as
+        it then yields: its front has neither reached the crossing's path (``ped_entry``) nor
+        the tester car's path (``car_entry``) while the car (``car``, read back) has not gone.
+        ``turn`` once it has (or it passed the line without having stopped); ``done`` once
+        the whole car is on the exit lane."""
+        entered = position >= self.ped_entry or (position >= self.car_entry and car != "gone")
         if lane == self.exit_lane and lane_pos >= CAR_LENGTH:
             now = "done"
+        elif entered:
+            now = "turn"
+        elif last == "wait" or (speed < STOPPED_SPEED and self.stop_line - position <= WAIT_ZONE):
+            now = "wait"
         elif position > self.stop_line + 1e-6 or lane.startswith(":"):
             now = "turn"
-        elif speed < STOPPED_SPEED and self.stop_line - position <= WAIT_ZONE:
-            now = "wait"
         else:
             now = "approach"
         order = lt.SYSTEM_STATES
@@ -336,8 +350,8 @@ def cells_of(net_dir: Path) -> LeftTurnCells:
         ped_walk=(sut_out["out"], sut_out["in"]),
         ped_arrival=round(net.getEdge(sut_out["in"]).getLength() - 1.0, 3),
         ped_zone=_ped_zone(crossing, net.getLane(sut_out["out_lane"])),
-        car_entry=entry(car_lane.getShape(), 0.9 + SUT_HALF + 0.5),
-        ped_entry=entry(crossing.getShape(), crossing.getWidth() / 2 + SUT_HALF),
+        car_entry=entry(car_lane.getShape(), CAR_HALF + CAR_MARGIN),
+        ped_entry=entry(crossing.getShape(), crossing.getWidth() / 2),
     )
 
 
@@ -379,13 +393,22 @@ def _nearest(lane: Any, path: Any) -> float:
 
 
 def _entry(turn: Any, shape: Any, clearance: float, net_dir: Path) -> float:
-    """The first offset on the ``turn`` lane within ``clearance`` metres of ``shape``."""
-    from sumolib.geomhelper import distancePointToPolygon, positionAtShapeOffset
+    """The first offset on the ``turn`` lane where the system's front bumper (its centre and
+    both front corners, SUT_HALF to either side) comes within ``clearance`` metres of
+    ``shape``: where its footprint enters that path."""
+    from sumolib.geomhelper import (
+        distancePointToPolygon,
+        positionAtShapeOffset,
+        rotationAtShapeOffset,
+    )
 
     path = turn.getShape()
     for i in range(int(turn.getLength() * _SAMPLES) + 1):
         d = i / _SAMPLES
-        if distancePointToPolygon(positionAtShapeOffset(path, d), shape) <= clearance:
+        (x, y), angle = positionAtShapeOffset(path, d), rotationAtShapeOffset(path, d)
+        side = (-math.sin(angle) * SUT_HALF, math.cos(angle) * SUT_HALF)
+        bumper = [(x, y), (x + side[0], y + side[1]), (x - side[0], y - side[1])]
+        if min(distancePointToPolygon(p, shape) for p in bumper) <= clearance:
             return d
     raise SimulationError(f"network {net_dir.name}: the left turn crosses no tester path")
 
@@ -477,8 +500,10 @@ class LeftTurnGrounding(SumoGrounding):
         # standing still at some SUMO step since the last discrete step counts (SUMO's own
         # driver stops at the all-way stop for a moment only)
         slowest = min(ego["speed"], self.slowest)
-        sys = self._sut_state(ego, position, slowest)
         read = self._read_testers(sim)
+        sys = self.cells.sut_state(
+            ego["lane"], ego["lane_pos"], position, slowest, self.sys_last, read["car"]["state"]
+        )
         self.round_fastest = max(self.round_fastest, ego["speed"])
         labels = {"sys": sys, "car": read["car"]["state"], "ped": read["ped"]["state"]}
         game = self._decide(sys, k, labels)
@@ -521,14 +546,6 @@ class LeftTurnGrounding(SumoGrounding):
                 accel = float(sim.ts.vehicle.getAcceleration("car"))
                 low, high = min(low, accel), max(high, accel)
         self.car_accel = (low, high)
-
-    def _sut_state(self, ego: dict, position: float, slowest: float) -> str:
-        """The system's discrete state at this step (``slowest``: since the last step)."""
-        last = self.sys_last
-        sys = self.cells.sut_state(ego["lane"], ego["lane_pos"], position, slowest, last)
-        if sys == "wait" and last == "wait" and ego["speed"] >= STOPPED_SPEED:
-            sys = "turn"  # it moves off the stop line: the turn has begun
-        return sys
 
     def _read_testers(self, sim: SumoSession) -> dict[str, dict]:
         """Both testers as SUMO has them: lane, position, coordinate along the path, state (the
