@@ -200,34 +200,37 @@ def _close(writer: RunLogWriter, tagged: RunTagger, pr: PlannedRun, result: dict
         return None
 
 
-def _monitor_step(result: dict) -> int | None:
-    """The step where the first violated guarantee's monitor failed."""
+def _monitor_step(result: dict) -> tuple[int, str] | None:
+    """The step where the reported (first violated) guarantee's monitor failed, and what that
+    failure rests on (the step, or the step and what follows it)."""
     failed = [m for m in result["monitors"] if m["role"] == "guarantee" and not m["holds"]]
-    return failed[0]["step"] if failed else None
+    return (failed[0]["step"], failed[0].get("rests_on", "suffix")) if failed else None
 
 
-def _diagnose(system: Path, folder: Path, log: str, monitor_step: int | None) -> dict[str, Any]:
+def _diagnose(
+    system: Path, folder: Path, log: str, monitor: tuple[int, str] | None
+) -> dict[str, Any]:
     """Chapter 5 on a failed run: which component is to blame (its report beside the log).
 
-    The diagnosis examines the first step where the components' values violate a guarantee of
-    the system file (Alg. 5.1's input). The monitor judged the run's own guarantee, which may be
-    temporal (``G(p -> F q)`` fails where p holds) while the system file's measures are
-    instantaneous, and a component's fault may show before its effect: ``examined`` says
-    whether the two steps agree, and by how many steps they differ if not."""
+    The diagnosis examines the step the monitor reported when the components' values violate a
+    guarantee of the system file there (Alg. 5.2's input). The monitor judged the run's own
+    guarantee, which may be temporal (``G(p -> F q)`` fails where p holds, on what follows)
+    while the system file's measures are instantaneous, and a component's fault may show
+    before its effect: then it examines the nearest violating step on the side the failure
+    rests on (:func:`avtest.diagnostics.diagnose.failure_for_monitor`), and ``examined`` says
+    which and why."""
     from avtest.diagnostics.log_diagnosis import diagnose_file
 
     report = Path(log).with_suffix(".diagnosis.html").name
     try:
-        d = diagnose_file(system, run=folder / log, report=folder / "runs" / report)
+        d = diagnose_file(
+            system, run=folder / log, report=folder / "runs" / report, monitor=monitor
+        )
     except AvtestError as e:  # paths relative to the results folder (this one is temporary)
         return {"error": e.one_line().replace(f"{folder}/", "")}
     step = d.get("step")
-    if monitor_step is None or step is None or step == monitor_step:
-        examined = "monitor step"
-    else:
-        gap = step - monitor_step
-        when = f"{abs(gap)} step{'s' if abs(gap) > 1 else ''} {'after' if gap > 0 else 'before'}"
-        examined = f"first violation in the components, {when} the monitor's"
+    monitor_step = monitor[0] if monitor else None
+    examined = d.get("examined", "the monitor's step")
     return {
         "system": str(system),
         "step": step,

@@ -289,14 +289,10 @@ def write_report(summary: dict, folder: Path) -> Path:
             blamed = ", ".join(d.get("blamed") or []) or "no component"
             violated = ", ".join(d.get("violated") or [])
             steps = f"at step {d.get('step')}"
-            if d.get("monitor_step") is not None and d.get("monitor_step") == d.get("step"):
-                steps += " (the step where the monitor found the run's guarantee failing)"
-            elif d.get("monitor_step") is not None:
+            if d.get("monitor_step") is not None:
                 steps += (
-                    f" (the first step where the components' values violate the system file's "
-                    f"guarantee; the monitor found the run's guarantee failing at step "
-                    f"{d['monitor_step']}: the run's guarantee is judged over time, the "
-                    "components' measures at one instant)"
+                    f" ({d.get('examined', '')}; the monitor found the run's guarantee failing "
+                    f"at step {d['monitor_step']})"
                 )
             diag = (
                 f"<p><b>Diagnosis</b> (Chapter 5): {html.escape(blamed)} to blame for "

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 
 from avtest.contracts.arena import Arena
 from avtest.contracts.structure import TestStructure
-from avtest.logic.ltl import TRUE, And, Formula, Globally
+from avtest.logic.ltl import TRUE, And, Formula, Globally, is_propositional
 from avtest.logic.monitor import positions
 
 __all__ = ["judge", "VERDICTS", "NO_COLLISION"]
@@ -33,6 +33,15 @@ VERDICTS = ("pass", "fail", "inconclusive", "error")
 
 def _conjuncts(f: Formula) -> list[Formula]:
     return list(f.args) if isinstance(f, And) else ([] if f == TRUE else [f])
+
+
+def _rests_on(f: Formula, arena: Arena) -> str:
+    """What a failure of ``f`` at its step rests on: ``step`` for G ψ with ψ a state formula
+    (ψ is false there; a cause lies at or before it), ``suffix`` otherwise (the step and the
+    steps after it: for G(p -> F q), p there and no q after)."""
+    g = arena.expand(f)
+    body = f.arg if isinstance(f, Globally) else g.arg if isinstance(g, Globally) else None
+    return "step" if body is not None and is_propositional(arena.expand(body)) else "suffix"
 
 
 def _first_failure(f: Formula, arena: Arena, trace: Sequence[dict]) -> int | None:
@@ -61,12 +70,16 @@ def judge(structure: TestStructure, arena: Arena, trace: Sequence[dict]) -> dict
         for c in _conjuncts(formula):
             step = _first_failure(c, arena, trace)
             entry = {"role": role, "formula": str(c), "holds": step is None, "step": step}
+            if step is not None:
+                entry["rests_on"] = _rests_on(c, arena)
             monitors.append(entry)
             if step is not None:
                 failed[role].append(entry)
         if role == "guarantee" and trace and "collision" in trace[0]:
             step = next((k for k, s in enumerate(trace) if s["collision"]), None)
             entry = {"role": role, "formula": NO_COLLISION, "holds": step is None, "step": step}
+            if step is not None:
+                entry["rests_on"] = "step"
             monitors.append(entry)
             if step is not None:
                 failed[role].append(entry)

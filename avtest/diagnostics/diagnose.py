@@ -343,12 +343,77 @@ def format_text(out: dict) -> str:
 
 def first_failure(dg: DiagnosticsGraph, steps: list[Assignment]) -> Assignment | None:
     """The first step whose values violate a system-level guarantee under satisfied assumptions."""
-    for a in steps:
-        ok_a = all(dg.vertices[u].term.holds(a.system) for u in dg.system.assumptions)
-        bad_g = any(not dg.vertices[u].term.holds(a.system) for u in dg.system.guarantees)
-        if ok_a and bad_g:
-            return a
-    return None
+    return next((a for a in steps if _violates(dg, a)), None)
+
+
+def _violates(dg: DiagnosticsGraph, a: Assignment) -> bool:
+    ok_a = all(dg.vertices[u].term.holds(a.system) for u in dg.system.assumptions)
+    return ok_a and any(not dg.vertices[u].term.holds(a.system) for u in dg.system.guarantees)
+
+
+def failure_for_monitor(
+    dg: DiagnosticsGraph, steps: list[Assignment], monitor_step: int, rests_on: str
+) -> tuple[Assignment | None, str]:
+    """The instant DIAGNOSE (Alg. 5.2) examines for a failure a monitor reported at
+    ``monitor_step``, and why that one.
+
+    When the components' values violate a system-level guarantee at the monitor's step, the
+    onset of that violation: the first step of the unbroken run of violating steps that ends
+    there (the monitor's step itself when it starts there) — a component that failed at the
+    onset and whose effect persisted is to blame, not one that follows from it. Otherwise the
+    failure rests on other steps than the system file's instantaneous measures show: for a
+    state formula (``rests_on == "step"``, G ψ) its cause lies before it, so the last violating
+    step before; for an obligation (``"suffix"``, G(p -> F q): p at the step and no q after)
+    on what follows, so the first violating step after. Failing that, the nearest one on the
+    other side; the monitor's step when no step violates one."""
+    ordered = [a for a in steps if a.step is not None]
+    index = next((i for i, a in enumerate(ordered) if a.step == monitor_step), None)
+    if index is not None and _violates(dg, ordered[index]):
+        onset = index
+        while onset > 0 and _violates(dg, ordered[onset - 1]):
+            onset -= 1
+        if onset == index:
+            return ordered[index], "the monitor's step"
+        gap = monitor_step - ordered[onset].step
+        return ordered[onset], (
+            f"{_steps(gap)} before the monitor's: the components' values violate a "
+            f"system-level guarantee at the monitor's step and without a break since this "
+            "step, the onset of that violation"
+        )
+    before = [a for a in ordered if a.step < monitor_step and _violates(dg, a)]
+    after = [a for a in ordered if a.step > monitor_step and _violates(dg, a)]
+    near = {"before": before[-1] if before else None, "after": after[0] if after else None}
+    order = ("before", "after") if rests_on == "step" else ("after", "before")
+    for side in order:
+        a = near[side]
+        if a is None:
+            continue
+        gap = _steps(abs(a.step - monitor_step))
+        if side == order[0] and side == "after":
+            why = (
+                f"{gap} after the monitor's: the monitor's formula fails at its step on what "
+                "follows it, and this is the first step from there where the components' "
+                "values violate a system-level guarantee"
+            )
+        elif side == order[0]:
+            why = (
+                f"{gap} before the monitor's: at the monitor's step the components' values "
+                "meet the system-level guarantees; the last violation before it is the cause "
+                "that showed before its effect"
+            )
+        else:
+            why = (
+                f"{gap} {side} the monitor's, the nearest step where the components' values "
+                "violate a system-level guarantee (none on the side the monitor's formula "
+                "rests on)"
+            )
+        return a, why
+    at = ordered[index] if index is not None else None
+    return at, "the monitor's step (no step violates a system-level guarantee)"
+
+
+def _steps(n: int) -> str:
+    return f"{n} step{'s' if n != 1 else ''}"
 
 
 __all__ = [
@@ -359,6 +424,7 @@ __all__ = [
     "assignments_from_log",
     "diagnose",
     "diagnosis_json",
+    "failure_for_monitor",
     "first_failure",
     "format_text",
 ]

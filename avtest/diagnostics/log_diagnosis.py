@@ -11,6 +11,7 @@ from avtest.diagnostics.diagnose import (
     assignments_from_log,
     diagnose,
     diagnosis_json,
+    failure_for_monitor,
     first_failure,
 )
 from avtest.diagnostics.graph import build_graph
@@ -28,9 +29,14 @@ def diagnose_file(
     values: str | Path | None = None,
     step: int | None = None,
     report: str | Path | None = None,
+    monitor: tuple[int, str] | None = None,
 ) -> dict:
     """Diagnose a run log (its component topics) or a values file against a system file (Alg.
-    5.1, 5.2); with ``report``, write the HTML report there. The JSON of the diagnosis."""
+    5.1, 5.2); with ``report``, write the HTML report there. The JSON of the diagnosis.
+
+    The instant examined: ``step``; else, with ``monitor`` (the step a monitor reported and
+    what its failure rests on, ``step`` or ``suffix``), :func:`failure_for_monitor`; else the
+    first step whose values violate a system-level guarantee. ``examined`` says which."""
     spec = load_system(system)
     if (run is None) == (values is None):
         raise SpecError("give either a run log (RUN.mcap) or --values FILE, not both or neither")
@@ -51,13 +57,23 @@ def diagnose_file(
                 have = f"{steps[0].step}..{steps[-1].step}" if steps else "none"
                 raise LogError(f"{run}: no step {step} in the component topics (steps {have})")
             assignment = found[0]
+            examined = "the step asked for"
+        elif monitor is not None:
+            assignment, examined = failure_for_monitor(dg, steps, *monitor)
+            if assignment is None:
+                raise LogError(f"{run}: no step {monitor[0]} in the component topics")
         else:
             first = first_failure(dg, steps)
             assignment = first if first is not None else (steps[-1] if steps else None)
+            examined = "the first violating step" if first is not None else "the last step"
             if assignment is None:
                 raise LogError(f"{run}: the component topics have no step in common")
     d = diagnose(dg, assignment)
     out = diagnosis_json(dg, d, source)
+    if run is not None:
+        out["examined"] = examined
+        if monitor is not None:
+            out["monitor_step"] = monitor[0]
     if report is not None:
         write_report(dg, d, out, report)
         out["report"] = str(report)

@@ -141,6 +141,8 @@ def render_html(dg: DiagnosticsGraph, d: Diagnosis, out: dict) -> str:
         + ", ".join(out["failed_assumptions"]),
     }[out["status"]]
     step = "" if out["step"] is None else f", step {out['step']}"
+    if out.get("examined") and out.get("monitor_step") is not None:
+        step += f" ({out['examined']}; the monitor's failing step: {out['monitor_step']})"
     notes = "".join(f"<li>logged values disagree: {e(n)}</li>" for n in out["notes"])
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>diagnosis: {e(out["system"])}</title>

@@ -84,7 +84,9 @@ def test_the_faulty_planner_drives_off_while_the_pedestrian_crosses(campaign):
     # on geometry: blind to the pedestrian, it drives off and its front bumper reaches the path
     # of the tester car, which still stands at its line (the safety layer stops it short of
     # the crossing later)
-    assert s["sut"]["position"] >= log.meta["grounding"]["car_entry"] and s["labels"]["car"] == "far"
+    assert (
+        s["sut"]["position"] >= log.meta["grounding"]["car_entry"] and s["labels"]["car"] == "far"
+    )
     assert 0.0 <= s["testers"]["ped"]["along"] < log.meta["grounding"]["cells"]["ped"][-1]["lo"]
 
 
