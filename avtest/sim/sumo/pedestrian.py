@@ -49,6 +49,7 @@ __all__ = ["PedestrianGrounding", "CrosswalkCells", "CELL", "SPEED_UNIT"]
 
 CELL = 2.5  # metres per cell
 SPEED_UNIT = 2.5  # m/s per speed level: level 4 = 10 m/s
+STANDING = 0.1  # m/s: slower than this the car stands (speed level 0)
 CAR_START = 5.0  # front bumper's start, metres along the route (the car is 5 m long)
 HOLD_AT = 2.45  # metres into the kerb's walking area where the pedestrian waits (see WALK_SPEED)
 WALK_SPEED = 1.5  # m/s: one discrete step from HOLD_AT reaches the crossing (~2.63 m in)
@@ -94,7 +95,11 @@ class CrosswalkCells:
         return min(max(int(math.floor((position - self.origin) / self.cell)), 0), road_end)
 
     def level_of(self, speed: float) -> int:
-        return min(max(int(round(speed / self.speed_unit)), 0), V_MAX + 1)
+        """The speed level: 0 only while the car stands (below STANDING m/s), else the speed
+        in SPEED_UNITs rounded, at least 1 (a car rolling at 1 m/s has not stopped)."""
+        if speed < STANDING:
+            return 0
+        return min(max(int(round(speed / self.speed_unit)), 1), V_MAX + 1)
 
 
 @register
