@@ -23,13 +23,17 @@ gap, never stop inside the junction, complete the turn.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena, Enum, IntRange
 from avtest.contracts.structure import TestStructure
-from avtest.scenarios.case import Case, Parameter, register
+from avtest.errors import Infeasible, SpecError
+from avtest.logic.monitor import evaluate
+from avtest.scenarios.case import Case, ObjectiveGoals, Parameter, objective_goals, register
+from avtest.synthesis.auxiliary import advance, auxiliary_game
 from avtest.synthesis.game import TurnGame
 
 __all__ = [
@@ -86,6 +90,7 @@ def four_way_arena() -> Arena:
 
 A_SYS_4 = "G dyn_a & G dyn_b & G order & G no_cut_a & G no_cut_b & F a = gone & F b = gone"
 G_SYS_4 = "G dyn_sys & G give_way & F sys = done"
+OBJECTIVE_4 = "init & F waiting_cars"  # give_way's test objective
 
 
 def four_way_units() -> dict[str, TestStructure]:
@@ -93,7 +98,7 @@ def four_way_units() -> dict[str, TestStructure]:
     crosses."""
     return {
         "give_way": TestStructure(
-            Contract("true", "init & F waiting_cars"),
+            Contract("true", OBJECTIVE_4),
             Contract(A_SYS_4, G_SYS_4),
             "give_way",
         )
@@ -113,16 +118,16 @@ def _tester_steps(x: str, may_start: bool) -> list[str]:
     return ["gone"]
 
 
-def four_way_game() -> TurnGame:
-    """The all-way stop's game graph (Defs. 3.14, 3.15); goal: the system is through.
+def four_way_base_game() -> TurnGame:
+    """The all-way stop's game graph G (Defs. 3.14, 3.15); goal: the system is through.
 
     System states are the phases; a correct system (its contract) approaches, stops at the line,
-    enters only once no car with priority is left, and crosses. Tester states (a, b): they wait
-    until the system has stopped (the test objective: it arrives while they wait), then each may
-    start (a first, b once a has gone) or keep waiting, but never while the system is in the
-    intersection; crossing ends when the car has left. The system is assumed to make progress
-    unless a car with priority holds it at the line (justice: done, or stopped while a car with
-    priority is left), so testers that wait forever lose.
+    enters only once no car with priority is left, and crosses. Tester states (a, b): each may
+    start or keep waiting within the system's assumptions (a first, b once a has gone, never
+    while the system is in the intersection); crossing ends when the car has left. The system
+    is assumed to make progress unless a car with priority holds it at the line (justice: done,
+    or stopped while a car with priority is left), so testers that wait forever lose. When the
+    testers start is the test objective's business (:func:`four_way_game`).
     """
     testers = [(a, b) for a in TESTER for b in TESTER]
 
@@ -136,8 +141,6 @@ def four_way_game() -> TurnGame:
         }[s]
 
     def tester_moves(s, t):
-        if s in ("approach", "line"):
-            return [t]  # they wait for the system to stop
         start = s != "inside"
         a, b = t
         return [
@@ -157,53 +160,170 @@ def four_way_game() -> TurnGame:
     )
 
 
-@cache
-def _four_way_solved() -> tuple[TurnGame, object]:
-    game = four_way_game()
-    game.check_feasible()
-    return game, game.goal_distances()
+def four_way_labels(s: str, t: tuple) -> dict[str, str]:
+    """The arena valuation of a state of the all-way stop's game."""
+    return {"sys": s, "a": t[0], "b": t[1]}
+
+
+def four_way_game(objective: str | None = None) -> TurnGame:
+    """The game the testers play for a test objective (default: give_way's, the system
+    arrives while both cars wait): the auxiliary game graph (Sec. 3.6) of
+    :func:`four_way_base_game` over the objective's goals, goal: the system is through after
+    them."""
+    return _objective_game(
+        four_way_base_game(),
+        four_way_arena(),
+        four_way_labels,
+        objective or OBJECTIVE_4,
+        "all-way-stop",
+    )[0]
 
 
 @dataclass
-class FourWayStrategy:
-    """The testers of ``give_way``, synthesized: in the observed discrete state, each waiting
-    tester is sent off iff the winning move nearest to the goal (game distance) starts it.
+class ObjectiveTesters:
+    """Testers that play a case's game for the run's test objective (Sec. 3.6), from the
+    observed discrete states: the objective's goals seen so far are carried from step to step
+    (the copy index of the auxiliary game graph), and each step the testers take the move of
+    the winning set nearest to the goal (game distance). Outside the winning set (a system that
+    left its contract) and after the goal, ``source`` is "fallback" and the case decides."""
 
-    ``decide`` returns the commands {"a": "wait"|"go", "b": ...} for the coming discrete step
-    (a crossing tester keeps going). Outside the winning set (a system that left its contract)
-    and after the goal, the testers finish in arrival order, never starting while the system is
-    in the intersection (``source`` = "fallback").
-    """
-
-    name: str = "agent: winning filter of the all-way-stop game (GR(1) winning set)"
+    objective: str | None = None
+    name: str = "agent: winning filter of the case's game for the run's objective (GR(1))"
     source: str = field(default="", init=False)
 
+    def __post_init__(self) -> None:
+        self.solved = self._solve(self.objective or self.default_objective)
+        self.seen = 0
+        self.previous = self.solved.base.initial[0]
+
+    default_objective = ""
+
+    def _solve(self, objective: str) -> _Solved:
+        raise NotImplementedError
+
+    def best_move(self, s: str, t: tuple) -> tuple | None:
+        """The testers' move from the observed state (the system's state s after its move,
+        the testers' t), or None off the winning set and after the goal."""
+        solved = self.solved
+        if solved.props:
+            self.seen = advance(solved.props, self.seen, (self.previous, t), solved.after)
+        self.previous = s
+        s2 = (s, self.seen) if solved.props else s
+        game = solved.game
+        options = [] if game.goal(s2, t) else game.tester_options(s2, t)
+        if not options:
+            self.source = "fallback"
+            return None
+        self.source = "game"
+        return min(options, key=lambda o: (solved.dist[game.index((s2, o))], options.index(o)))
+
+    def goals_seen(self) -> list[str]:
+        """The objective's goals seen so far."""
+        return [str(g) for k, g in enumerate(self.solved.goals.goals) if self.seen >> k & 1]
+
+    def summary(self) -> dict:
+        game = self.solved.game
+        return {
+            "name": self.name,
+            "provenance": "agent",
+            "method": "TurnGame.tester_options (avtest/synthesis/game.py) + shortest goal distance"
+            " on the auxiliary game graph of the objective's goals (avtest/synthesis/auxiliary.py)",
+            "objective": self.objective or self.default_objective,
+            "goals": [str(g) for g in self.solved.goals.goals],
+            "ordered_after": list(self.solved.goals.after),
+            "game_states": len(game.system_states) * len(game.tester_states),
+            "winning_states": int(game.winning_region().sum()),
+            "initial_winning": game.winning(game.initial),
+        }
+
+
+@dataclass
+class FourWayStrategy(ObjectiveTesters):
+    """The testers of the all-way stop, synthesized for the run's objective. ``decide``
+    returns the commands {"a": "wait"|"go", "b": ...} for the coming discrete step (a crossing
+    tester keeps going). Off the game, the testers finish in arrival order, never starting
+    while the system is in the intersection (``source`` = "fallback")."""
+
+    name: str = "agent: winning filter of the all-way-stop game (GR(1) winning set)"
+    default_objective = OBJECTIVE_4
+
+    def _solve(self, objective: str) -> _Solved:
+        return _four_way_solved(objective)
+
     def decide(self, state: dict) -> dict:
-        game, dist = _four_way_solved()
         s, t = state["sys"], (state["a"], state["b"])
-        options = [] if game.goal(s, t) else game.tester_options(s, t)
-        if options:
-            best = min(options, key=lambda o: (dist[game.index((s, o))], options.index(o)))
-            self.source = "game"
-        else:
+        best = self.best_move(s, t)
+        if best is None:
             best = (
                 _tester_steps(t[0], s != "inside")[-1],
                 _tester_steps(t[1], s != "inside" and t[0] == "gone")[-1],
             )
-            self.source = "fallback"
         return {x: "wait" if new == "wait" else "go" for x, new in zip(("a", "b"), best)}
 
     def summary(self) -> dict:
-        game, dist = _four_way_solved()
-        return {
-            "name": self.name,
-            "provenance": "agent",
-            "method": "TurnGame.tester_options (avtest/synthesis/game.py) + shortest goal distance",
-            "game_states": len(game.system_states) * len(game.tester_states),
-            "winning_states": int(game.winning_region().sum()),
-            "initial_winning": game.winning(game.initial),
-            "arrival_order": ["a", "b"],
-        }
+        return {**super().summary(), "arrival_order": ["a", "b"]}
+
+
+@dataclass(frozen=True)
+class _Solved:
+    """A case's game for one objective: the base game, the game played (the auxiliary game
+    graph of the goals, or the base game when the objective has none), its goal distances, the
+    goals and their propositions over base states."""
+
+    base: TurnGame
+    game: TurnGame
+    dist: object
+    goals: ObjectiveGoals
+    props: tuple
+    after: tuple | None
+
+
+def _objective_game(
+    base: TurnGame, arena: Arena, labels_of: Callable, objective: str, name: str
+) -> tuple[TurnGame, tuple, tuple | None, ObjectiveGoals]:
+    """The game the testers play for ``objective`` on ``base``: its initial condition checked
+    at the base game's start (Infeasible if false), its goals as the progress propositions of
+    the auxiliary game graph (ordered for chains)."""
+    goals = objective_goals(objective, arena, name)
+    start = labels_of(*base.initial)
+    for f in goals.initial:
+        if not evaluate(f, [start]):
+            raise Infeasible(
+                f"the objective's initial condition {f} does not hold where the {name} game "
+                f"starts ({', '.join(f'{k} = {v}' for k, v in start.items())})"
+            )
+    props = tuple(_state_prop(f, labels_of) for f in goals.goals)
+    after = goals.after if goals.ordered else None
+    game = auxiliary_game(base, props, after=after) if props else base
+    return game, props, after, goals
+
+
+def _state_prop(formula, labels_of: Callable) -> Callable:
+    memo: dict = {}
+
+    def prop(s, t):
+        key = (s, t)
+        if key not in memo:
+            memo[key] = evaluate(formula, [labels_of(s, t)])
+        return memo[key]
+
+    return prop
+
+
+def _solve(base: TurnGame, arena: Arena, labels_of: Callable, objective: str, name: str) -> _Solved:
+    try:
+        game, props, after, goals = _objective_game(base, arena, labels_of, objective, name)
+    except SpecError as e:
+        raise Infeasible(e.one_line()) from None
+    game.check_feasible()  # Lemma 3.4 and the winning set: Infeasible before any simulation
+    return _Solved(base, game, game.goal_distances(), goals, props, after)
+
+
+@cache
+def _four_way_solved(objective: str) -> _Solved:
+    return _solve(
+        four_way_base_game(), four_way_arena(), four_way_labels, objective, "all-way-stop"
+    )
 
 
 # --- Case 2: the left turn at the T junction --------------------------------------------------
@@ -239,6 +359,7 @@ def t_junction_arena() -> Arena:
 
 A_SYS_T = "G dyn_traffic & G hold_gap & G F traffic = none"
 G_SYS_T = "G dyn_sys & G through_gap & G no_stop_inside & F sys = done"
+OBJECTIVE_T = "init & F(waited & F gap_left)"  # turn_through_gap's test objective
 
 
 def t_junction_units() -> dict[str, TestStructure]:
@@ -246,7 +367,7 @@ def t_junction_units() -> dict[str, TestStructure]:
     a gap; it turns through the gap without stopping in the junction and completes the turn."""
     return {
         "turn_through_gap": TestStructure(
-            Contract("true", "init & F(waited & F gap_left)"),
+            Contract("true", OBJECTIVE_T),
             Contract(A_SYS_T, G_SYS_T),
             "turn_through_gap",
         )
@@ -267,19 +388,20 @@ def game_phase(sys: str, v: int, stood: bool) -> str:
     return "leaving" if stood else "arriving"
 
 
-def t_junction_game(n_testers: int = N_TESTERS) -> TurnGame:
-    """The T junction's game graph; goal: the system is through after it waited for a tester.
+def t_junction_base_game(n_testers: int = N_TESTERS) -> TurnGame:
+    """The T junction's game graph G; goal: the system is through.
 
     A correct system (its contract) approaches, stands at the line, stays there while traffic is
     coming or in the junction, leaves the line and enters only through a gap (traffic none), and
-    completes the turn. Tester states (traffic, released, waited): the testers release their
-    cars one at a time (at most ``n_testers``), only while the system stands at the line and the
-    road is empty; a released car comes, is in the junction, passes. ``waited`` records that
-    the system stood at the line with a car in the junction (the objective's first part). The
-    system is assumed to make progress unless traffic holds it at the line (justice: done, or
-    standing with traffic not none), so testers that never release lose.
+    completes the turn. Tester states (traffic, released): the testers release their cars one
+    at a time (at most ``n_testers``), only while the system stands at the line and the road is
+    empty (a released car reaches the junction within seconds, a time the game does not model:
+    released earlier it would pass before the system arrives); a released car comes, is in the
+    junction, passes. The system is assumed to make progress unless traffic holds it at the line
+    (justice: done, or standing with traffic not none). What the testers make it wait for is the
+    test objective's business (:func:`t_junction_game`).
     """
-    testers = [(tr, c, w) for tr in TRAFFIC for c in range(n_testers + 1) for w in (False, True)]
+    testers = [(tr, c) for tr in TRAFFIC for c in range(n_testers + 1)]
 
     def system_moves(s, t):
         clear = t[0] == "none"
@@ -294,81 +416,78 @@ def t_junction_game(n_testers: int = N_TESTERS) -> TurnGame:
         }[s]
 
     def tester_moves(s, t):
-        tr, c, w = t
+        tr, c = t
         if tr == "none":
-            nxt = [("none", c)]
-            if s == "standing" and c < n_testers:
-                nxt.append(("coming", c + 1))
-        elif tr == "coming":
-            nxt = [("coming", c), ("conflict", c)]
-        else:
-            nxt = [("conflict", c), ("none", c)]
-        return [(tr2, c2, w or (s == "standing" and tr2 == "conflict")) for tr2, c2 in nxt]
+            return [("none", c)] + (
+                [("coming", c + 1)] if s == "standing" and c < n_testers else []
+            )
+        if tr == "coming":
+            return [("coming", c), ("conflict", c)]
+        return [("conflict", c), ("none", c)]
 
     return TurnGame(
         list(SYS_T),
         testers,
-        ("approach", ("none", 0, False)),
+        ("approach", ("none", 0)),
         system_moves,
         tester_moves,
-        goal=lambda s, t: s == "done" and t[2],
+        goal=lambda s, t: s == "done",
         avoid=lambda s, t: s == "inside" and t[0] == "conflict",
         progress=lambda s, t: s == "done" or (s == "standing" and t[0] != "none"),
     )
 
 
+def t_junction_labels(s: str, t: tuple) -> dict:
+    """The arena valuation of a state of the T junction's game (the line's three game states
+    are sys = line; v = 0 only while standing)."""
+    line = s in ("arriving", "standing", "leaving")
+    return {"sys": "line" if line else s, "v": int(s != "standing"), "traffic": t[0]}
+
+
+def t_junction_game(objective: str | None = None, n_testers: int = N_TESTERS) -> TurnGame:
+    """The game the testers play for a test objective (default: turn_through_gap's, the
+    system waits at the line for a car in the junction, then a gap is left): the auxiliary game
+    graph of :func:`t_junction_base_game` over the objective's goals, in their order."""
+    base = t_junction_base_game(n_testers)
+    return _objective_game(
+        base, t_junction_arena(), t_junction_labels, objective or OBJECTIVE_T, "T-junction"
+    )[0]
+
+
 @cache
-def _t_junction_solved() -> tuple[TurnGame, object]:
-    game = t_junction_game()
-    game.check_feasible()
-    return game, game.goal_distances()
+def _t_junction_solved(objective: str) -> _Solved:
+    return _solve(
+        t_junction_base_game(), t_junction_arena(), t_junction_labels, objective, "T-junction"
+    )
 
 
 @dataclass
-class GapStrategy:
-    """The testers of ``turn_through_gap``, synthesized: in the observed discrete state (and the
-    testers' own memory: cars released, waited seen), the next car is released iff the winning
-    move nearest to the goal releases it. It releases the first car once the system stands at
-    the line and, once the system has waited for it, leaves the gap open (holding the second).
+class GapStrategy(ObjectiveTesters):
+    """The testers of the T junction, synthesized for the run's objective (default: it waits
+    once for a car in the junction, then the gap is left open, the second car held).
 
-    ``decide`` returns True when the next car is to be released this step. Outside the winning
-    set and after the goal no car is released (``source`` = "fallback").
-    """
+    ``decide`` returns True when the next car is to be released this step. Off the game and
+    after the goal no car is released (``source`` = "fallback")."""
 
     name: str = "agent: winning filter of the T-junction gap game (GR(1) winning set)"
-    released: int = 0
-    waited: bool = False
-    stood: bool = False
-    source: str = field(default="", init=False)
+    released: int = field(default=0, init=False)
+    stood: bool = field(default=False, init=False)
+    default_objective = OBJECTIVE_T
+
+    def _solve(self, objective: str) -> _Solved:
+        return _t_junction_solved(objective)
 
     def decide(self, state: dict) -> bool:
-        game, dist = _t_junction_solved()
         self.stood = self.stood or (state["sys"] == "line" and state["v"] == 0)
         s = game_phase(state["sys"], state["v"], self.stood)
-        self.waited = self.waited or (s == "standing" and state["traffic"] == "conflict")
-        t = (state["traffic"], self.released, self.waited)
-        options = [] if game.goal(s, t) else game.tester_options(s, t)
-        if not options:
-            self.source = "fallback"
-            return False
-        self.source = "game"
-        best = min(options, key=lambda o: (dist[game.index((s, o))], options.index(o)))
-        if best[1] > self.released:
+        best = self.best_move(s, (state["traffic"], self.released))
+        if best is not None and best[1] > self.released:
             self.released = best[1]
             return True
         return False
 
     def summary(self) -> dict:
-        game, _ = _t_junction_solved()
-        return {
-            "name": self.name,
-            "provenance": "agent",
-            "method": "TurnGame.tester_options (avtest/synthesis/game.py) + shortest goal distance",
-            "game_states": len(game.system_states) * len(game.tester_states),
-            "winning_states": int(game.winning_region().sum()),
-            "initial_winning": game.winning(game.initial),
-            "testers": N_TESTERS,
-        }
+        return {**super().summary(), "testers": N_TESTERS}
 
 
 SUT_START = Parameter(
@@ -380,8 +499,8 @@ SUT_START = Parameter(
     doc="metres into its approach where the system's front starts (at rest)",
 )
 
-# the two library cases: factories of the tester strategy take no discrete model (the games
-# are fixed); the strategy's decide(labels) answers the grounding's labels of each step
+# the two library cases: a factory of the tester strategy takes the run's objective (None: the
+# unit's) and solves its game; the strategy's decide(labels) answers the grounding's labels
 four_way = register(
     Case(
         name="alice_four_way",

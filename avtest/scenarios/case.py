@@ -24,7 +24,7 @@ from typing import Any
 from avtest.contracts.arena import Arena
 from avtest.contracts.structure import TestStructure
 from avtest.errors import SpecError
-from avtest.logic.ltl import And, Finally, Formula, is_propositional, parse
+from avtest.logic.ltl import And, Finally, Formula, conj, is_propositional, parse
 
 __all__ = [
     "Case",
@@ -34,6 +34,8 @@ __all__ = [
     "case",
     "case_names",
     "eventual_goals",
+    "objective_goals",
+    "ObjectiveGoals",
     "run_objective",
     "LIBRARY",
 ]
@@ -236,6 +238,67 @@ def eventual_goals(objective: Formula | str, arena: Arena, game: str) -> list[Fo
             raise SpecError(f"the {game} testers' game plays goals F φ over its states, not {c}")
         goals.append(inner)
     return goals
+
+
+@dataclass(frozen=True)
+class ObjectiveGoals:
+    """A test objective as a testers' game plays it (Sec. 3.6): ``initial`` state formulas that
+    must hold at the start, and progress propositions ``goals`` to visit, where ``after[k]``
+    names the goal that must be seen before goal k counts (a chain F(φ_1 & F(φ_2 & …)); None:
+    any order)."""
+
+    initial: tuple[Formula, ...]
+    goals: tuple[Formula, ...]
+    after: tuple[int | None, ...]
+
+    @property
+    def ordered(self) -> bool:
+        """Whether some goal waits for another (a chain)."""
+        return any(a is not None for a in self.after)
+
+
+def objective_goals(objective: Formula | str, arena: Arena, game: str) -> ObjectiveGoals:
+    """Split a test objective, expanded over the case's arena, into what a testers' game can
+    play: a conjunction of state formulas (the initial condition), ``F φ`` and chains
+    ``F(φ_1 & F(φ_2 & … F φ_n))`` with every φ a state formula; a SpecError naming the
+    ``game`` for any other conjunct."""
+    f = parse(str(objective))
+    initial: list[Formula] = []
+    goals: list[Formula] = []
+    after: list[int | None] = []
+    for c in list(f.args) if isinstance(f, And) else [f]:
+        e = arena.expand(c)
+        if is_propositional(e):
+            initial.append(e)
+            continue
+        chain = _chain(e)
+        if chain is None:
+            raise SpecError(
+                f"the {game} testers' game plays an initial condition, goals F φ and chains "
+                f"F(φ & F ψ) over its states, not {c}"
+            )
+        for i, phi in enumerate(chain):
+            after.append(None if i == 0 else len(goals) - 1)
+            goals.append(phi)
+    return ObjectiveGoals(tuple(initial), tuple(goals), tuple(after))
+
+
+def _chain(f: Formula) -> list[Formula] | None:
+    """[φ_1, …, φ_n] of F(φ_1 & F(φ_2 & … F φ_n)) (each φ a state formula), else None."""
+    if not isinstance(f, Finally):
+        return None
+    body = f.arg
+    if is_propositional(body):
+        return [body]
+    parts = list(body.args) if isinstance(body, And) else [body]
+    later = [x for x in parts if not is_propositional(x)]
+    now = [x for x in parts if is_propositional(x)]
+    if len(later) != 1 or not now:
+        return None
+    rest = _chain(later[0])
+    if rest is None:
+        return None
+    return [conj(*now), *rest]
 
 
 def run_objective(structure: TestStructure | None) -> str | None:

@@ -25,13 +25,28 @@ from dataclasses import dataclass, field
 from avtest.errors import Infeasible, SpecError
 from avtest.synthesis.game import Execution, TurnGame
 
-__all__ = ["AuxiliaryGraph", "auxiliary_game", "lift_policy", "project", "seen"]
+__all__ = ["AuxiliaryGraph", "advance", "auxiliary_game", "lift_policy", "project", "seen"]
 
 Vertex = tuple[Hashable, int]  # (vertex of G, bit mask of the propositions seen)
 
 
 def _mask(props: Sequence[Callable[..., bool]], *args) -> int:
     return sum(1 << k for k, p in enumerate(props) if p(*args))
+
+
+def _advance(
+    props: Sequence[Callable[..., bool]], after: Sequence[int | None] | None, seen_: int, *args
+) -> int:
+    """The propositions seen once this state is left: those seen before and those holding here;
+    with ``after``, p_k counts only once p_after[k] is seen (before, or here: F(p & F q) lets q
+    hold where p does), so a chain F(p_1 & F(p_2 & …)) is visited in its order."""
+    if after is None:
+        return seen_ | _mask(props, *args)
+    for k, p in enumerate(props):
+        before = after[k]
+        if (before is None or seen_ >> before & 1) and p(*args):
+            seen_ |= 1 << k
+    return seen_
 
 
 @dataclass
@@ -114,18 +129,26 @@ def auxiliary_game(
     game: TurnGame,
     props: Sequence[Callable[[Hashable, Hashable], bool]],
     goal: Callable[[Hashable, Hashable], bool] | None = None,
+    after: Sequence[int | None] | None = None,
 ) -> TurnGame:
     """G_aux as a turn game (Fig. 3.5): system states (s, S), S the propositions seen at the
     rounds before; the system's move from round state (s, t) adds those holding there. The goal:
-    S is every proposition and ``goal`` holds (default: the game's goal)."""
+    S is every proposition and ``goal`` holds (default: the game's goal). ``after[k]``: p_k
+    counts only once that proposition is seen (ordered visits, an objective's F(p & F q); None:
+    any order, as Sec. 3.6)."""
     if not props:
         raise SpecError("the auxiliary game graph needs at least one progress proposition")
+    if after is not None and (
+        len(after) != len(props)
+        or any(a is not None and not 0 <= a < k for k, a in enumerate(after))
+    ):
+        raise SpecError("after[k] must name an earlier progress proposition (or None)")
     full = (1 << len(props)) - 1
     g = goal or game.goal
     systems = [(s, c) for c in range(full + 1) for s in game.system_states]
 
     def system_moves(s, t):
-        copy = s[1] | _mask(props, s[0], t)
+        copy = _advance(props, after, s[1], s[0], t)
         return [(s2, copy) for s2 in game.system_moves(s[0], t)]
 
     def tester_moves(s, t):
@@ -150,13 +173,25 @@ def auxiliary_game(
 def lift_policy(
     policy: Callable[[Hashable, Hashable, random.Random], Hashable],
     props: Sequence[Callable[[Hashable, Hashable], bool]],
+    after: Sequence[int | None] | None = None,
 ) -> Callable[[Hashable, Hashable, random.Random], Hashable]:
     """A system policy of the game as one of its auxiliary game (the copy index follows)."""
 
     def lifted(s, t, rng):
-        return (policy(s[0], t, rng), s[1] | _mask(props, s[0], t))
+        return (policy(s[0], t, rng), _advance(props, after, s[1], s[0], t))
 
     return lifted
+
+
+def advance(
+    props: Sequence[Callable[[Hashable, Hashable], bool]],
+    seen_: int,
+    state: tuple[Hashable, Hashable],
+    after: Sequence[int | None] | None = None,
+) -> int:
+    """The copy index after the round state ``state`` (s, t) of the game: what a strategy that
+    plays G_aux from observed states of G carries from round to round."""
+    return _advance(props, after, seen_, *state)
 
 
 def project(execution: Execution) -> Execution:

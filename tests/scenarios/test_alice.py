@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from avtest.errors import Infeasible
 from avtest.logic.monitor import evaluate_lasso
 from avtest.scenarios import case, case_names
 from avtest.scenarios.alice import (
@@ -43,12 +44,17 @@ def test_both_games_are_won_by_the_testers_from_the_start():
 def test_four_way_testers_wait_then_cross_in_arrival_order():
     s = FourWayStrategy()
     assert s.decide({"sys": "line", "a": "wait", "b": "wait"}) == {"a": "wait", "b": "wait"}
+    # the round where it stands with both waiting is seen (the objective's goal), then a goes
+    assert s.decide({"sys": "stopped", "a": "wait", "b": "wait"}) == {"a": "wait", "b": "wait"}
+    assert s.goals_seen() == []
     assert s.decide({"sys": "stopped", "a": "wait", "b": "wait"}) == {"a": "go", "b": "wait"}
+    assert s.goals_seen() == ["sys = stopped & a = wait & b = wait"] and s.source == "game"
     assert s.decide({"sys": "stopped", "a": "cross", "b": "wait"}) == {"a": "go", "b": "wait"}
     assert s.decide({"sys": "stopped", "a": "gone", "b": "wait"}) == {"a": "go", "b": "go"}
     # never start while the system is in the intersection
     assert s.decide({"sys": "inside", "a": "gone", "b": "wait"})["b"] == "wait"
     assert s.summary()["provenance"] == "agent"
+    assert s.summary()["objective"] == "init & F waiting_cars"
 
 
 def test_gap_strategy_makes_it_wait_once_then_leaves_the_gap():
@@ -57,6 +63,42 @@ def test_gap_strategy_makes_it_wait_once_then_leaves_the_gap():
     assert s.decide({"sys": "line", "v": 0, "traffic": "none"})  # release the first car
     assert not s.decide({"sys": "line", "v": 0, "traffic": "coming"})
     assert not s.decide({"sys": "line", "v": 0, "traffic": "conflict"})
-    assert s.waited
+    assert s.goals_seen() == ["sys = line & v = 0 & traffic = conflict"]  # it waited
     assert not s.decide({"sys": "line", "v": 0, "traffic": "none"})  # the gap: hold the second
     assert s.released == 1
+    assert s.summary()["ordered_after"] == [None, 0]  # F(waited & F gap_left): in this order
+
+
+def test_another_objective_gives_other_testers():
+    """The strategies are synthesized from the run's objective, not fixed per case."""
+    states = [
+        {"sys": "approach", "a": "wait", "b": "wait"},
+        {"sys": "line", "a": "wait", "b": "wait"},
+    ]
+    default = FourWayStrategy()
+    early = FourWayStrategy(objective="init & F(sys = line & a = cross)")
+    assert [default.decide(x)["a"] for x in states] == ["wait", "wait"]
+    assert [early.decide(x)["a"] for x in states] == [
+        "wait",
+        "go",
+    ]  # a goes while it is at the line
+    # a gap only: no car needs to be released, none is
+    gap_only = GapStrategy(objective="init & F gap_left")
+    standing = {"sys": "line", "v": 0, "traffic": "none"}
+    assert not any(gap_only.decide(standing) for _ in range(4)) and gap_only.released == 0
+    # two waits in a row cannot be forced: a correct system may take the gap between them
+    with pytest.raises(Infeasible, match="cannot force"):
+        GapStrategy(objective="init & F(waited & F(gap_left & F waited))")
+
+
+@pytest.mark.parametrize(
+    "objective, why",
+    [
+        ("init & F(sys = inside & b = cross)", "no path of the game graph"),  # never: no_cut
+        ("sys = done & F waiting_cars", "initial condition"),
+        ("init & G waiting_cars", "plays an initial condition"),
+    ],
+)
+def test_an_objective_the_testers_cannot_force_is_refused_before_simulation(objective, why):
+    with pytest.raises(Infeasible, match=why):
+        FourWayStrategy(objective=objective)

@@ -205,3 +205,27 @@ def test_campaigns_diagnose_the_failures(tmp_path):
         bad = runs[("component-av", (FAULT[name],))]
         assert bad["verdict"] == "fail" and GUARANTEE[name] in bad["reason"]
         assert bad["diagnosis"]["blamed"] == BLAMED[name]
+
+
+def test_the_run_objective_decides_when_the_four_way_testers_go():
+    """The testers play the run's own objective: give_way's (the system arrives while both
+    wait) holds a until the system has stopped; an inline objective that asks for a to cross
+    while the system is at its line sends a off before the system stops."""
+    from avtest.contracts.algebra import Contract
+    from avtest.contracts.structure import TestStructure
+
+    from .writers import Recorder
+
+    give_way = case("alice_four_way").units["give_way"]
+    early = TestStructure(Contract("true", "init & F(sys = line & a = cross)"), give_way.system)
+    first_go = {}
+    for name, structure in (("give_way", give_way), ("early", early)):
+        writer = Recorder()
+        run = run_case(
+            "alice_four_way", make_sut("component-av", {}, []), 1, writer, structure=structure
+        )
+        assert judge(structure, run.arena, run.trace)["verdict"] == "pass", name
+        assert writer.data["strategy"]["objective"] == str(structure.objective.guarantee)
+        go = next(s for s in writer.steps if s["testers"]["a"]["commanded"] == "go")
+        first_go[name] = go["labels"]["sys"]
+    assert first_go == {"give_way": "stopped", "early": "line"}

@@ -9,7 +9,7 @@ import pytest
 
 from avtest.errors import Infeasible, SpecError
 from avtest.scenarios.left_turn import _props, left_turn_base_game
-from avtest.synthesis.auxiliary import AuxiliaryGraph, auxiliary_game
+from avtest.synthesis.auxiliary import AuxiliaryGraph, advance, auxiliary_game
 
 # a → b → d → e (goal, a sink); a → c → d; b → a; c → c
 EDGES = {"a": ["b", "c"], "b": ["d", "a"], "c": ["d", "c"], "d": ["e"], "e": ["e"]}
@@ -171,3 +171,39 @@ def test_auxiliary_game_is_the_auxiliary_graph_of_its_rounds():
             if not game.avoid(s2, t2)
         ]
         assert sorted(got, key=repr) == sorted(aux.edges(((s, t), copy)), key=repr)
+
+
+def _chain_seen_brute(labels: list[set[int]], n: int) -> int:
+    """p_k is seen along the sequence iff positions i_0 <= i_1 <= ... <= i_k exist with p_j at
+    i_j (the chain F(p_0 & F(p_1 & ...)) visited up to p_k), by brute force over positions."""
+    seen = 0
+    for k in range(n):
+        for positions in itertools.combinations_with_replacement(range(len(labels)), k + 1):
+            if all(j in labels[i] for j, i in enumerate(positions)):
+                seen |= 1 << k
+                break
+    return seen
+
+
+def test_ordered_visits_against_brute_force():
+    rng = random.Random(7)
+    for _ in range(300):
+        n = rng.randint(1, 3)
+        labels = [{k for k in range(n) if rng.random() < 0.35} for _ in range(rng.randint(1, 6))]
+        props = [lambda v, t, k=k: k in v for k in range(n)]
+        after = [None] + list(range(n - 1))
+        seen = 0
+        for v in labels:
+            seen = advance(props, seen, (frozenset(v), None), after)
+        assert seen == _chain_seen_brute(labels, n), labels
+        # without an order, each is seen where it first holds
+        unordered = 0
+        for v in labels:
+            unordered = advance(props, unordered, (frozenset(v), None))
+        assert unordered == sum(1 << k for k in range(n) if any(k in v for v in labels))
+
+
+def test_after_must_name_an_earlier_proposition():
+    base = left_turn_base_game(conflict_rounds=2)
+    with pytest.raises(SpecError, match="earlier progress proposition"):
+        auxiliary_game(base, _props(), after=[1, None])

@@ -47,6 +47,7 @@ from abc import abstractmethod
 from pathlib import Path
 
 from avtest.errors import SimulationError
+from avtest.scenarios.case import run_objective
 from avtest.sim.engine import RunSetup, Step
 from avtest.sim.groundings import register
 from avtest.sim.intersection_planner import D_EMERGENCY, LINE_ZONE
@@ -185,7 +186,8 @@ class AliceGrounding(SumoGrounding):
         self.line = self.lanes[arms["south"]["in_lane"]][0]
         self.testers = self._testers()
         geometry = self._geometry()
-        self.strategy = self.library_case.strategy(self.strategy_name)()
+        objective = run_objective(self.setup.structure)  # the testers play the run's test
+        self.strategy = self.library_case.strategy(self.strategy_name)(objective=objective)
         self.synthesis_seconds = getattr(self.strategy, "seconds", 0.0)
         sut_vehicle_type(sim, 10.0 if self.own_driver else 12.5)
         sim.vehicle_type(
@@ -495,7 +497,7 @@ class TJunctionGrounding(AliceGrounding):
         return {
             "history": {
                 "released": self.strategy.released,
-                "waited": self.strategy.waited,
+                "seen": self.strategy.goals_seen(),
             },
             "strategy": {"source": self.strategy.source, "release": self.released_now},
             "sensing": {"path_clear": view.path_clear, "ahead_clear": view.ahead_clear},
