@@ -31,7 +31,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 from avtest.errors import Infeasible, SpecError, SynthesisError
-from avtest.synthesis.certificate import certify
+from avtest.synthesis.certificate import certify_result
 from avtest.synthesis.flow import FlowResult, solve_flow
 from avtest.synthesis.gr1 import GR1Game, GR1Strategy, solve_gr1
 from avtest.synthesis.product import ProductGraphs
@@ -390,7 +390,7 @@ def solve_agent(
             ) from None
         t_opt += res.seconds
         t1 = time.perf_counter()
-        cert = certify(pg, res.cuts, res.flow, res.static_transitions, set(res.static_obstacles))
+        cert = certify_result(pg, res)
         t_cert += time.perf_counter() - t1
         ok = cert.holds
         if ok:

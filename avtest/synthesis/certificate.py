@@ -15,8 +15,12 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from avtest.synthesis.product import ProductGraphs, coreachable
+
+if TYPE_CHECKING:
+    from avtest.synthesis.flow import FlowResult
 
 
 @dataclass
@@ -31,6 +35,7 @@ class Certificate:
     harness_ok: bool
     grouping_ok: bool
     problems: list[str] = field(default_factory=list)
+    dead_ends: list[tuple[int, int]] = field(default_factory=list)  # (history, G_sys node)
 
     @property
     def flow_ok(self) -> bool:
@@ -146,15 +151,55 @@ def certify(
     reported_flow: int,
     static_transitions: frozenset[tuple[str, str]] = frozenset(),
     static_obstacles: frozenset[tuple[str, str]] | set = frozenset(),
+    *,
+    mode: str | None = None,
+    bidirectional: bool = False,
 ) -> Certificate:
     """Check cut edges of G (edge ids) by graph search alone (Theorems 4.4, 4.5, Cor. 4.6).
 
-    ``static_obstacles`` (4.19) are in place in every history, so the system's paths must avoid
-    them in every history too.
+    What is checked is what the mode promises, the obstacles as they would be built: each cut
+    is one decision per physical move (:func:`~avtest.synthesis.flow.cut_key`: in every
+    history and at every fuel level for a static one, at every fuel level of its history for a
+    reactive one), so the checks run on the *realized* cuts — every edge of G whose move and
+    history (or staticness) a cut shares — and every harness edge of a realized decision (and,
+    ``bidirectional``, of its reverse) must be among the cuts. ``static_obstacles`` (4.19) are
+    in place in every history, so the system's paths must avoid them (at every fuel level) in
+    every history too. ``mode`` ``static`` makes every transition static (default: those in
+    ``static_transitions``).
     """
+    from avtest.synthesis.flow import cut_key, physical_move
+
     G = pg.G
-    cutset = set(cuts)
+    static = frozenset(pg.Gr_static) if mode == "static" else frozenset(static_transitions)
     problems: list[str] = []
+    # the realized obstacles: every edge whose cut decision is one of the cuts'
+    decisions = {cut_key(pg, k, static) for k in cuts}
+    key_of = [cut_key(pg, k, static) for k in range(len(G.edges))]
+    realized = {k for k in range(len(G.edges)) if key_of[k] in decisions}
+    grouping_ok = True
+    EI = pg.E_I()
+    missing = sorted(k for k in realized - set(cuts) if k in pg.harness_edges and k not in EI)
+    if missing:
+        grouping_ok = False
+        where, move = key_of[missing[0]]
+        at = "in every history" if where == "static" else f"in history {where}"
+        problems.append(
+            f"the move {move[0]} -> {move[1]} is cut {at} at some levels of the system's state "
+            f"only ({len(missing)} edge(s) of it left open): no obstacle does that"
+        )
+    if bidirectional:
+        for where, (a, b) in sorted(decisions, key=repr):
+            rev = (where, (b, a))
+            open_rev = [
+                k
+                for k in pg.harness_edges
+                if key_of[k] == rev and k not in realized and k not in EI
+            ]
+            if open_rev:
+                grouping_ok = False
+                problems.append(f"bidirectional: the move {a} -> {b} is cut but not {b} -> {a}")
+                break
+    cutset = realized | set(cuts)
     nodes = list(range(len(G.nodes)))
     # Theorem 4.4: bypass flow on G_by
     by_edges = {
@@ -175,24 +220,22 @@ def certify(
     # (c1) harness
     harness_ok = all(k in pg.harness_edges for k in cutset)
     if not harness_ok:
-        problems.append("a cut is not in the test harness")
-    # (c9) grouping of static transitions
-    grouping_ok = True
-    for tr in static_transitions:
-        ks = [k for k in pg.Gr_static.get(tr, ()) if k in pg.harness_edges]
-        cut_here = {k in cutset for k in ks}
-        if len(cut_here) > 1:
-            grouping_ok = False
-            problems.append(f"static transition {tr} is cut in some histories only")
-    # reactive map C(q)
+        problems.append(
+            "a cut (every level of its move, as the obstacle it is) is not in the test harness"
+        )
+    # reactive map C(q) of the realized cuts, and the static walls at every level of the
+    # system's state (also on transitions G has no edge of)
     C: dict[int, set[tuple[str, str]]] = {}
     for k in cutset:
         C.setdefault(pg.history(G.edges[k][0]), set()).add(G.transition(k))
+    walls = {physical_move(pg, tr) for tr in static_obstacles}
+    walls |= {move for where, move in decisions if where == "static"}
+    walled = {tr for tr in pg.ts.transitions if physical_move(pg, tr) in walls}
     cache: dict[int, set[int]] = {}
 
     def live_under(q: int) -> set[int]:
         if q not in cache:
-            cache[q] = sys_can_reach_goal(pg, C.get(q, set()) | set(static_obstacles))
+            cache[q] = sys_can_reach_goal(pg, C.get(q, set()) | walled)
         return cache[q]
 
     # Theorem 4.5
@@ -211,6 +254,7 @@ def certify(
         [pg.source], G.out, G.edges, lambda k: k not in cutset and k not in pg.no_flow
     )
     dead_ok = True
+    dead_ends: list[tuple[int, int]] = []
     for u in sorted(reach):
         if u in pg.T:
             continue
@@ -219,6 +263,7 @@ def certify(
             continue
         if p not in live_under(pg.history(u)):
             dead_ok = False
+            dead_ends.append((pg.history(u), p))
             problems.append(
                 f"dead end: reachable state {G.nodes[u][0]} in history {pg.history(u)} lost its "
                 "path to the goal"
@@ -232,4 +277,19 @@ def certify(
         harness_ok=harness_ok,
         grouping_ok=grouping_ok,
         problems=problems[:10],
+        dead_ends=sorted(set(dead_ends)),
+    )
+
+
+def certify_result(pg: ProductGraphs, res: FlowResult) -> Certificate:
+    """:func:`certify` a solver's answer as its mode promises (static, reactive or mixed
+    grouping, bidirectional walls)."""
+    return certify(
+        pg,
+        res.cuts,
+        res.flow,
+        res.static_transitions,
+        set(res.static_obstacles),
+        mode=res.mode,
+        bidirectional=res.bidirectional,
     )

@@ -35,6 +35,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 from avtest.errors import Inconsistent, Infeasible, SynthesisError
@@ -49,7 +50,9 @@ class FlowResult:
     """The optimal (or best found) cuts and what they mean (Sec. 4.5–4.6).
 
     ``cuts``: edge ids of G with d = 1 (the set C of (4.16), E(I) included for static groups);
-    ``reactive_map[q]``: C(q) (4.17) as sorted transitions; ``static_obstacles``: Obs (4.19);
+    ``reactive_map[q]``: C(q) (4.17) as sorted transitions; ``static_obstacles``: Obs (4.19),
+    the transitions of T its static cuts block; ``walls``: the same as physical moves between
+    places (one per direction; a fuel level is no place);
     ``status``: ``optimal`` (proven), ``feasible`` (time limit hit with a solution; ``gap`` is the
     relative MIP gap) — infeasible and inconsistent problems raise instead.
     """
@@ -70,6 +73,7 @@ class FlowResult:
     solver_status: str = ""
     bidirectional: bool = False
     extra: dict = field(default_factory=dict)
+    walls: list[tuple[str, str]] = field(default_factory=list)
 
     @property
     def n_cuts(self) -> int:
@@ -166,6 +170,32 @@ class _UnionFind:
             self.parent[max(ra, rb)] = min(ra, rb)
 
 
+def reversible(ts) -> bool:
+    """Every move of the system can be undone: with (s, s') also (s', s), moves into a goal
+    (a sink) aside (Lemma 4.3's premise, under which MILP-STATIC needs no system-feasibility
+    constraints)."""
+    goals = set(ts.goals)
+    return all((t, s) in ts.transitions for s, t in ts.transitions if t not in goals)
+
+
+def physical_move(pg: ProductGraphs, tr: tuple[str, str]) -> tuple[str, str]:
+    """The place-to-place move of a transition of T: its states' positions (a state variable
+    such as a fuel level is no place, so every fuel level's move between two cells is the
+    same move)."""
+    return pg.ts.position(tr[0]), pg.ts.position(tr[1])
+
+
+def cut_key(
+    pg: ProductGraphs, k: int, static_transitions: frozenset[tuple[str, str]]
+) -> tuple[object, tuple[str, str]]:
+    """The decision a cut on edge k of G is: its physical move, in every history for a static
+    transition (c9: an obstacle that is there from the start), in the history of its source
+    node otherwise (a reactive obstacle reacts to the history variable, not to fuel)."""
+    tr = pg.G.transition(k)
+    where = "static" if tr in static_transitions else pg.history(pg.G.edges[k][0])
+    return where, physical_move(pg, tr)
+
+
 def cut_groups(
     pg: ProductGraphs,
     mode: str,
@@ -174,43 +204,36 @@ def cut_groups(
 ) -> list[list[int]]:
     """Edges of G that share one cut variable: (c9) for static transitions, (c14) if asked.
 
-    Only harness edges (c1) are in groups. Static: all edges of a transition (Gr_static, 4.24).
-    Reactive: one edge per group. Mixed: Gr_static for ``static_transitions``, single edges
-    otherwise. (c14), bidirectional: the edge of (s, s') and of (s', s) are tied — within one
-    history variable in the reactive setting, across all of them for static transitions.
-    Groups of E(I) edges only are dropped (cutting them never helps: it only removes flow),
-    sorted by first edge.
+    Only harness edges (c1) are in groups; edges whose cuts are one decision share a group
+    (:func:`cut_key`). Static: every edge of a physical move, in all histories and at every
+    level of the system's state variables (Gr_static, 4.24, over places). Reactive: the edges
+    of one physical move within one history (one edge without state variables). Mixed: static
+    grouping for ``static_transitions``, reactive otherwise. (c14), bidirectional: a move and
+    its reverse are tied — within one history in the reactive setting, across all of them for
+    static moves. Groups of E(I) edges only are dropped (cutting them never helps: it only
+    removes flow), sorted by first edge.
     """
     if mode not in MODES:
         raise SynthesisError(f"unknown mode {mode!r}: use static, reactive or mixed")
     G = pg.G
-    nE = len(G.edges)
-    uf = _UnionFind(nE)
+    uf = _UnionFind(len(G.edges))
     harness = pg.harness_edges
     if mode == "static":
         static_transitions = frozenset(pg.Gr_static)
     elif mode == "reactive":
         static_transitions = frozenset()
-    for tr in static_transitions:
-        ks = [k for k in pg.Gr_static.get(tr, ()) if k in harness]
-        for k in ks[1:]:
-            uf.union(ks[0], k)
+    first: dict[tuple[object, tuple[str, str]], int] = {}
+    for k in sorted(harness):
+        key = cut_key(pg, k, static_transitions)
+        if key in first:
+            uf.union(first[key], k)
+        else:
+            first[key] = k
     if bidirectional:
-        at: dict[tuple[int, str, str], int] = {}
-        for k in harness:
-            u, v = G.edges[k]
-            at[(G.nodes[u][1], G.nodes[u][0], G.nodes[v][0])] = k
-        for (q, s, t), k in at.items():
-            r = at.get((q, t, s))
+        for (where, (a, b)), k in first.items():
+            r = first.get((where, (b, a)))
             if r is not None:
                 uf.union(k, r)
-        # static transitions: the reverse transition's group joins too
-        for tr in static_transitions:
-            rev = (tr[1], tr[0])
-            a = [k for k in pg.Gr_static.get(tr, ()) if k in harness]
-            b = [k for k in pg.Gr_static.get(rev, ()) if k in harness]
-            if a and b:
-                uf.union(a[0], b[0])
     groups: dict[int, list[int]] = {}
     for k in sorted(harness):
         groups.setdefault(uf.find(k), []).append(k)
@@ -287,6 +310,7 @@ def solve_flow(
     exclude: list[list[int]] | None = None,
     strengthen: bool = True,
     state_penalty: bool = False,
+    keep_live: Mapping[int, Iterable[int]] | None = None,
 ) -> FlowResult:
     """Solve MILP-STATIC (4.14), MILP-REACTIVE (4.13) or MILP-MIXED (4.15) on the product graphs.
 
@@ -296,6 +320,8 @@ def solve_flow(
     inequalities of the module docstring (they never change the answer, only the solve time).
     ``state_penalty``: MILP-AGENT's (c10) and objective (4.21) — among the cut sets with the
     most flow and fewest cuts, prefer those whose cut edges enter the fewest nodes of G.
+    ``keep_live[q]``: nodes of G_sys that must keep a path to T_sys under C(q) too, as the
+    sources of (c6)–(c8) do (the dead ends a certificate found, Remark 4.3).
     Raises Inconsistent (Sec. 4.5) and Infeasible (no cut vector satisfies the constraints, or
     none was found in time; then ``timed_out`` is set on the error).
     """
@@ -411,10 +437,13 @@ def solve_flow(
                 prob += d[gi] <= pulp.lpSum(mu[u] for u, _ in ends)
                 prob += d[gi] <= pulp.lpSum(1 - mu[v] for _, v in ends)
                 n_cons += 2
-    # (c6)–(c8) system-perspective feasibility (reactive and mixed settings)
+    # (c6)–(c8) system-perspective feasibility (reactive and mixed settings; static too when
+    # the system cannot undo its moves, where Lemma 4.3 does not hold: fuel, one-way roads)
     n_sys_flows = 0
-    if mode in ("reactive", "mixed"):
-        cons, conts, nets = _feasibility(prob, pg, d, group_of, per_source, static)
+    live = {q: frozenset(v) for q, v in (keep_live or {}).items() if v}
+    if mode in ("reactive", "mixed") or not reversible(pg.ts) or live:
+        walls = frozenset(pg.Gr_static) if mode == "static" else static
+        cons, conts, nets = _feasibility(prob, pg, d, group_of, per_source, walls, live)
         n_cons += cons
         n_cont += conts
         n_sys_flows = nets
@@ -477,6 +506,7 @@ def solve_flow(
         obstacles = sorted({G.transition(k) for k in cuts if G.transition(k) in static})
     else:
         obstacles = []
+    walls = sorted({physical_move(pg, tr) for tr in obstacles})
     objective = flow - weight * len(cuts)
     if state_penalty:
         objective -= weight / len(G.nodes) * len({G.edges[k][1] for k in cuts})
@@ -488,6 +518,7 @@ def solve_flow(
         cuts=cuts,
         reactive_map=rmap,
         static_obstacles=obstacles,
+        walls=walls,
         static_transitions=static if mode == "mixed" else frozenset(),
         objective=objective,
         bound=bound,
@@ -501,26 +532,32 @@ def solve_flow(
 
 
 def _feasibility(
-    prob, pg: ProductGraphs, d, group_of: dict[int, int], per_source: bool, static: frozenset
+    prob,
+    pg: ProductGraphs,
+    d,
+    group_of: dict[int, int],
+    per_source: bool,
+    static: frozenset,
+    keep_live: Mapping[int, frozenset[int]] | None = None,
 ):
-    """(c6)–(c8): a path from every s ∈ S_Gsys(q) to T_sys on G_sys under the cuts of Gr(q)."""
+    """(c6)–(c8): a path from every s ∈ S_Gsys(q) (and every node of ``keep_live[q]``) to T_sys
+    on G_sys under the cuts of Gr(q)."""
     import pulp
 
-    G, Gs = pg.G, pg.G_sys
-    # the G edge of history q that takes transition (a, b): unique, since q' = δ(q, L(b))
-    edge_at: dict[tuple[int, str, str], int] = {}
+    Gs = pg.G_sys
+    # a G edge of each cut decision (cut_key): the physical move in history q, or a static
+    # move (c9), an obstacle in every history, also where G has no edge of it
+    edge_at: dict[tuple[object, tuple[str, str]], int] = {}
     for k in group_of:
-        u, v = G.edges[k]
-        edge_at[(G.nodes[u][1], G.nodes[u][0], G.nodes[v][0])] = k
-    # a static group (c9) is an obstacle in every history, also where G has no edge of it
-    static_at: dict[tuple[str, str], int] = {}
-    for k in group_of:
-        if G.transition(k) in static:
-            static_at[G.transition(k)] = k
-    hist_with_cuts = {q for (q, _, _) in edge_at} | (set(pg.S_Gsys) if static_at else set())
+        edge_at.setdefault(cut_key(pg, k, static), k)
+    static_at = {move: k for (where, move), k in edge_at.items() if where == "static"}
+    hist_with_cuts = {q for (q, _) in edge_at if q != "static"}
+    keep_live = keep_live or {}
+    hist_with_cuts |= (set(pg.S_Gsys) | set(keep_live)) if static_at else set()
+    harness = pg.ts.harness
     n_cons = n_cont = nets = 0
-    for q in sorted(pg.S_Gsys):
-        sources = pg.S_Gsys[q]
+    for q in sorted(set(pg.S_Gsys) | set(keep_live)):
+        sources = sorted(set(pg.S_Gsys.get(q, ())) | set(keep_live.get(q, ())))
         if not sources or q not in hist_with_cuts:
             continue  # no cut can be placed in q: the sources keep their paths (4.11)
         if pg.components[q][0] in pg.b_sys.accepting:
@@ -556,7 +593,8 @@ def _feasibility(
                 out.setdefault(a, []).append(k)
                 inc.setdefault(b, []).append(k)
                 tr = (Gs.nodes[a][0], Gs.nodes[b][0])
-                e = static_at.get(tr, edge_at.get((q, tr[0], tr[1])))
+                move = physical_move(pg, tr)
+                e = static_at.get(move, edge_at.get((q, move))) if tr in harness else None
                 if e is not None:  # (c7)
                     prob += g[k] + cap * d[group_of[e]] <= cap
                     n_cons += 1

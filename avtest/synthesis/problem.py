@@ -16,8 +16,8 @@ from pathlib import Path
 from avtest.errors import AvtestError, CampaignError, SpecError, SynthesisError
 from avtest.logic.ltl import Compare, atoms, parse
 from avtest.synthesis.agent import TesterAgent, solve_agent, tester_on_grid
-from avtest.synthesis.certificate import certify
-from avtest.synthesis.flow import MODES, solve_flow
+from avtest.synthesis.certified import solve_certified
+from avtest.synthesis.flow import MODES
 from avtest.synthesis.product import ProductGraphs, build_product_graphs
 from avtest.synthesis.strategy import REALIZATIONS, Strategy, strategy_from_result
 from avtest.synthesis.transition_system import (
@@ -32,7 +32,6 @@ from avtest.tomlfile import TomlLines, tomllib
 
 ALL_MODES = (*MODES, "agent")
 MAX_CELLS = 10_000  # grid cells of a problem file (the product graphs grow with them)
-MAX_EXCLUDED = 20  # re-solves for cuts that would trap the system (Remark 4.3)
 KEYS = {
     "problem": {"name", "mode", "bidirectional", "static", "realization"},
     "system": {"grid", "labels", "cells", "objective", "moves", "harness", "exclude", "fuel"},
@@ -335,7 +334,7 @@ def result_json(pg: ProductGraphs, res, cert, strategy: Strategy, times: dict, n
                 "history": names[G.nodes[u][1]],
             }
         )
-    walls = {frozenset(t) for t in res.static_obstacles}
+    walls = {frozenset(m) for m in res.walls}  # a wall between two cells, either way
     sizes = pg.sizes()
     return {
         "problem": name,
@@ -348,6 +347,7 @@ def result_json(pg: ProductGraphs, res, cert, strategy: Strategy, times: dict, n
         "n_cuts": res.n_cuts,
         "cuts": cuts,
         "static_obstacles": [list(t) for t in res.static_obstacles],
+        "walls": [list(m) for m in res.walls],
         "n_static_obstacles": len(walls),
         "reactive_map": {names[q]: [list(t) for t in ts] for q, ts in res.reactive_map.items()},
         "histories": {
@@ -386,33 +386,16 @@ def synthesize(
     t_graph = time.perf_counter() - t0
     if mode == "agent":
         return synthesize_agent(problem, pg, t_graph, solver, time_limit, plot)
-    excluded: list[list[int]] = []
-    opt_seconds = 0.0
-    t_cert = 0.0
-    while True:
-        res = solve_flow(
-            pg,
-            mode,
-            static,
-            bidirectional=problem.bidirectional,
-            solver=solver,
-            time_limit=time_limit,
-            exclude=excluded,
-        )
-        opt_seconds += res.seconds
-        t2 = time.perf_counter()
-        cert = certify(pg, res.cuts, res.flow, res.static_transitions, set(res.static_obstacles))
-        t_cert += time.perf_counter() - t2
-        only_dead_ends = (
-            not cert.no_new_dead_ends
-            and cert.bypass_flow == 0
-            and cert.flow_ok
-            and cert.system_paths_ok
-        )
-        if not only_dead_ends or len(excluded) >= MAX_EXCLUDED:
-            break
-        # Remark 4.3: the cuts trap the system somewhere; exclude them (c15) and solve again
-        excluded.append(list(res.cuts))
+    answer = solve_certified(
+        pg,
+        mode,
+        static,
+        bidirectional=problem.bidirectional,
+        solver=solver,
+        time_limit=time_limit,
+    )
+    res, cert, excluded = answer.result, answer.certificate, answer.excluded
+    opt_seconds, t_cert = answer.solve_seconds, answer.certificate_seconds
     res.seconds = opt_seconds
     t1 = time.perf_counter()
     strategy = strategy_from_result(pg, res, problem.realization)
@@ -527,7 +510,12 @@ def format_text(out: dict) -> str:
     lines = [
         f"{out['problem']}: {out['mode']} test, {out['status']} ({out['solver']})",
         f"flow {out['flow']}, {out['n_cuts']} cuts on G, "
-        f"{len(out['static_obstacles'])} static obstacles",
+        f"{out['n_static_obstacles']} static obstacles"
+        + (
+            f" ({len(out['walls'])} one-way moves between cells blocked)"
+            if len(out["walls"]) != out["n_static_obstacles"]
+            else ""
+        ),
         f"certificate: {'holds' if out['certificate']['holds'] else 'FAILED'} "
         f"(bypass flow {out['certificate']['bypass_flow']})",
     ]

@@ -38,8 +38,7 @@ from typing import Any
 
 from avtest.errors import SimulationError, SpecError
 from avtest.synthesis.agent import AgentResult, TesterAgent, solve_agent
-from avtest.synthesis.certificate import certify
-from avtest.synthesis.flow import solve_flow
+from avtest.synthesis.certified import solve_certified
 from avtest.synthesis.product import ProductGraphs, build_product_graphs
 from avtest.synthesis.strategy import Strategy, strategy_from_result
 from avtest.synthesis.transition_system import TransitionSystem, from_transitions
@@ -266,22 +265,11 @@ def synthesize(
             dict(ts.labels),
         )
     else:
-        # The MILPs guarantee the system a path from the first states of every history (Thm.
-        # 4.5) but no new dead ends only for bidirectional systems (Sec. 4.2); a road network
-        # without U-turns is not one. A cut set whose certificate finds a dead end is excluded
-        # as in (c15) and the MILP solved again.
-        t_opt = t_cert = 0.0
-        while True:
-            res = solve_flow(pg, mode, exclude=excluded)
-            t_opt += res.seconds
-            t1 = time.perf_counter()
-            cert = certify(
-                pg, res.cuts, res.flow, res.static_transitions, set(res.static_obstacles)
-            )
-            t_cert += time.perf_counter() - t1
-            if cert.holds or len(excluded) >= max_excluded:
-                break
-            excluded.append(list(res.cuts))
+        # no new dead ends are guaranteed only for bidirectional systems (Sec. 4.2), and a road
+        # network without U-turns is not one: solve_certified excludes such cut sets (c15)
+        answer = solve_certified(pg, mode, max_excluded=max_excluded)
+        res, cert, excluded = answer.result, answer.certificate, answer.excluded
+        t_opt, t_cert = answer.solve_seconds, answer.certificate_seconds
         times["opt"] = round(t_opt, 4)
         times["certificate"] = round(t_cert, 4)
         strategy = strategy_from_result(pg, res)
