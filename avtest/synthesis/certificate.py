@@ -174,6 +174,8 @@ def certify(
     problems: list[str] = []
     # the realized obstacles: every edge whose cut decision is one of the cuts'
     decisions = {cut_key(pg, k, static) for k in cuts}
+    if bidirectional:  # a wall blocks both ways
+        decisions |= {(where, (b, a)) for where, (a, b) in decisions}
     key_of = [cut_key(pg, k, static) for k in range(len(G.edges))]
     realized = {k for k in range(len(G.edges)) if key_of[k] in decisions}
     grouping_ok = True
@@ -183,22 +185,12 @@ def certify(
         grouping_ok = False
         where, move = key_of[missing[0]]
         at = "in every history" if where == "static" else f"in history {where}"
+        ways = " and both ways" if bidirectional else ""
         problems.append(
-            f"the move {move[0]} -> {move[1]} is cut {at} at some levels of the system's state "
-            f"only ({len(missing)} edge(s) of it left open): no obstacle does that"
+            f"the move {move[0]} -> {move[1]} is left open {at} on {len(missing)} edge(s) where "
+            f"an obstacle of the answer blocks it (an obstacle blocks a move at every level of "
+            f"the system's state{ways}): no obstacle does what these cuts do"
         )
-    if bidirectional:
-        for where, (a, b) in sorted(decisions, key=repr):
-            rev = (where, (b, a))
-            open_rev = [
-                k
-                for k in pg.harness_edges
-                if key_of[k] == rev and k not in realized and k not in EI
-            ]
-            if open_rev:
-                grouping_ok = False
-                problems.append(f"bidirectional: the move {a} -> {b} is cut but not {b} -> {a}")
-                break
     cutset = realized | set(cuts)
     nodes = list(range(len(G.nodes)))
     # Theorem 4.4: bypass flow on G_by

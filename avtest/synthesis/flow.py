@@ -238,8 +238,27 @@ def cut_groups(
     for k in sorted(harness):
         groups.setdefault(uf.find(k), []).append(k)
     EI = pg.E_I()
-    out = [g for g in groups.values() if any(k not in EI for k in g)]
+    blocked = unbuildable_moves(pg, bidirectional)
+    out = [
+        g
+        for g in groups.values()
+        if any(k not in EI for k in g)
+        and not any(physical_move(pg, G.transition(k)) in blocked for k in g)
+    ]
     return sorted(out, key=lambda g: g[0])
+
+
+def unbuildable_moves(pg: ProductGraphs, bidirectional: bool = False) -> frozenset:
+    """Physical moves no obstacle may block: the move at some level of the system's state (a
+    fuel level) is outside the test harness, or, ``bidirectional``, its reverse is (a wall
+    blocks both ways)."""
+    ts = pg.ts
+    moves = {physical_move(pg, tr) for tr in ts.transitions}
+    outside = {physical_move(pg, tr) for tr in ts.transitions - ts.harness}
+    outside = {m for m in outside if m[0] != m[1]}
+    if not bidirectional:
+        return frozenset(m for m in moves if m in outside)
+    return frozenset(m for m in moves if m in outside or (m[1], m[0]) in outside)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -441,9 +460,11 @@ def solve_flow(
     # the system cannot undo its moves, where Lemma 4.3 does not hold: fuel, one-way roads)
     n_sys_flows = 0
     live = {q: frozenset(v) for q, v in (keep_live or {}).items() if v}
+    reached = _reachability(prob, pg, d, group_of, live) if live else {}
+    n_cont += len(reached)
     if mode in ("reactive", "mixed") or not reversible(pg.ts) or live:
         walls = frozenset(pg.Gr_static) if mode == "static" else static
-        cons, conts, nets = _feasibility(prob, pg, d, group_of, per_source, walls, live)
+        cons, conts, nets = _feasibility(prob, pg, d, group_of, per_source, walls, live, reached)
         n_cons += cons
         n_cont += conts
         n_sys_flows = nets
@@ -531,6 +552,35 @@ def solve_flow(
     )
 
 
+def _reachability(
+    prob, pg: ProductGraphs, d, group_of: dict[int, int], keep_live: Mapping[int, frozenset[int]]
+) -> dict[tuple[int, int], object]:
+    """Whether the test can reach a node of G under the cuts, as variables: r_u in [0, 1] with
+    r_S = 1 and r_v >= r_u - d_k on every edge k = (u, v) that carries flow, so r_u = 1 on
+    every node reachable without a cut edge (and may be 0 elsewhere); for each (q, p) of
+    ``keep_live``, r_(q,p) >= r_u over the nodes u of G in history q that project to p."""
+    G = pg.G
+    wanted = {(q, p) for q, ps in keep_live.items() for p in ps}
+    over: dict[tuple[int, int], list[int]] = {}
+    for u in range(len(G.nodes)):
+        key = (pg.history(u), pg.project(u))
+        if key in wanted:
+            over.setdefault(key, []).append(u)
+    r = [_var(prob, f"r{u}", 0, 1) for u in range(len(G.nodes))]
+    prob += r[pg.source] >= 1
+    for k, (u, v) in enumerate(G.edges):
+        if k in pg.no_flow or u == v:
+            continue
+        prob += r[v] >= r[u] - (d[group_of[k]] if k in group_of else 0)
+    out: dict[tuple[int, int], object] = {}
+    for key in sorted(wanted):
+        x = _var(prob, f"r_live{key[0]}_{key[1]}", 0, 1)
+        for u in over.get(key, ()):
+            prob += x >= r[u]
+        out[key] = x
+    return out
+
+
 def _feasibility(
     prob,
     pg: ProductGraphs,
@@ -539,9 +589,11 @@ def _feasibility(
     per_source: bool,
     static: frozenset,
     keep_live: Mapping[int, frozenset[int]] | None = None,
+    reached: Mapping[tuple[int, int], object] | None = None,
 ):
-    """(c6)–(c8): a path from every s ∈ S_Gsys(q) (and every node of ``keep_live[q]``) to T_sys
-    on G_sys under the cuts of Gr(q)."""
+    """(c6)–(c8): a path from every s ∈ S_Gsys(q) to T_sys on G_sys under the cuts of Gr(q);
+    and from every node p of ``keep_live[q]`` the test can reach (``reached[(q, p)]``, see
+    :func:`_reachability`): Corollary 4.6 on the dead ends a certificate found."""
     import pulp
 
     Gs = pg.G_sys
@@ -556,8 +608,10 @@ def _feasibility(
     hist_with_cuts |= (set(pg.S_Gsys) | set(keep_live)) if static_at else set()
     harness = pg.ts.harness
     n_cons = n_cont = nets = 0
+    reached = reached or {}
     for q in sorted(set(pg.S_Gsys) | set(keep_live)):
-        sources = sorted(set(pg.S_Gsys.get(q, ())) | set(keep_live.get(q, ())))
+        first = set(pg.S_Gsys.get(q, ()))
+        sources = sorted(first | set(keep_live.get(q, ())))
         if not sources or q not in hist_with_cuts:
             continue  # no cut can be placed in q: the sources keep their paths (4.11)
         if pg.components[q][0] in pg.b_sys.accepting:
@@ -604,8 +658,10 @@ def _feasibility(
                 balance = pulp.lpSum(g[k] for k in out.get(x, ())) - pulp.lpSum(
                     g[k] for k in inc.get(x, ())
                 )
-                if x in srcset:
+                if x in first:
                     prob += balance >= 1  # (c8)
+                elif x in srcset:
+                    prob += balance >= reached[(q, x)]  # (c8) where the test can reach x
                 else:
                     prob += balance == 0  # (c6)
                 n_cons += 1

@@ -413,6 +413,7 @@ def synthesize(
     }
     out = result_json(pg, res, cert, strategy, times, problem.name)
     out["n_excluded"] = len(excluded)
+    out["dead_end_rounds"] = answer.rounds
     if plot is not None:
         from avtest.synthesis.plot import plot_result
 
@@ -517,7 +518,13 @@ def format_text(out: dict) -> str:
             else ""
         ),
         f"certificate: {'holds' if out['certificate']['holds'] else 'FAILED'} "
-        f"(bypass flow {out['certificate']['bypass_flow']})",
+        f"(bypass flow {out['certificate']['bypass_flow']})"
+        + (
+            f", after {out['dead_end_rounds']} re-solve(s) that kept the states earlier answers "
+            "trapped a way to the goal"
+            if out.get("dead_end_rounds")
+            else ""
+        ),
     ]
     for q, ts in out["reactive_map"].items():
         lines.append(f"  C({q}) = " + ", ".join(f"{a}->{b}" for a, b in ts))

@@ -139,6 +139,6 @@ def test_the_certificate_refuses_a_wall_at_some_fuel_levels_only():
         partial = [k for k in res.cuts if k != split[0]]
         cert = certify(pg, partial, res.flow, mode="static")
         assert not cert.grouping_ok and not cert.holds
-        assert any("at some levels of the system's state only" in p for p in cert.problems)
+        assert any("an obstacle blocks a move at every level" in p for p in cert.problems)
         return
     pytest.fail("no answer blocks a move on several edges")
