@@ -386,14 +386,18 @@ def synthesize(
     t_graph = time.perf_counter() - t0
     if mode == "agent":
         return synthesize_agent(problem, pg, t_graph, solver, time_limit, plot)
-    answer = solve_certified(
-        pg,
-        mode,
-        static,
-        bidirectional=problem.bidirectional,
-        solver=solver,
-        time_limit=time_limit,
-    )
+    from avtest.progress import progress_bar
+
+    with progress_bar("MILP: re-solves keeping trapped states a way", None) as advance:
+        answer = solve_certified(
+            pg,
+            mode,
+            static,
+            bidirectional=problem.bidirectional,
+            solver=solver,
+            time_limit=time_limit,
+            progress=lambda n: advance(),
+        )
     res, cert, excluded = answer.result, answer.certificate, answer.excluded
     opt_seconds, t_cert = answer.solve_seconds, answer.certificate_seconds
     res.seconds = opt_seconds
