@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 from avtest.errors import Infeasible, SpecError, SynthesisError
 from avtest.synthesis.certificate import certify_result
+from avtest.synthesis.certified import only_dead_ends
 from avtest.synthesis.flow import FlowResult, solve_flow
 from avtest.synthesis.gr1 import GR1Game, GR1Strategy, solve_gr1
 from avtest.synthesis.product import ProductGraphs
@@ -366,6 +367,7 @@ def solve_agent(
     ts = pg.ts
     static = static_area(ts, agent) & ts.harness
     excluded: list[list[int]] = []
+    keep_live: dict[int, set[int]] = {}  # states answers trapped (Remark 4.3, lazily)
     t_opt = t_ctrl = t_cert = 0.0
     while True:
         try:
@@ -378,6 +380,7 @@ def solve_agent(
                 time_limit=time_limit,
                 exclude=excluded,
                 state_penalty=True,
+                keep_live=keep_live,
             )
         except Infeasible as e:
             n = len(excluded)
@@ -409,10 +412,18 @@ def solve_agent(
                     {"opt": t_opt, "controller": t_ctrl, "certificate": t_cert},
                     cert,
                 )
-        elif not (cert.bypass_flow == 0 and cert.flow_ok and cert.system_paths_ok):
+        elif not only_dead_ends(cert):
             raise SynthesisError(
                 "the certificate of the solver's answer failed: " + "; ".join(cert.problems[:3])
             )
+        else:
+            # the cuts trap the system somewhere: those states must keep a way to the goal
+            # wherever the test can reach them (exact lazy constraints, not one cut set less)
+            new = [(q, x) for q, x in cert.dead_ends if x not in keep_live.get(q, set())]
+            for q, x in new:
+                keep_live.setdefault(q, set()).add(x)
+            if new:
+                continue
         if len(excluded) >= max_excluded:
             raise Infeasible(
                 f"no test agent strategy found after excluding {len(excluded)} cut sets "
