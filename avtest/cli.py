@@ -90,7 +90,43 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+# the options of each benchmark suite (--json: all of them) and their defaults
+_BENCH_OPTIONS = {
+    "logic": ("repeats", "max_props"),
+    "flow": ("sizes", "instances", "time_limit", "modes", "solver", "seed"),
+    "sim": ("repeats",),
+    "strategy": ("repeats",),
+    "agent": ("repeats",),
+    "campaign": (),
+}
+_BENCH_DEFAULTS = {
+    "repeats": 5,
+    "max_props": 6,
+    "sizes": [5, 10, 15, 20],
+    "instances": 25,
+    "time_limit": 60.0,
+    "modes": ["reactive", "static"],
+    "solver": "auto",
+    "seed": 0,
+}
+
+
+def _bench_options(args: argparse.Namespace) -> None:
+    """Refuse an option the suite does not take (one line naming the suites that do), then fill
+    in the defaults of the ones not given."""
+    allowed = _BENCH_OPTIONS[args.suite]
+    for name in _BENCH_DEFAULTS:
+        if getattr(args, name) is not None and name not in allowed:
+            users = [suite for suite, opts in _BENCH_OPTIONS.items() if name in opts]
+            flag = "--" + name.replace("_", "-")
+            named = users[0] if len(users) == 1 else ", ".join(users[:-1]) + " and " + users[-1]
+            raise _UsageError(f"bench {args.suite} takes no {flag} (an option of bench {named})")
+        if getattr(args, name) is None:
+            setattr(args, name, _BENCH_DEFAULTS[name])
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
+    _bench_options(args)
     if args.suite == "logic":
         from avtest.bench.logic import run_logic_bench
 
@@ -314,6 +350,17 @@ def _seconds(text: str) -> float:
     return value
 
 
+def _flow_modes(text: str) -> list[str]:
+    """A comma-separated list of flow MILPs: static, reactive, mixed."""
+    modes = [m.strip() for m in text.split(",") if m.strip()]
+    bad = [m for m in modes if m not in ("static", "reactive", "mixed")]
+    if not modes or bad:
+        raise argparse.ArgumentTypeError(
+            f"modes are static, reactive or mixed, comma-separated, not {text!r}"
+        )
+    return modes
+
+
 def _bounded_int(low: int, high: int) -> Callable[[str], int]:
     """An integer option within [low, high]."""
 
@@ -534,35 +581,46 @@ def build_parser() -> argparse.ArgumentParser:
         "agent: the test-agent problems of Exp. 4.9-4.11 beside Table A.5; "
         "campaign: runs per minute on 1 and 2 local processes and on Dask",
     )
-    p.add_argument("--repeats", type=int, default=5, help="repeats per row (median reported)")
-    p.add_argument("--max-props", type=int, default=6, help="largest number of propositions")
+    p.add_argument(
+        "--repeats",
+        type=_bounded_int(1, 100),
+        help="logic, sim, strategy, agent: repeats per row, the median reported (1-100, default 5)",
+    )
+    p.add_argument(
+        "--max-props",
+        type=_bounded_int(1, 12),
+        help="logic: largest number of propositions (1-12, default 6)",
+    )
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.add_argument(
         "--sizes",
         type=_grid_sizes,
-        default=[5, 10, 15, 20],
         help="flow: grid sizes n for n×n grids, comma-separated (default 5,10,15,20)",
     )
     p.add_argument(
         "--instances",
         type=_bounded_int(1, 1000),
-        default=25,
         help="flow: instances per row (1-1000, default 25)",
     )
     p.add_argument(
         "--time-limit",
         type=_seconds,
-        default=60.0,
         help="flow: seconds per MILP (up to 86400, default 60)",
     )
     p.add_argument(
         "--modes",
-        type=lambda s: s.split(","),
-        default=["reactive", "static"],
-        help="flow: MILPs to run, comma-separated (default reactive,static)",
+        type=_flow_modes,
+        help="flow: MILPs to run, comma-separated from static, reactive, mixed (default "
+        "reactive,static)",
     )
-    p.add_argument("--solver", default="auto", help="flow: auto, highs, cbc or gurobi")
-    p.add_argument("--seed", type=int, default=0, help="flow: seed of the random grids")
+    p.add_argument(
+        "--solver",
+        choices=["auto", "highs", "cbc", "gurobi"],
+        help="flow: auto, highs, cbc or gurobi (default auto)",
+    )
+    p.add_argument(
+        "--seed", type=_bounded_int(0, 2**31 - 1), help="flow: seed of the random grids (default 0)"
+    )
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser(

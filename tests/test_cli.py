@@ -152,3 +152,22 @@ def test_inputs_that_used_to_raise_tracebacks_are_one_line(tmp_path, capsys):
         out, err = capsys.readouterr()
         assert code == 2 and err.startswith("error: ") and err.count("\n") == 1, (argv, err)
         assert needle in err, (argv, err)
+
+
+def test_bench_options_are_checked_per_suite(capsys):
+    """An option of another suite, or out of range, is one error line, exit 2, before any work."""
+    for argv, needle in (
+        (
+            ["bench", "logic", "--sizes", "10"],
+            "bench logic takes no --sizes (an option of bench flow)",
+        ),
+        (["bench", "campaign", "--repeats", "2"], "bench campaign takes no --repeats"),
+        (["bench", "agent", "--seed", "3"], "bench agent takes no --seed"),
+        (["bench", "logic", "--repeats", "0"], "must be between 1 and 100"),
+        (["bench", "flow", "--modes", "static,foo"], "modes are static, reactive or mixed"),
+        (["bench", "flow", "--solver", "x"], "invalid choice"),
+    ):
+        code = main(argv)
+        out, err = capsys.readouterr()
+        assert code == 2 and not out and err.startswith("error: "), (argv, err)
+        assert err.count("\n") == 1 and needle in err, (argv, err)
