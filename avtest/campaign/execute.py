@@ -228,17 +228,5 @@ def _diagnose(
         )
     except AvtestError as e:  # paths relative to the results folder (this one is temporary)
         return {"error": e.one_line().replace(f"{folder}/", "")}
-    step = d.get("step")
-    monitor_step = monitor[0] if monitor else None
-    examined = d.get("examined", "the monitor's step")
-    return {
-        "system": str(system),
-        "step": step,
-        "monitor_step": monitor_step,
-        "examined": examined,
-        "violated": d.get("violated"),
-        "blamed": d.get("blamed"),
-        "checked": d.get("checked"),
-        "total": d.get("total"),
-        "report": f"runs/{report}",
-    }
+    keys = ("step", "monitor_step", "examined", "violated", "blamed", "checked", "total")
+    return {"system": str(system), **{k: d.get(k) for k in keys}, "report": f"runs/{report}"}

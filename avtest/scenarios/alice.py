@@ -32,7 +32,14 @@ from avtest.contracts.arena import Arena, Enum, IntRange
 from avtest.contracts.structure import TestStructure
 from avtest.errors import Infeasible, SpecError
 from avtest.logic.monitor import evaluate
-from avtest.scenarios.case import Case, ObjectiveGoals, Parameter, objective_goals, register
+from avtest.scenarios.case import (
+    Case,
+    ObjectiveGoals,
+    Parameter,
+    objective_goals,
+    register,
+    state_prop,
+)
 from avtest.synthesis.auxiliary import advance, auxiliary_game
 from avtest.synthesis.game import TurnGame
 
@@ -169,14 +176,8 @@ def four_way_game(objective: str | None = None) -> TurnGame:
     """The game the testers play for a test objective (default: give_way's, the system
     arrives while both cars wait): the auxiliary game graph (Sec. 3.6) of
     :func:`four_way_base_game` over the objective's goals, goal: the system is through after
-    them."""
-    return _objective_game(
-        four_way_base_game(),
-        four_way_arena(),
-        four_way_labels,
-        objective or OBJECTIVE_4,
-        "all-way-stop",
-    )[0]
+    them (Infeasible when the testers cannot force it)."""
+    return _four_way_solved(objective or OBJECTIVE_4).game
 
 
 @dataclass
@@ -278,13 +279,15 @@ class _Solved:
     after: tuple | None
 
 
-def _objective_game(
-    base: TurnGame, arena: Arena, labels_of: Callable, objective: str, name: str
-) -> tuple[TurnGame, tuple, tuple | None, ObjectiveGoals]:
-    """The game the testers play for ``objective`` on ``base``: its initial condition checked
-    at the base game's start (Infeasible if false), its goals as the progress propositions of
-    the auxiliary game graph (ordered for chains)."""
-    goals = objective_goals(objective, arena, name)
+def _solve(base: TurnGame, arena: Arena, labels_of: Callable, objective: str, name: str) -> _Solved:
+    """The game the testers play for ``objective`` on ``base``, solved: its initial condition
+    checked at the base game's start, its goals the progress propositions of the auxiliary game
+    graph (ordered for chains); Infeasible before any simulation when the objective is not one
+    the game plays, or the testers cannot force it (Lemma 3.4, the winning set)."""
+    try:
+        goals = objective_goals(objective, arena, name)
+    except SpecError as e:
+        raise Infeasible(e.one_line()) from None
     start = labels_of(*base.initial)
     for f in goals.initial:
         if not evaluate(f, [start]):
@@ -292,30 +295,10 @@ def _objective_game(
                 f"the objective's initial condition {f} does not hold where the {name} game "
                 f"starts ({', '.join(f'{k} = {v}' for k, v in start.items())})"
             )
-    props = tuple(_state_prop(f, labels_of) for f in goals.goals)
+    props = tuple(state_prop(f, labels_of) for f in goals.goals)
     after = goals.after if goals.ordered else None
     game = auxiliary_game(base, props, after=after) if props else base
-    return game, props, after, goals
-
-
-def _state_prop(formula, labels_of: Callable) -> Callable:
-    memo: dict = {}
-
-    def prop(s, t):
-        key = (s, t)
-        if key not in memo:
-            memo[key] = evaluate(formula, [labels_of(s, t)])
-        return memo[key]
-
-    return prop
-
-
-def _solve(base: TurnGame, arena: Arena, labels_of: Callable, objective: str, name: str) -> _Solved:
-    try:
-        game, props, after, goals = _objective_game(base, arena, labels_of, objective, name)
-    except SpecError as e:
-        raise Infeasible(e.one_line()) from None
-    game.check_feasible()  # Lemma 3.4 and the winning set: Infeasible before any simulation
+    game.check_feasible()
     return _Solved(base, game, game.goal_distances(), goals, props, after)
 
 
@@ -447,11 +430,14 @@ def t_junction_labels(s: str, t: tuple) -> dict:
 def t_junction_game(objective: str | None = None, n_testers: int = N_TESTERS) -> TurnGame:
     """The game the testers play for a test objective (default: turn_through_gap's, the
     system waits at the line for a car in the junction, then a gap is left): the auxiliary game
-    graph of :func:`t_junction_base_game` over the objective's goals, in their order."""
+    graph of :func:`t_junction_base_game` over the objective's goals, in their order
+    (Infeasible when the testers cannot force it)."""
+    if n_testers == N_TESTERS:
+        return _t_junction_solved(objective or OBJECTIVE_T).game
     base = t_junction_base_game(n_testers)
-    return _objective_game(
+    return _solve(
         base, t_junction_arena(), t_junction_labels, objective or OBJECTIVE_T, "T-junction"
-    )[0]
+    ).game
 
 
 @cache

@@ -37,6 +37,7 @@ __all__ = [
     "objective_goals",
     "ObjectiveGoals",
     "run_objective",
+    "state_prop",
     "LIBRARY",
 ]
 
@@ -299,6 +300,25 @@ def _chain(f: Formula) -> list[Formula] | None:
     if rest is None:
         return None
     return [conj(*now), *rest]
+
+
+def state_prop(
+    formula: Formula, labels_of: Callable[[Any, Any], dict]
+) -> Callable[[Any, Any], bool]:
+    """A state formula as a proposition over game states (s, t) (Sec. 3.6's progress
+    propositions), through the arena valuation ``labels_of(s, t)``; memoized per valuation."""
+    from avtest.logic.monitor import evaluate
+
+    memo: dict[tuple, bool] = {}
+
+    def prop(s: Any, t: Any) -> bool:
+        valuation = labels_of(s, t)
+        key = tuple(sorted(valuation.items()))
+        if key not in memo:
+            memo[key] = evaluate(formula, [valuation])
+        return memo[key]
+
+    return prop
 
 
 def run_objective(structure: TestStructure | None) -> str | None:

@@ -33,6 +33,7 @@ from avtest.scenarios.case import (
     Parameter,
     eventual_goals,
     register,
+    state_prop,
 )
 from avtest.synthesis.auxiliary import auxiliary_game, lift_policy, project, seen
 from avtest.synthesis.game import TurnGame
@@ -136,18 +137,7 @@ def _props(objective: str | None = None) -> tuple:
         if texts is not None
         else eventual_goals(objective, a, "left-turn")
     )
-    out = []
-    for formula in formulas:
-        memo: dict = {}
-
-        def prop(s, t, formula=formula, memo=memo):
-            key = (s, t[0], t[2])
-            if key not in memo:
-                memo[key] = evaluate(formula, [labels(s, t)])
-            return memo[key]
-
-        out.append(prop)
-    return tuple(out)
+    return tuple(state_prop(formula, labels) for formula in formulas)
 
 
 def progress_mask(s: str, t: tuple, objective: str | None = None) -> int:
@@ -306,6 +296,21 @@ def forcing_strategy(
             "the car far, the pedestrian away)"
         )
     return game, strategy
+
+
+def game_record(
+    source: str, system: tuple, testers: tuple, options: list | None, unrealized: list
+) -> dict:
+    """A step message's ``game`` entry (every simulator): where the testers' decision came
+    from, the game state, the options of the winning set (None between rounds), the moves not
+    realized."""
+    return {
+        "decision": source,
+        "system": list(system),
+        "testers": list(testers),
+        "options": options,
+        "unrealized": unrealized,
+    }
 
 
 def strategy_summary(

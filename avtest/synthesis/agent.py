@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 from avtest.errors import Infeasible, SpecError, SynthesisError
 from avtest.synthesis.certificate import certify_result
-from avtest.synthesis.certified import only_dead_ends
+from avtest.synthesis.certified import add_dead_ends, only_dead_ends
 from avtest.synthesis.flow import FlowResult, solve_flow
 from avtest.synthesis.gr1 import GR1Game, GR1Strategy, solve_gr1
 from avtest.synthesis.product import ProductGraphs
@@ -419,10 +419,7 @@ def solve_agent(
         else:
             # the cuts trap the system somewhere: those states must keep a way to the goal
             # wherever the test can reach them (exact lazy constraints, not one cut set less)
-            new = [(q, x) for q, x in cert.dead_ends if x not in keep_live.get(q, set())]
-            for q, x in new:
-                keep_live.setdefault(q, set()).add(x)
-            if new:
+            if add_dead_ends(keep_live, cert):
                 continue
         if len(excluded) >= max_excluded:
             raise Infeasible(

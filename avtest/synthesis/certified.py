@@ -19,7 +19,13 @@ from avtest.synthesis.certificate import Certificate, certify_result
 from avtest.synthesis.flow import FlowResult, solve_flow
 from avtest.synthesis.product import ProductGraphs
 
-__all__ = ["CertifiedAnswer", "MAX_EXCLUDED", "only_dead_ends", "solve_certified"]
+__all__ = [
+    "CertifiedAnswer",
+    "MAX_EXCLUDED",
+    "add_dead_ends",
+    "only_dead_ends",
+    "solve_certified",
+]
 
 MAX_EXCLUDED = 50  # re-solves for cuts that would trap the system (Remark 4.3)
 
@@ -47,6 +53,15 @@ def only_dead_ends(cert: Certificate) -> bool:
         and cert.grouping_ok
         and cert.harness_ok
     )
+
+
+def add_dead_ends(keep_live: dict[int, set[int]], cert: Certificate) -> bool:
+    """Add the states the certificate found trapped to ``keep_live`` (history → G_sys nodes
+    that must keep a way to the goal where the test can reach them); whether any was new."""
+    new = [(q, x) for q, x in cert.dead_ends if x not in keep_live.get(q, set())]
+    for q, x in new:
+        keep_live.setdefault(q, set()).add(x)
+    return bool(new)
 
 
 def solve_certified(
@@ -89,10 +104,7 @@ def solve_certified(
         # lazy constraints: the states found trapped must keep a path to the goal, as the
         # first states of their history do ((c6)–(c8)); a cut set that traps only states
         # already required (it cannot happen with exact constraints) is excluded (c15)
-        new = [(q, x) for q, x in cert.dead_ends if x not in keep_live.get(q, set())]
-        for q, x in new:
-            keep_live.setdefault(q, set()).add(x)
-        if not new:
+        if not add_dead_ends(keep_live, cert):
             excluded.append(list(res.cuts))
         if progress is not None:
             progress(rounds)

@@ -22,6 +22,8 @@ from avtest.sim.highway import left_turn as hw_lt
 from avtest.sim.highway.policy import LeftTurnRule
 from avtest.synthesis.mcts import MCTSStrategy
 
+from .writers import round_starts
+
 LANE_CHANGE = """
 [campaign]
 name = "quick_lc"
@@ -136,18 +138,6 @@ def test_lane_change_testers_move_by_dynamics_within_their_limits(tmp_path):
     assert len(cruises) == 2  # each seed samples its own merge zone
 
 
-def _round_starts(steps: list[dict], round_steps: int) -> list[int]:
-    """The steps a game round starts at: step 0, a change of the ego's state, ROUND_STEPS after
-    the last one."""
-    starts, last, sys = [0], 0, steps[0]["labels"]["sys"]
-    for s in steps[1:]:
-        if s["labels"]["sys"] != sys or s["k"] - last >= round_steps:
-            starts.append(s["k"])
-            last = s["k"]
-        sys = s["labels"]["sys"]
-    return starts
-
-
 def test_left_turn_waits_for_each_tester_on_its_own(tmp_path):
     summary = run_quick(_campaign(tmp_path, LEFT_TURN), tmp_path / "out")
     assert [r["verdict"] for r in summary["runs"]] == ["pass"]
@@ -155,7 +145,7 @@ def test_left_turn_waits_for_each_tester_on_its_own(tmp_path):
     (log,) = _logs(summary)
     g = log.meta["grounding"]
     cells = {n: {(c["state"], c["k"]): c for c in g["cells"][n]} for n in ("car", "ped")}
-    starts = _round_starts(log.steps, g["round_steps"])
+    starts = round_starts(log.steps, g["round_steps"])
     _, mcts = lt.tester_strategy(1)
     history = [(tuple(log.steps[0]["game"]["system"]), tuple(log.steps[0]["game"]["testers"]))]
     car_only, ped_only = [], []

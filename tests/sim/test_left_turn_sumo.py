@@ -31,7 +31,7 @@ from avtest.sim.sumo.left_turn import (
 )
 from avtest.sim.systems import make_sut
 
-from .writers import Recorder, campaign_log
+from .writers import Recorder, campaign_log, round_starts
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -137,16 +137,6 @@ def test_sumo_default_yields_inside_the_junction_and_passes(tmp_path):
     assert any(s["labels"]["ped"] == "crossing" for s in creeping)
 
 
-def _round_starts(steps: list[dict], round_steps: int) -> list[int]:
-    starts, last, sys = [0], 0, steps[0]["labels"]["sys"]
-    for s in steps[1:]:
-        if s["labels"]["sys"] != sys or s["k"] - last >= round_steps:
-            starts.append(s["k"])
-            last = s["k"]
-        sys = s["labels"]["sys"]
-    return starts
-
-
 def test_testers_are_read_back_in_their_cells_and_the_sut_is_sumos(campaign):
     import sumolib
     from sumolib.geomhelper import positionAtShapeOffset
@@ -178,7 +168,7 @@ def test_testers_are_read_back_in_their_cells_and_the_sut_is_sumos(campaign):
             assert math.hypot(x - car["x"], y - car["y"]) < 0.05, (run["run"], s["k"])
         # the testers move only at the rounds of the game: its start, a change of the
         # system's state, ROUND_STEPS after the last round
-        starts = _round_starts(steps, round_steps)
+        starts = round_starts(steps, round_steps)
         for s in steps:
             decision = s["game"]["decision"]
             assert (decision != "held") == (s["k"] in starts), (run["run"], s["k"])

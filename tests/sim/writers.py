@@ -25,3 +25,15 @@ class Recorder:
 
     def component(self, name: str, data: dict) -> None:
         pass
+
+
+def round_starts(steps: list[dict], round_steps: int) -> list[int]:
+    """The steps a left-turn game round starts at, from the logged labels: step 0, a change of
+    the system's state, ``round_steps`` after the last one."""
+    starts, last, sys = [0], 0, steps[0]["labels"]["sys"]
+    for s in steps[1:]:
+        if s["labels"]["sys"] != sys or s["k"] - last >= round_steps:
+            starts.append(s["k"])
+            last = s["k"]
+        sys = s["labels"]["sys"]
+    return starts

@@ -50,17 +50,25 @@ def _walled(grid, walls):
 SEEDS = range(100)
 
 
-@pytest.mark.parametrize("bidirectional", [False, True])
-def test_static_answers_on_fuel_problems_are_walls(bidirectional):
-    checked = 0
+def _answers(mode: str, bidirectional: bool = False):
+    """(seed, instance, product graphs, certified answer) of every seed with an answer."""
     for seed in SEEDS:
-        grid, capacity, refuel, harness, phi_sys, phi_test = _instance(seed)
+        instance = _instance(seed)
+        grid, capacity, refuel, harness, phi_sys, phi_test = instance
         ts = with_fuel(grid, capacity, refuel, harness=harness)
         try:
             pg = build_product_graphs(ts, phi_sys, phi_test)
-            answer = solve_certified(pg, "static", bidirectional=bidirectional)
+            answer = solve_certified(pg, mode, bidirectional=bidirectional)
         except (Infeasible, Inconsistent, SpecError):
             continue
+        yield seed, instance, pg, answer
+
+
+@pytest.mark.parametrize("bidirectional", [False, True])
+def test_static_answers_on_fuel_problems_are_walls(bidirectional):
+    checked = 0
+    for seed, instance, pg, answer in _answers("static", bidirectional):
+        grid, capacity, refuel, harness, phi_sys, phi_test = instance
         res = answer.result
         checked += 1
         assert answer.certificate.holds, (seed, answer.certificate.problems)
@@ -95,14 +103,7 @@ def test_static_answers_on_fuel_problems_are_walls(bidirectional):
 
 def test_reactive_answers_block_a_move_at_every_fuel_level_of_a_history():
     checked = 0
-    for seed in SEEDS:
-        grid, capacity, refuel, harness, phi_sys, phi_test = _instance(seed)
-        ts = with_fuel(grid, capacity, refuel, harness=harness)
-        try:
-            pg = build_product_graphs(ts, phi_sys, phi_test)
-            answer = solve_certified(pg, "reactive")
-        except (Infeasible, Inconsistent, SpecError):
-            continue
+    for seed, _, pg, answer in _answers("reactive"):
         res = answer.result
         checked += 1
         assert answer.certificate.holds, (seed, answer.certificate.problems)
@@ -122,14 +123,8 @@ def test_the_certificate_refuses_a_wall_at_some_fuel_levels_only():
     some fuel levels and leaves it open at others is no obstacle, and the certificate says so."""
     from avtest.synthesis.certificate import certify
 
-    for seed in SEEDS:
-        grid, capacity, refuel, harness, phi_sys, phi_test = _instance(seed)
-        ts = with_fuel(grid, capacity, refuel, harness=harness)
-        try:
-            pg = build_product_graphs(ts, phi_sys, phi_test)
-            res = solve_certified(pg, "static").result
-        except (Infeasible, Inconsistent, SpecError):
-            continue
+    for _, _, pg, answer in _answers("static"):
+        res = answer.result
         by_move: dict = {}
         for k in res.cuts:
             by_move.setdefault(_moves(pg, [k]).pop(), []).append(k)

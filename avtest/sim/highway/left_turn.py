@@ -353,13 +353,7 @@ class LeftTurnGrounding(HighwayGrounding):
             self.testers[name].goal_y = cell.target - _TESTER[name].offset
 
     def _game_record(self, source: str, options: list | None, unrealized: list) -> dict:
-        return {
-            "decision": source,
-            "system": list(self.s),
-            "testers": list(self.t),
-            "options": options,
-            "unrealized": unrealized,
-        }
+        return lt.game_record(source, self.s, self.t, options, unrealized)
 
     def finished(self, step: Step) -> bool:
         """A collision, the last step, or SETTLE steps with the turn done and both testers

@@ -591,13 +591,7 @@ class LeftTurnGrounding(SumoGrounding):
         return {"car": self.cells.car_cell(t[0], t[1]), "ped": self.cells.ped_cell(t[2], t[3])}
 
     def _game_record(self, source: str, options: list | None, unrealized: list) -> dict:
-        return {
-            "decision": source,
-            "system": list(self.s_game),
-            "testers": list(self.t),
-            "options": options,
-            "unrealized": unrealized,
-        }
+        return lt.game_record(source, self.s_game, self.t, options, unrealized)
 
 
 def _clear_out(t: tuple, sys: str, stood: bool) -> tuple:
