@@ -90,24 +90,26 @@ def test_the_faulty_planner_drives_off_while_the_pedestrian_crosses(campaign):
     assert 0.0 <= s["testers"]["ped"]["along"] < log.meta["grounding"]["cells"]["ped"][-1]["lo"]
 
 
-def _first_violation(run: dict, formula: str) -> dict:
-    step = next(m["step"] for m in run["monitors"] if m["formula"] == formula)
-    return RunLog.open(run["log"]).steps[step]
-
-
-def test_sumo_default_is_driven_by_sumo_and_fails_only_by_its_own_driving(campaign):
+def test_sumo_default_yields_to_the_car_that_reached_the_stop_first(campaign):
     """Seed 5: the pedestrian crosses first while the tester car, at the all-way stop before
-    the system, stands at its line; SUMO's driver drives through the car's path."""
+    the system, stands at its line. SUMO's driver holds it there (it keeps its right of way),
+    so SUMO's own driver waits for it too and passes (a car held by a speed command was
+    invisible to it: it drove through the car's path)."""
     run = campaign["runs"][2]
-    assert run["sut"] == "sumo-default" and run["verdict"] == "fail"
+    assert run["sut"] == "sumo-default" and run["verdict"] == "pass", run["reason"]
     log = RunLog.open(run["log"])
     assert all(s["command"]["speed"] is None for s in log.steps)  # SUMO's driver drives the ego
-    s = _first_violation(run, "G yield")
     geometry = log.meta["grounding"]
-    assert s["labels"]["sys"] == "turn" and s["sut"]["speed"] > 0.0
-    assert s["sut"]["position"] >= geometry["car_entry"] and s["labels"]["car"] == "far"
-    assert s["testers"]["car"]["speed"] == 0.0 and s["testers"]["car"]["lane"] == "north_in_1"
-    assert not s["sumo_collisions"]
+    held = [
+        s
+        for s in log.steps
+        if s["labels"]["sys"] == "wait" and s["testers"]["car"]["commanded"]["state"] == "far"
+    ]
+    assert any(s["labels"]["ped"] == "crossing" for s in held)  # the pedestrian alone first
+    for s in held:  # the car stands at its line, the system short of its path
+        assert s["testers"]["car"]["speed"] == 0.0 and s["testers"]["car"]["lane"] == "north_in_1"
+        assert s["sut"]["position"] < geometry["car_entry"]
+    assert not any(s["sumo_collisions"] for s in log.steps)
 
 
 def test_sumo_default_yields_inside_the_junction_and_passes(tmp_path):

@@ -22,8 +22,10 @@ DT / SIM_STEP SUMO steps, every label read back from SUMO:
   its rear has left the junction, then ``gone``; T junction: a released car is ``coming``
   before the junction and ``conflict`` in it; ``traffic`` is the most critical of them.
 
-The testers are commanded by avtest and moved by SUMO's dynamics: a waiting tester is held at
-speed 0, a released one is given its cruising speed (setSpeed) and SUMO accelerates it there
+The testers are commanded by avtest and moved by SUMO's dynamics: a waiting tester is held (at
+the all-way stop by SUMO's own driver, its full stop lasting longer than the run, so that it
+keeps the right of way it has by arriving first and SUMO's drivers see it about to go; at the T
+junction at speed 0), a released one is given its cruising speed (setSpeed) and SUMO accelerates it there
 within the tester type's limits (TESTER_ACCEL, TESTER_DECEL; speed mode TESTER_SPEED_MODE keeps
 the safe distance to a leader and the limits, and skips SUMO's junction checks: the testers
 have the right of way in both cases). Its odometer is the strategy's kinematic plan,
@@ -58,10 +60,13 @@ from avtest.sim.sumo.common import (
     V_STAND,
     Standing,
     SumoGrounding,
+    all_way_stop_tester_types,
     drive,
     lane_table,
+    line_hold_type,
     line_phase,
     load_meta,
+    release_from_line,
     sut_vehicle_type,
 )
 from avtest.sim.sumo.session import SumoSession
@@ -100,15 +105,25 @@ STRANDED_STEPS = 12  # T junction: ... or once the system has stood this long in
 
 
 class _Tester:
-    """A tester car held at speed 0 by avtest until released, then driven towards a constant
-    speed by SUMO's own dynamics: it accelerates at the tester type's TESTER_ACCEL at most
-    (speed mode TESTER_SPEED_MODE), so its odometer after release is the kinematic plan
-    :meth:`planned`."""
+    """A tester car held until released, then driven towards a constant speed by SUMO's own
+    dynamics: it accelerates at the tester type's TESTER_ACCEL at most (speed mode
+    TESTER_SPEED_MODE), so its odometer after release is the kinematic plan :meth:`planned`.
+    Held ``at_line`` (at an all-way stop it reached first), SUMO's driver holds it and it keeps
+    its right of way (:func:`~avtest.sim.sumo.common.all_way_stop_tester_types`); elsewhere
+    avtest holds it at speed 0."""
 
-    def __init__(self, name: str, route: list[str], speed: float, depart: float):
+    def __init__(
+        self, name: str, route: list[str], speed: float, depart: float, at_line: bool = False
+    ):
         self.name, self.route, self.speed, self.depart = name, route, speed, depart
+        self.at_line = at_line
         self.released_at: int | None = None  # the step whose command released it
         self.moded = False  # its speed mode is set
+
+    @property
+    def start_type(self) -> str:
+        """Its vehicle type at the start."""
+        return line_hold_type(TESTER_TYPE) if self.at_line else TESTER_TYPE
 
     def planned(self, k: int) -> float:
         """Its odometer at step k as the strategy's commands make it: from standing, SUMO's
@@ -130,6 +145,11 @@ class _Tester:
             return
         if go and self.released_at is None:
             self.released_at = k
+        if self.at_line:
+            if self.released_at is not None:  # SUMO's driver holds it until then
+                release_from_line(sim, self.name, TESTER_TYPE, TESTER_SPEED_MODE)
+                sim.ts.vehicle.setSpeed(self.name, self.speed)
+            return
         target = self.speed if self.released_at is not None else 0.0
         if not self.moded:  # set once: it keeps the mode
             sim.ts.vehicle.setSpeedMode(self.name, TESTER_SPEED_MODE)
@@ -190,18 +210,11 @@ class AliceGrounding(SumoGrounding):
         self.strategy = self.library_case.strategy(self.strategy_name)(objective=objective)
         self.synthesis_seconds = getattr(self.strategy, "seconds", 0.0)
         sut_vehicle_type(sim, 10.0 if self.own_driver else 12.5)
-        sim.vehicle_type(
-            TESTER_TYPE,
-            sigma=0.0,
-            speed_factor=1.0,
-            speed_deviation=0.0,
-            accel=TESTER_ACCEL,
-            decel=TESTER_DECEL,
-        )
+        self._tester_types(sim)
         self.sut_start = self.scenario["sut_start"]
         sim.add_vehicle("ego", self.sut_route, "sut", depart_pos=self.sut_start, depart_speed=0.0)
         for x, t in self.testers.items():
-            sim.add_vehicle(x, t.route, TESTER_TYPE, depart_pos=t.depart, depart_speed=0.0)
+            sim.add_vehicle(x, t.route, t.start_type, depart_pos=t.depart, depart_speed=0.0)
         sim.step()
         for t in self.testers.values():
             t.command(sim, 0, False)
@@ -277,6 +290,17 @@ class AliceGrounding(SumoGrounding):
         for x, t in self.testers.items():
             t.command(sim, step.state["k"], step.state["go"][x] == "go")
         sim.step(self.substeps)
+
+    def _tester_types(self, sim: SumoSession) -> None:
+        """The testers' vehicle type(s) (default: TESTER_TYPE, held by avtest's speed 0)."""
+        sim.vehicle_type(
+            TESTER_TYPE,
+            sigma=0.0,
+            speed_factor=1.0,
+            speed_deviation=0.0,
+            accel=TESTER_ACCEL,
+            decel=TESTER_DECEL,
+        )
 
     def _phase(self, car: dict, to_line: float) -> str:
         """approach, line, inside (front past the line), done (rear out of the junction)."""
@@ -367,9 +391,15 @@ class FourWayGrounding(AliceGrounding):
                 [arms[f]["in"], arms[t]["out"]],
                 self.tester_speed,
                 self.lanes[arms[f]["in_lane"]][0] - TESTER_HOLD,
+                at_line=True,
             )
             for x, (f, t) in self.routes.items()
         }
+
+    def _tester_types(self, sim: SumoSession) -> None:
+        """Held at their lines by SUMO's driver: they keep the right of way they have by
+        arriving first (:func:`~avtest.sim.sumo.common.all_way_stop_tester_types`)."""
+        all_way_stop_tester_types(sim, TESTER_TYPE, self.tester_speed, TESTER_ACCEL, TESTER_DECEL)
 
     def _geometry(self) -> dict:
         return {"testers": {x: {"route": t.route, "arrival": 0.0} for x, t in self.testers.items()}}

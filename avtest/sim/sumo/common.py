@@ -111,12 +111,19 @@ def line_phase(car: dict, to_line: float, exit_edge: str, line_zone: float = LIN
 
 
 def tester_vehicle_type(
-    sim: SumoSession, name: str, max_speed: float, accel: float, decel: float
+    sim: SumoSession,
+    name: str,
+    max_speed: float,
+    accel: float,
+    decel: float,
+    junction: dict[str, float] | None = None,
 ) -> None:
     """A deterministic tester vehicle type within its declared limits: no driver imperfection
-    or speed deviation, braking (also in an emergency) at most ``decel``."""
+    or speed deviation, braking (also in an emergency) at most ``decel`` (``junction``: SUMO
+    junction-model parameters, see :meth:`SumoSession.vehicle_type`)."""
     sim.vehicle_type(
         name,
+        junction=junction,
         accel=accel,
         decel=decel,
         emergency_decel=decel,
@@ -125,6 +132,40 @@ def tester_vehicle_type(
         speed_factor=1.0,
         speed_deviation=0.0,
     )
+
+
+#: jmAllwayStopWait of a tester car held at an all-way stop's line: longer than any run
+LINE_HOLD_SECONDS = 3600.0
+
+
+def line_hold_type(name: str) -> str:
+    """The vehicle type of tester type ``name`` while it is held at an all-way stop's line."""
+    return f"{name}_held"
+
+
+def all_way_stop_tester_types(
+    sim: SumoSession, name: str, max_speed: float, accel: float, decel: float
+) -> None:
+    """Tester type ``name`` (:func:`tester_vehicle_type`) and its held twin
+    (:func:`line_hold_type`): the same car whose full stop at an all-way stop lasts longer than
+    any run. SUMO's own driver holds a car of the twin type at its line, so the car keeps the
+    right of way it has by arriving first and SUMO's drivers see it as about to go; a car held
+    by a speed command (``vehicle.setSpeed(0)``) asks the junction for nothing, and SUMO's
+    drivers would drive through its path. :func:`release_from_line` sends it on."""
+    tester_vehicle_type(sim, name, max_speed, accel, decel)
+    hold = {"jmAllwayStopWait": LINE_HOLD_SECONDS}
+    tester_vehicle_type(sim, line_hold_type(name), max_speed, accel, decel, junction=hold)
+
+
+def release_from_line(sim: SumoSession, vid: str, name: str, speed_mode: int) -> bool:
+    """Hand a tester car held at its line (type ``line_hold_type(name)``) to avtest's speed
+    commands: its moving type ``name`` and SUMO speed mode ``speed_mode``. True when it was
+    held (and is released now)."""
+    if sim.ts.vehicle.getTypeID(vid) != line_hold_type(name):
+        return False
+    sim.ts.vehicle.setType(vid, name)
+    sim.ts.vehicle.setSpeedMode(vid, speed_mode)
+    return True
 
 
 class Standing:

@@ -29,7 +29,12 @@ Grounding (one discrete step = DT seconds = DT / SIM_STEP SUMO steps):
   SUMO step (``vehicle.setSpeed`` in speed mode SPEED_MODE: SUMO keeps its acceleration and
   deceleration limits, CAR_MAX_ACCEL / CAR_MAX_DECEL, and its top speed CAR_MAX_SPEED), the
   pedestrian by its walking stage over the crossing and ``person.setSpeed`` (at most
-  PED_MAX_SPEED). ``moveTo`` is never called: both are inserted at their start. Each discrete
+  PED_MAX_SPEED). ``moveTo`` is never called: both are inserted at their start. While the car
+  is commanded ``far`` it stands where it is inserted, at its stop line: SUMO's own driver
+  holds it there, its full stop at the all-way stop lasting longer than the run
+  (:func:`~avtest.sim.sumo.common.all_way_stop_tester_types`), so it keeps the right of way
+  it has by arriving first and SUMO's drivers wait for it; once sent on it is steered by speed
+  commands. Each discrete
   state is a *cell*: a range of the tester's coordinate along its path (the car: metres along
   its route from the start of ``north_in``; the pedestrian: metres along the crossing, negative
   before it, past its length after it) where it is read back in that state, and a *target*
@@ -51,7 +56,8 @@ Grounding (one discrete step = DT seconds = DT / SIM_STEP SUMO steps):
   system moved one step after the decision and started a new round) is logged in the step's
   ``game.unrealized`` and as a run event; the strategy then continues from the state read back;
 * the car ignores the all-way stop only when it is sent into the system's path (speed mode
-  SPEED_MODE regards no right of way); while far it stands at its own stop line.
+  SPEED_MODE regards no right of way); while far it stands at its own stop line, held by
+  SUMO's driver.
 
 The labels are read from SUMO at every step (the cell a tester is read back in), the commanded
 cells are in the step message next to the positions, speeds and accelerations read back.
@@ -64,8 +70,8 @@ would enter the tester's path, the straight-line distance, whether the tester is
 :mod:`avtest.sim.left_turn_planner`, driving in speed mode 0); ``sumo-default`` is SUMO's
 driver: it stops at the line for a moment only (the grounding counts a stop at any SUMO step
 since the last discrete step: the step message's ``sut.slowest``) and then follows SUMO's
-junction model, which sees the tester car as an ordinary vehicle approaching and crossing the
-junction.
+junction model, which sees the tester car as an ordinary vehicle that arrived first at the
+all-way stop, waiting at its line and then crossing the junction.
 
 If the system makes a move the game graph does not have (a faulty one turns while a tester is in
 its path), the strategy has no move in the winning set; the testers then clear out
@@ -102,11 +108,13 @@ from avtest.sim.sumo.common import (
     PEDESTRIAN_TYPE,
     SIM_STEP,
     SumoGrounding,
+    all_way_stop_tester_types,
     drive,
+    line_hold_type,
     load_meta,
     net_file,
+    release_from_line,
     sut_vehicle_type,
-    tester_vehicle_type,
 )
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command, Observation
@@ -605,13 +613,15 @@ def _clear_out(t: tuple, sys: str, stood: bool) -> tuple:
 
 
 def _add_actors(sim: SumoSession, cells: LeftTurnCells, sut_start: float) -> None:
-    """The system's car before the stop line, the tester car standing at its stop line (speed
-    mode SPEED_MODE), the pedestrian on the exit arm's sidewalk; one SUMO step."""
+    """The system's car before the stop line, the tester car standing at its stop line (held
+    there by SUMO's driver: :func:`~avtest.sim.sumo.common.all_way_stop_tester_types`), the
+    pedestrian on the exit arm's sidewalk; one SUMO step."""
     sut_vehicle_type(sim, SUT_TOP_SPEED)
     sim.add_vehicle("ego", cells.sut_route, "sut", depart_pos=sut_start, depart_speed=0.0)
-    tester_vehicle_type(sim, TESTER_CAR_TYPE, CAR_MAX_SPEED, CAR_MAX_ACCEL, CAR_MAX_DECEL)
+    all_way_stop_tester_types(sim, TESTER_CAR_TYPE, CAR_MAX_SPEED, CAR_MAX_ACCEL, CAR_MAX_DECEL)
     far = cells.car_cell("far", 0)
-    sim.add_vehicle("car", cells.car_route, TESTER_CAR_TYPE, depart_pos=far.target)
+    held = line_hold_type(TESTER_CAR_TYPE)
+    sim.add_vehicle("car", cells.car_route, held, depart_pos=far.target)
     sim.vehicle_type(
         PEDESTRIAN_TYPE,
         base="DEFAULT_PEDTYPE",
@@ -623,21 +633,23 @@ def _add_actors(sim: SumoSession, cells: LeftTurnCells, sut_start: float) -> Non
     sim.add_person("ped", walk[0], PED_START, list(walk), cells.ped_arrival, ptype=PEDESTRIAN_TYPE)
     sim.step()
     try:
-        sim.ts.vehicle.setSpeedMode("car", SPEED_MODE)
-        sim.ts.vehicle.setSpeed("car", 0.0)
         sim.set_person_speed("ped", 0.0)
     except Exception as e:
         raise SimulationError(f"cannot start the testers: {e}") from None
 
 
 def _steer(sim: SumoSession, cells: LeftTurnCells, commanded: dict[str, Cell]) -> None:
-    """One SUMO step's speed commands: each tester towards its commanded cell's target."""
+    """One SUMO step's speed commands: each tester towards its commanded cell's target. While
+    the car is commanded far, SUMO's driver holds it at its line (keeping its right of way);
+    once it is sent on, it drives by speed commands (speed mode SPEED_MODE)."""
     v, p = sim.ts.vehicle, sim.ts.person
     try:
         along = cells.car_position(v.getLaneID("car"), v.getLanePosition("car"))
         if along is None:
             raise SimulationError(f"the tester car left its route at {sim.time:.2f} s")
-        v.setSpeed("car", car_speed(v.getSpeed("car"), commanded["car"].target - along))
+        if commanded["car"].state != "far":
+            release_from_line(sim, "car", TESTER_CAR_TYPE, SPEED_MODE)
+            v.setSpeed("car", car_speed(v.getSpeed("car"), commanded["car"].target - along))
         walked = cells.ped_position(p.getLaneID("ped"), p.getLanePosition("ped"))
         p.setSpeed("ped", ped_speed(commanded["ped"].target - walked))
     except SimulationError:

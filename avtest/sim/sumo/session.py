@@ -167,11 +167,20 @@ class SumoSession:
                 f"cannot add vehicle {vid} on {list(edges)}: {_message(e)}"
             ) from None
 
-    def vehicle_type(self, name: str, base: str = "DEFAULT_VEHTYPE", **params: float) -> None:
+    def vehicle_type(
+        self,
+        name: str,
+        base: str = "DEFAULT_VEHTYPE",
+        junction: dict[str, float] | None = None,
+        **params: float,
+    ) -> None:
         """A vehicle type copied from SUMO's default (or ``base``, e.g. ``DEFAULT_PEDTYPE`` for a
-        pedestrian type) with the given parameters (accel, decel, …)."""
+        pedestrian type) with the given parameters (accel, decel, …) and junction-model
+        parameters (``junction``, SUMO's names: ``{"jmAllwayStopWait": 5.0}``)."""
         v = self.ts.vehicletype
         v.copy(base, name)
+        for key, value in (junction or {}).items():
+            v.setParameter(name, f"junctionModel.{key}", str(value))
         setters = {
             "accel": v.setAccel,
             "decel": v.setDecel,
