@@ -229,3 +229,40 @@ def test_the_run_objective_decides_when_the_four_way_testers_go():
         go = next(s for s in writer.steps if s["testers"]["a"]["commanded"] == "go")
         first_go[name] = go["labels"]["sys"]
     assert first_go == {"give_way": "stopped", "early": "line"}
+
+
+@pytest.mark.parametrize("seed", [1, 4])
+def test_sumo_default_yields_on_geometry_at_both_intersections(tmp_path, seed):
+    """SUMO's own driver creeps past its stop line while a tester crosses ahead of it, short of
+    the tester's path, and enters that path only once the tester has cleared it: the labels
+    are geometry (the system's front bumper against the testers' paths, the testers' rears
+    against the system's path), so both runs pass."""
+    for name in UNITS:
+        result = _run(tmp_path / f"{name}.mcap", name, seed, sut="sumo-default")
+        assert result["verdict"] == "pass", (name, result["reason"])
+        log = RunLog.open(tmp_path / f"{name}.mcap")
+        g, steps = log.meta["grounding"], log.steps
+        assert all(s["command"]["speed"] is None for s in steps)  # SUMO drives the ego
+        past = [-s["sut"]["to_line"] for s in steps]
+        if name == "alice_four_way":
+            entry = {x: t["entry"] for x, t in g["testers"].items()}
+            clear = {x: t["clear_at"] for x, t in g["testers"].items()}
+            for s, p in zip(steps, past):
+                for x in entry:
+                    t = s["testers"][x]
+                    # a tester is gone exactly once its rear has cleared the system's path
+                    cleared = "distance" not in t or t["distance"] >= clear[x]
+                    assert (s["labels"][x] == "gone") == cleared, (s["k"], x)
+                    if s["labels"]["sys"] == "stopped":  # short of every path not cleared
+                        assert p < entry[x] or s["labels"][x] == "gone", (s["k"], x)
+            creeping = [p for s, p in zip(steps, past) if s["labels"]["sys"] == "stopped"]
+            assert max(creeping) > 0.5  # it crept past the line while a tester had priority
+            first_inside = next(k for k, s in enumerate(steps) if s["labels"]["sys"] == "inside")
+            assert all(steps[first_inside]["labels"][x] == "gone" for x in entry)
+        else:
+            at_line = [p for s, p in zip(steps, past) if s["labels"]["sys"] == "line"]
+            assert max(at_line) > 0.5 and max(at_line) < g["path_entry"]  # crept, short of it
+            first_inside = next(k for k, s in enumerate(steps) if s["labels"]["sys"] == "inside")
+            assert past[first_inside] >= g["path_entry"]
+            assert steps[first_inside - 1]["labels"]["traffic"] == "none"
+        assert not any(s["collisions"] for s in steps)

@@ -5,7 +5,7 @@ test comes from the south and goes straight on (south_in → north_out). Tester 
 the west, going east) and ``b`` (from the east, going west) stand at their stop lines from the
 start: they arrived before it. :class:`TJunctionGrounding` (case ``alice_t_junction`` on
 ``t_junction``, Case 2): the system turns left from the side road (south_in → west_out) across
-the through road's eastbound lane; tester cars ``t0`` and ``t1`` stand on west_in (40 m and 80 m
+the through road's eastbound lane; tester cars ``t0`` and ``t1`` stand on west_in (T_HOLDS: 15 m and 80 m
 before the junction) until the strategy releases them; a concrete barrier lines the far side of
 the through road, straight ahead of the side road. Both share :class:`AliceGrounding`.
 
@@ -15,12 +15,16 @@ DT / SIM_STEP SUMO steps, every label read back from SUMO:
 * the system's phase from its front's route position: ``approach``; ``near`` (T junction: within
   NEAR metres of the stop line); ``line`` (within LINE_ZONE metres); ``stopped`` (four-way: it has
   stood there: speed < V_STAND at a step, or SUMO counted halting time in between);
-  ``inside`` (front past the stop line, until its rear has left
-  the junction, i.e. its front is CAR_LENGTH into the exit edge); ``done``; ``v`` = 0 below
-  V_STAND (or when SUMO counted halting time since the last step);
+  ``inside`` (until its rear has left the junction, i.e. its front is CAR_LENGTH into the exit
+  edge); ``done``; ``v`` = 0 below V_STAND (or when SUMO counted halting time since the last
+  step). Entering is geometry, not the stop line: past the line the system is still
+  ``stopped`` (four-way) or at the ``line`` (T junction) until its front bumper reaches a
+  tester's path (four-way: the path of a tester that has not gone, or every path; T junction:
+  the through lane's, ``path_entry``), so it may creep as SUMO's driver does;
 * a tester: ``wait`` while it has not moved (SUMO's odometer is 0), ``cross`` (four-way) until
-  its rear has left the junction, then ``gone``; T junction: a released car is ``coming``
-  before the junction and ``conflict`` in it; ``traffic`` is the most critical of them.
+  its rear has cleared the system's path (``clear_at``, on its odometer), then ``gone``; T
+  junction: a released car is ``coming`` before the junction and ``conflict`` in it until its
+  rear has left it; ``traffic`` is the most critical of them.
 
 The testers are commanded by avtest and moved by SUMO's dynamics: a waiting tester is held (at
 the all-way stop by SUMO's own driver, its full stop lasting longer than the run, so that it
@@ -62,6 +66,7 @@ from avtest.sim.sumo.common import (
     SumoGrounding,
     all_way_stop_tester_types,
     drive,
+    front_near,
     lane_table,
     line_hold_type,
     line_phase,
@@ -86,12 +91,17 @@ NEAR = 25.0  # metres before the stop line (T junction)
 TESTER_HOLD = 1.0  # four-way: the testers' fronts, metres before their stop lines
 V_CROSS = 5.0  # m/s: a four-way tester crossing
 V_THROUGH = 8.0  # m/s: a T-junction tester on the through road
+# T junction: metres before the junction where the testers stand. Released (from standing,
+# TESTER_ACCEL up to V_THROUGH) t0 reaches the junction within 3.4 s, a gap no driver turns
+# through: a correct system waits for it (from 40 m it took 6.6 s, and SUMO's driver turned
+# before it came, so the test's wait was never observed)
 T_HOLDS = {
-    "t0": 40.0,
+    "t0": 15.0,
     "t1": 80.0,
-}  # T junction: metres before the junction where they stand
+}
 SENSOR_RANGE = 50.0  # metres: the distance sensor's range (and "clear")
 HALF_WIDTH = 1.0  # metres: the car's half width, for the barrier on its path
+TESTER_MARGIN = 0.5  # metres beside a tester's body that count as in its path
 BARRIER = ((-12.0, 4.0), (12.0, 4.0))  # the concrete barrier, beyond the through road
 TESTER_TYPE = "tester_car"
 TESTER_ACCEL = 2.6  # m/s²: the testers' declared acceleration limit (SUMO's default car)
@@ -117,6 +127,7 @@ class _Tester:
     ):
         self.name, self.route, self.speed, self.depart = name, route, speed, depart
         self.at_line = at_line
+        self.clear_at: float | None = None  # odometer where its rear has cleared the system's path
         self.released_at: int | None = None  # the step whose command released it
         self.moded = False  # its speed mode is set
 
@@ -157,12 +168,16 @@ class _Tester:
         sim.ts.vehicle.setSpeed(self.name, target)
 
 
-def _zone(state: dict | None, in_edge: str, out_edge: str) -> str:
-    """wait (not moved), before (on its approach), inside (the junction), gone (rear out)."""
+def _zone(state: dict | None, in_edge: str, out_edge: str, clear_at: float | None = None) -> str:
+    """wait (not moved), before (on its approach), inside (the junction), gone (rear out of
+    the junction, or with ``clear_at``: its odometer has passed it, its rear has cleared the
+    system's path)."""
     if state is None:
         return "gone"  # it has driven off the network
     if state["distance"] <= 1e-9:
         return "wait"
+    if clear_at is not None and state["distance"] >= clear_at:
+        return "gone"
     if state["lane"].startswith(in_edge + "_"):
         return "before"
     if state["lane"].startswith(out_edge + "_") and state["lane_pos"] >= CAR_LENGTH:
@@ -251,7 +266,9 @@ class AliceGrounding(SumoGrounding):
         to_line = self.line - car["position"]
         standing = self.standing.update(sim, car["speed"])  # at this sample or in between
         states = {x: t.read(sim) for x, t in self.testers.items()}
-        zones = {x: _zone(states[x], t.route[0], t.route[1]) for x, t in self.testers.items()}
+        zones = {
+            x: _zone(states[x], t.route[0], t.route[1], t.clear_at) for x, t in self.testers.items()
+        }
         self._check_held(k, zones)
         labels = self._labels(self._phase(car, to_line), standing, zones, sim.time)
         commands = self._decide(labels)
@@ -381,6 +398,8 @@ class FourWayGrounding(AliceGrounding):
     def __init__(self, setup: RunSetup):
         super().__init__(setup)
         self.stood = False  # it has stood at the line
+        self.entered = False  # past the line, it has reached a tester's path (inside)
+        self.past_line = 0.0  # metres its front is past the stop line (negative before it)
         self.arrival: float | None = None  # when it reached the line
 
     def _testers(self) -> dict[str, _Tester]:
@@ -402,16 +421,51 @@ class FourWayGrounding(AliceGrounding):
         all_way_stop_tester_types(sim, TESTER_TYPE, self.tester_speed, TESTER_ACCEL, TESTER_DECEL)
 
     def _geometry(self) -> dict:
-        return {"testers": {x: {"route": t.route, "arrival": 0.0} for x, t in self.testers.items()}}
+        """Where the system's front enters each tester's path (``entry``, metres past its
+        line) and where the tester's rear has cleared the system's path (``clear_at``, its
+        odometer: TESTER_HOLD to its line, then along the junction)."""
+        arms = self.arms
+        sut = _path_lanes(self.net_file, arms["south"]["in_lane"], arms["north"]["out_lane"])
+        self.entries = {}
+        for x, (f, t) in self.routes.items():
+            own = _path_lanes(self.net_file, arms[f]["in_lane"], arms[t]["out_lane"])[1:-1]
+            self.entries[x] = _path_entry(self.net_file, sut[1:-1], own)
+            exit_ = _path_exit(self.net_file, own, sut[1:-1])
+            self.testers[x].clear_at = round(TESTER_HOLD + exit_ + CAR_LENGTH, 3)
+        return {
+            "testers": {
+                x: {
+                    "route": t.route,
+                    "arrival": 0.0,
+                    "entry": self.entries[x],
+                    "clear_at": t.clear_at,
+                }
+                for x, t in self.testers.items()
+            }
+        }
+
+    def _phase(self, car: dict, to_line: float) -> str:
+        self.past_line = -to_line
+        return super()._phase(car, to_line)
 
     def _labels(self, phase: str, standing: bool, zones: dict[str, str], now: float) -> dict:
+        """The tester labels of their zones; the system ``stopped`` once it has stood at the
+        line and for as long as it then yields: past the line its front reaches no path of a
+        tester that has not gone (it may creep, as SUMO's driver does); ``inside`` once it
+        has (or it is past every path; or it passed the line without having stopped)."""
+        testers = {x: self._label(z) for x, z in zones.items()}
         if phase == "line" and standing:
             self.stood = True
         if phase == "line" and self.stood:
             phase = "stopped"
+        if phase == "inside" and self.stood and not self.entered:
+            reached = [x for x in self.testers if self.past_line >= self.entries[x]]
+            blocked = any(testers[x] != "gone" for x in reached)
+            self.entered = blocked or len(reached) == len(self.testers)
+            phase = "inside" if self.entered else "stopped"
         if self.arrival is None and phase != "approach":
             self.arrival = now
-        return {"sys": phase, **{x: self._label(z) for x, z in zones.items()}}
+        return {"sys": phase, **testers}
 
     def _view(
         self, car: dict, to_line: float, labels: dict, cars: tuple[Car, ...]
@@ -453,6 +507,7 @@ class TJunctionGrounding(AliceGrounding):
         super().__init__(setup)
         self.stranded = 0  # steps it has stood inside the junction
         self.released_now: str | None = None  # the tester released at this step
+        self.entered = False  # its front has reached the through lane's path
 
     def _testers(self) -> dict[str, _Tester]:
         through = [self.arms["west"]["in"], self.arms["east"]["out"]]
@@ -473,9 +528,12 @@ class TJunctionGrounding(AliceGrounding):
         arms = self.arms
         path_lanes = _path_lanes(self.net_file, arms["south"]["in_lane"], arms["west"]["out_lane"])
         self.path = _polyline(self.net_file, path_lanes)  # the planned path, for the barrier
+        through = _path_lanes(self.net_file, arms["west"]["in_lane"], arms["east"]["out_lane"])
+        self.path_entry = _path_entry(self.net_file, path_lanes[1:-1], through[1:-1])
         return {
             "near": NEAR,
             "sut_path_lanes": path_lanes,
+            "path_entry": self.path_entry,
             "tester_route": self.testers["t0"].route,
             "tester_holds": T_HOLDS,
             "barrier": BARRIER,
@@ -484,9 +542,17 @@ class TJunctionGrounding(AliceGrounding):
         }
 
     def _phase(self, car: dict, to_line: float) -> str:
-        """And near: within NEAR metres of the line."""
+        """And near: within NEAR metres of the line; past the line it is still at the line
+        until its front bumper reaches the testers' path (``path_entry`` metres past it: the
+        through lane's centre line within a car's half width + TESTER_MARGIN), and inside from
+        then on."""
         phase = super()._phase(car, to_line)
-        return "near" if phase == "approach" and to_line <= NEAR else phase
+        if phase == "approach" and to_line <= NEAR:
+            return "near"
+        if phase == "inside" and not self.entered:
+            self.entered = -to_line >= self.path_entry
+            return phase if self.entered else "line"
+        return phase
 
     def _labels(self, phase: str, standing: bool, zones: dict[str, str], now: float) -> dict:
         traffic = "none"
@@ -593,6 +659,40 @@ def ahead_clearance(x: float, y: float, angle: float, reach: float) -> float:
     if t < 0 or not min(x1, x2) <= hit <= max(x1, x2):
         return reach
     return min(t, reach)
+
+
+def _path_entry(net_file: Path, lanes: list[str], others: list[str]) -> float:
+    """Metres along ``lanes`` (a car's internal lanes, from its stop line) where its front
+    bumper first comes within a car's half width + TESTER_MARGIN of the path through the
+    junction of ``others``: where it enters that path."""
+    near = _near_offsets(net_file, tuple(lanes), tuple(others))
+    if not near:
+        raise SimulationError(f"the path {lanes} crosses no path {others}")
+    return near[0]
+
+
+def _path_exit(net_file: Path, lanes: list[str], others: list[str]) -> float:
+    """Metres along ``lanes`` (from the stop line) where the car's front bumper last is in the
+    path of ``others``: its rear has cleared that path CAR_LENGTH later."""
+    near = _near_offsets(net_file, tuple(lanes), tuple(others))
+    if not near:
+        raise SimulationError(f"the path {lanes} crosses no path {others}")
+    return near[-1]
+
+
+@functools.lru_cache(maxsize=16)
+def _near_offsets(net_file: Path, lanes: tuple[str, ...], others: tuple[str, ...]) -> list[float]:
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file), withInternal=True)
+    shape = [p for lane in others for p in net.getLane(lane).getShape()]
+    before, near = 0.0, []
+    for lane_id in lanes:
+        lane = net.getLane(lane_id)
+        clearance = HALF_WIDTH + TESTER_MARGIN
+        near += [round(before + d, 3) for d in front_near(lane, shape, clearance, HALF_WIDTH)]
+        before += lane.getLength()
+    return near
 
 
 @functools.lru_cache(maxsize=8)

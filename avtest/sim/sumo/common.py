@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,11 @@ __all__ = [
     "drive",
     "lane_table",
     "line_phase",
+    "front_entry",
+    "front_near",
+    "all_way_stop_tester_types",
+    "line_hold_type",
+    "release_from_line",
     "Standing",
     "DT",
     "SIM_STEP",
@@ -36,6 +42,7 @@ SIM_STEP = 0.05  # seconds per SUMO step
 ACCEL = 2.5  # m/s², the car's strongest acceleration: one speed level per discrete step
 EMERGENCY_DECEL = 9.0  # m/s², its strongest braking
 PEDESTRIAN_TYPE = "tester_ped"
+GEOMETRY_SAMPLES = 20  # samples per metre where the geometry searches along a lane's shape
 CAR_LENGTH = 5.0  # SUMO's default passenger car
 V_STAND = 0.05  # m/s: slower than this is standing
 LINE_ZONE = 4.0  # metres before a stop line where a car has arrived at it
@@ -73,6 +80,39 @@ def lane_table(path: Path) -> dict[str, tuple[float, tuple]]:
         for edge in net.getEdges(withInternal=True)
         for lane in edge.getLanes()
     }
+
+
+def front_near(lane: Any, shape: Any, clearance: float, half_width: float) -> list[float]:
+    """The offsets on ``lane`` (a sumolib lane a car drives along; GEOMETRY_SAMPLES per metre)
+    where its front bumper (its centre and both front corners, ``half_width`` to either side)
+    is within ``clearance`` metres of the polyline ``shape``: where its footprint is in that
+    path."""
+    from sumolib.geomhelper import (
+        distancePointToPolygon,
+        positionAtShapeOffset,
+        rotationAtShapeOffset,
+    )
+
+    path, near, angle = lane.getShape(), [], 0.0
+    for i in range(int(lane.getLength() * GEOMETRY_SAMPLES) + 1):
+        d = i / GEOMETRY_SAMPLES
+        x, y = positionAtShapeOffset(path, d)
+        turned = rotationAtShapeOffset(path, d)  # None past the shape's end: keep the last
+        angle = angle if turned is None else turned
+        side = (-math.sin(angle) * half_width, math.cos(angle) * half_width)
+        bumper = [(x, y), (x + side[0], y + side[1]), (x - side[0], y - side[1])]
+        if min(distancePointToPolygon(p, shape) for p in bumper) <= clearance:
+            near.append(d)
+    return near
+
+
+def front_entry(lane: Any, shape: Any, clearance: float, half_width: float, where: str) -> float:
+    """The first offset of :func:`front_near`: where the car's footprint enters the path
+    ``shape``. ``where`` names the lane for the error when it never does."""
+    near = front_near(lane, shape, clearance, half_width)
+    if not near:
+        raise SimulationError(f"{where} crosses no tester path")
+    return near[0]
 
 
 def sut_vehicle_type(sim: SumoSession, max_speed: float) -> None:

@@ -105,11 +105,13 @@ from avtest.sim.left_turn_planner import STOPPED_SPEED
 from avtest.sim.sumo.common import (
     DETERMINISTIC_PEDESTRIANS,
     DT,
+    GEOMETRY_SAMPLES,
     PEDESTRIAN_TYPE,
     SIM_STEP,
     SumoGrounding,
     all_way_stop_tester_types,
     drive,
+    front_entry,
     line_hold_type,
     load_meta,
     net_file,
@@ -161,7 +163,6 @@ PED_MARGIN = 0.8  # metres of crossing either side of the exit lane that count a
 PED_GONE = 2.4  # metres past the exit lane on the crossing where it stands once gone
 CAR_LENGTH = 5.0  # SUMO's default passenger car
 TESTER_CAR_TYPE = "tester_car"
-_SAMPLES = 20  # samples per metre where the geometry searches along a lane's shape
 
 
 @dataclass(frozen=True)
@@ -338,7 +339,8 @@ def cells_of(net_dir: Path) -> LeftTurnCells:
     corner = _corner(net_file(net_dir), crossing.getEdge().getID(), sut_out["out"], net_dir)
 
     def entry(shape: Any, clearance: float) -> float:
-        return round(stop_line + _entry(turn, shape, clearance, net_dir), 3)
+        where = f"network {net_dir.name}: the left turn"
+        return round(stop_line + front_entry(turn, shape, clearance, SUT_HALF, where), 3)
 
     return LeftTurnCells(
         sut_route=(sut_in["in"], sut_out["out"]),
@@ -392,33 +394,14 @@ def _nearest(lane: Any, path: Any) -> float:
     from sumolib.geomhelper import distancePointToPolygon, positionAtShapeOffset
 
     shape = lane.getShape()
-    n = int(lane.getLength() * _SAMPLES)
+    n = int(lane.getLength() * GEOMETRY_SAMPLES)
     best = min(
         range(n + 1),
-        key=lambda i: distancePointToPolygon(positionAtShapeOffset(shape, i / _SAMPLES), path),
+        key=lambda i: distancePointToPolygon(
+            positionAtShapeOffset(shape, i / GEOMETRY_SAMPLES), path
+        ),
     )
-    return round(best / _SAMPLES, 3)
-
-
-def _entry(turn: Any, shape: Any, clearance: float, net_dir: Path) -> float:
-    """The first offset on the ``turn`` lane where the system's front bumper (its centre and
-    both front corners, SUT_HALF to either side) comes within ``clearance`` metres of
-    ``shape``: where its footprint enters that path."""
-    from sumolib.geomhelper import (
-        distancePointToPolygon,
-        positionAtShapeOffset,
-        rotationAtShapeOffset,
-    )
-
-    path = turn.getShape()
-    for i in range(int(turn.getLength() * _SAMPLES) + 1):
-        d = i / _SAMPLES
-        (x, y), angle = positionAtShapeOffset(path, d), rotationAtShapeOffset(path, d)
-        side = (-math.sin(angle) * SUT_HALF, math.cos(angle) * SUT_HALF)
-        bumper = [(x, y), (x + side[0], y + side[1]), (x - side[0], y - side[1])]
-        if min(distancePointToPolygon(p, shape) for p in bumper) <= clearance:
-            return d
-    raise SimulationError(f"network {net_dir.name}: the left turn crosses no tester path")
+    return round(best / GEOMETRY_SAMPLES, 3)
 
 
 def _ped_zone(crossing: Any, exit_lane: Any) -> tuple[float, float]:
