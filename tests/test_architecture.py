@@ -23,7 +23,7 @@ LAYERS = [
     ("scenarios",),
     ("synthesis", "contracts"),
     ("logs", "logic"),
-    ("errors", "atomic", "progress", "jsonfile", "tomlfile", "__init__"),
+    ("errors", "atomic", "diskcache", "progress", "jsonfile", "tomlfile", "__init__"),
 ]
 
 

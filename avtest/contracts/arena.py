@@ -16,13 +16,16 @@ through an accepting state of P. The accepting lasso found is returned as a witn
 
 from __future__ import annotations
 
+import functools
 import itertools
+import sys
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import networkx as nx
 
+from avtest.diskcache import DiskCache, module_files, source_version
 from avtest.errors import SpecError
 from avtest.logic.automata import Automaton, translate
 from avtest.logic.boolean import boolean_clauses
@@ -248,14 +251,40 @@ class Arena:
         cached = self._sat.get(f)
         if cached is not None:
             return cached
-        verdict = Verdict(False)
-        for pos, negs in boolean_clauses(f):
-            lasso = self._clause_witness(conj(*pos), disj(*negs))
-            if lasso is not None:
-                verdict = Verdict(True, lasso)
-                break
+        disk = _satisfiable_cache()
+        key = disk.key((self._fingerprint(), str(f)))
+        stored = disk.get(key)
+        verdict = _verdict_of(stored) if stored is not None else None
+        if verdict is None:
+            verdict = Verdict(False)
+            for pos, negs in boolean_clauses(f):
+                lasso = self._clause_witness(conj(*pos), disj(*negs))
+                if lasso is not None:
+                    verdict = Verdict(True, lasso)
+                    break
+            disk.put(
+                key, {"holds": verdict.holds, "lasso": verdict.lasso and verdict.lasso.to_json()}
+            )
         self._sat[f] = verdict
         return verdict
+
+    def _fingerprint(self) -> str:
+        """What the arena's behaviours depend on, as text (the disk cache's key): its
+        variables and domains, dynamics, enforced names and, when explicit, its reachable
+        states and their successors."""
+        if not hasattr(self, "_print"):
+            parts = [
+                self.name,
+                repr([(k, type(d).__name__, str(d)) for k, d in sorted(self.variables.items())]),
+                str(self._dynamics),
+                repr(sorted(self.enforced.items())),
+            ]
+            if self.transitions is not None:
+                states = self._arena_states()
+                parts.append(repr([sorted(s.items()) for s in states]))
+                parts.append(repr(self._succ))
+            self._print = "\n".join(parts)
+        return self._print
 
     def valid(self, formula: Formula | str) -> Verdict:
         """Whether every behaviour satisfies the formula (counterexample lasso if not)."""
@@ -454,3 +483,24 @@ def _cycle_through(g: nx.DiGraph, node: tuple) -> list[tuple[tuple, tuple]] | No
     if best is None:
         return None
     return list(zip(best[:-1], best[1:]))
+
+
+@functools.cache
+def _satisfiable_cache() -> DiskCache:
+    """Satisfiability answers on disk, for this version of the decision procedure (the
+    sources of :mod:`avtest.logic` and of this module)."""
+    import avtest.logic
+
+    return DiskCache(
+        "satisfiable", source_version(module_files(avtest.logic, sys.modules[__name__]))
+    )
+
+
+def _verdict_of(stored: object) -> Verdict | None:
+    """A Verdict from its stored JSON (None when it is not one)."""
+    try:
+        lasso = stored["lasso"]  # type: ignore[index]
+        witness = None if lasso is None else Lasso(tuple(lasso["prefix"]), tuple(lasso["loop"]))
+        return Verdict(bool(stored["holds"]), witness)  # type: ignore[index]
+    except (KeyError, TypeError):
+        return None

@@ -15,7 +15,7 @@ equivalent formulas), which makes two things cheap and exact:
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -102,43 +102,47 @@ def truth_table(f: Formula, block_list: Sequence[Formula]) -> np.ndarray:
 def cover(minterms: set[int], dont_care: set[int], n: int) -> list[tuple[int, int]]:
     """Cubes (care mask, value) covering the minterms, each expanded greedily into the allowed set.
 
-    Every cube lies inside minterms ∪ dont_care and every minterm is in some cube.
+    Every cube lies inside minterms ∪ dont_care and every minterm is in some cube. The cubes
+    are grown from the smallest uncovered minterm, one variable at a time in index order, and
+    a cube whose minterms the others cover is dropped (in order); the sets are boolean arrays
+    over all 2^n minterms, a cube's members those m with m & care = value.
     """
-    allowed = minterms | dont_care
-    full = (1 << n) - 1
-    remaining = set(minterms)
+    size = 1 << n
+    index = np.arange(size, dtype=np.int64)
+    full = size - 1
+
+    def members(care: int, value: int) -> np.ndarray:
+        return (index & care) == value
+
+    def of(ms: set[int]) -> np.ndarray:
+        out = np.zeros(size, dtype=bool)
+        out[list(ms)] = True
+        return out
+
+    on = of(minterms)
+    allowed = on | of(dont_care)
+    remaining = on.copy()
     cubes: list[tuple[int, int]] = []
-
-    def members(care: int, value: int) -> Iterable[int]:
-        free = [i for i in range(n) if not care >> i & 1]
-        for bits in range(1 << len(free)):
-            m = value
-            for j, i in enumerate(free):
-                if bits >> j & 1:
-                    m |= 1 << i
-            yield m
-
-    while remaining:
-        m = min(remaining)
+    while remaining.any():
+        m = int(np.argmax(remaining))  # the smallest uncovered minterm
         care, value = full, m
         for i in range(n):
             trial_care = care & ~(1 << i)
             trial_value = value & trial_care
-            if all(x in allowed for x in members(trial_care, trial_value)):
+            if allowed[members(trial_care, trial_value)].all():
                 care, value = trial_care, trial_value
         cubes.append((care, value))
-        remaining -= set(members(care, value))
+        remaining &= ~members(care, value)
     # drop cubes made redundant by later, larger ones
-    kept: list[tuple[int, int]] = []
-    for i, cube in enumerate(cubes):
-        others = kept + cubes[i + 1 :]
-        own = set(members(*cube)) & minterms
-        covered = set()
-        for o in others:
-            covered |= set(members(*o)) & own
-        if covered != own:
-            kept.append(cube)
-    return kept
+    masks = [members(*cube) for cube in cubes]
+    kept: list[int] = []
+    for i in range(len(cubes)):
+        covered = np.zeros(size, dtype=bool)
+        for o in kept + list(range(i + 1, len(cubes))):
+            covered |= masks[o]
+        if (masks[i] & on & ~covered).any():
+            kept.append(i)
+    return [cubes[i] for i in kept]
 
 
 def _cube_formula(cube: tuple[int, int], literals: Sequence[Formula]) -> Formula:
