@@ -13,11 +13,10 @@ A :class:`Certificate` re-derives, from the product graphs and the cut edges alo
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from avtest.synthesis.product import ProductGraphs, coreachable
+from avtest.synthesis.product import ProductGraphs, coreachable, max_flow
 
 if TYPE_CHECKING:
     from avtest.synthesis.flow import FlowResult
@@ -68,58 +67,6 @@ class Certificate:
             "grouping_ok": self.grouping_ok,
             "problems": list(self.problems),
         }
-
-
-def max_flow(
-    n: int, edges: list[tuple[int, int]], sources: set[int], targets: set[int], usable: set[int]
-) -> int:
-    """Unit-capacity max flow (augmenting paths, BFS) over the edge ids in ``usable``.
-
-    Edges into a source or out of a target carry no flow (2.4).
-    """
-    if sources & targets:
-        return 0
-    cap: dict[tuple[int, int], int] = {}
-    adj: list[set[int]] = [set() for _ in range(n + 2)]
-    S, T = n, n + 1
-    for k in usable:
-        u, v = edges[k]
-        if u in targets or v in sources or u == v:
-            continue
-        cap[(u, v)] = cap.get((u, v), 0) + 1
-        cap.setdefault((v, u), 0)
-        adj[u].add(v)
-        adj[v].add(u)
-    big = len(usable) + 1
-    for s in sources:
-        cap[(S, s)] = big
-        cap.setdefault((s, S), 0)
-        adj[S].add(s)
-        adj[s].add(S)
-    for t in targets:
-        cap[(t, T)] = big
-        cap.setdefault((T, t), 0)
-        adj[t].add(T)
-        adj[T].add(t)
-    flow = 0
-    while True:
-        parent = {S: S}
-        queue = deque([S])
-        while queue and T not in parent:
-            x = queue.popleft()
-            for y in adj[x]:
-                if y not in parent and cap.get((x, y), 0) > 0:
-                    parent[y] = x
-                    queue.append(y)
-        if T not in parent:
-            return flow
-        y = T
-        while y != S:
-            x = parent[y]
-            cap[(x, y)] -= 1
-            cap[(y, x)] += 1
-            y = x
-        flow += 1
 
 
 def reachable(

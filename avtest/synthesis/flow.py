@@ -26,6 +26,16 @@ G_by after the cuts, a flow path has μ = 1 until it meets I (so μ ≥ f on reg
 on a bypass edge into T), and an optimal cut group contains an edge from μ = 1 to μ = 0 (else
 uncutting it keeps every bypass blocked and saves cuts). The exhaustive-search tests check that
 the answers are unchanged; on 5×5 random grids they cut the median solve time by about 10×.
+
+Without a time limit the model is solved flow level by level (:func:`_solve_by_levels`): the objective
+ranks cut sets by flow first, so for L = U, U − 1, … (U the max flow of G without cuts) the same
+model is solved with F ≥ L and the fewest cuts as objective, and the first level with an answer
+is the optimum once the levels above are proven empty. Proving the bound on the flow is where
+the one-shot model (``method="direct"``) spends most of its time: its relaxation lets fractional
+cuts route fractional flow, and the dual bound on F barely moves; an empty level is usually
+proven in under a second, a level's fewest cuts in seconds. With a time limit the one-shot
+model is the default: cut short, it still has an incumbent and a bound where the levels may
+have spent the time on a level above the answer.
 """
 
 from __future__ import annotations
@@ -39,10 +49,11 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 from avtest.errors import Inconsistent, Infeasible, SynthesisError
-from avtest.synthesis.product import ProductGraphs
+from avtest.synthesis.product import ProductGraphs, max_flow
 
 MODES = ("static", "reactive", "mixed")
 SOLVERS = ("auto", "highs", "cbc", "gurobi")
+METHODS = ("auto", "levels", "direct")
 
 
 @dataclass
@@ -330,6 +341,8 @@ def solve_flow(
     strengthen: bool = True,
     state_penalty: bool = False,
     keep_live: Mapping[int, Iterable[int]] | None = None,
+    method: str = "auto",
+    at_most_one: Iterable[Iterable[int]] = (),
 ) -> FlowResult:
     """Solve MILP-STATIC (4.14), MILP-REACTIVE (4.13) or MILP-MIXED (4.15) on the product graphs.
 
@@ -341,12 +354,20 @@ def solve_flow(
     most flow and fewest cuts, prefer those whose cut edges enter the fewest nodes of G.
     ``keep_live[q]``: nodes of G_sys that must keep a path to T_sys under C(q) too, as the
     sources of (c6)–(c8) do (the dead ends a certificate found, Remark 4.3).
+    ``method``: ``levels`` solves the same MILP flow level by level (:func:`_solve_by_levels`:
+    faster to a proof where the proof is within reach), ``direct`` hands the solver the
+    objective (4.9) at once (a better anytime answer when the time limit cuts it short);
+    ``auto`` (default): ``levels`` without a time limit, ``direct`` with one.
+    ``at_most_one``: sets of edges of which at most one cut group may be cut (MILP-AGENT: a
+    test agent blocks one place at a time).
     Raises Inconsistent (Sec. 4.5) and Infeasible (no cut vector satisfies the constraints, or
     none was found in time; then ``timed_out`` is set on the error).
     """
     import pulp
 
     check_consistency(pg)
+    if method not in METHODS:
+        raise SynthesisError(f"unknown method {method!r}: use {', '.join(METHODS)}")
     t0 = time.perf_counter()
     static = frozenset(static_transitions or ())
     if mode == "mixed":
@@ -393,7 +414,7 @@ def solve_flow(
                 f[k] for k in G.out[v] if k in f
             )
             n_cons += 1
-    prob += F >= 1
+    prob += (F >= 1, "flow_level")
     n_cons += 1
     # (c3)
     for k, gi in group_of.items():
@@ -468,6 +489,11 @@ def solve_flow(
         n_cons += cons
         n_cont += conts
         n_sys_flows = nets
+    for edges in at_most_one:
+        gis = sorted({group_of[k] for k in edges if k in group_of})
+        if len(gis) > 1:
+            prob += pulp.lpSum(d[gi] for gi in gis) <= 1
+            n_cons += 1
     # (c15) excluded cut sets
     for ex in exclude or ():
         gis = sorted({group_of[k] for k in ex if k in group_of})
@@ -478,21 +504,27 @@ def solve_flow(
 
     # an absolute gap below the smallest objective difference between two cut sets
     gap_abs = weight / (4 * len(G.nodes)) if state_penalty else weight / 4
-    solver_name, solver_obj = _make_solver(solver, time_limit, gap_abs, threads)
-    t1 = time.perf_counter()
-    try:
-        with _quiet_stdout():
-            prob.solve(solver_obj)
-    except pulp.PulpSolverError as e:
-        raise SynthesisError(f"solver {solver_name} failed: {e}") from None
-    seconds = time.perf_counter() - t1
-    status, bound, gap, raw = _status(prob, solver_name)
     model = {
         "binary": len(d),
         "continuous": n_cont,
         "constraints": n_cons,
         "system_flows": n_sys_flows,
     }
+    t1 = time.perf_counter()
+    if method == "auto":
+        method = "levels" if time_limit is None else "direct"
+    if method == "levels":
+        status, bound, gap, raw, values, levels = _solve_by_levels(
+            prob, F, penalty, d, pg, solver, time_limit, gap_abs, threads, mode
+        )
+        solver_name = _make_solver(solver, time_limit, gap_abs, threads)[0]
+    else:
+        solver_name, (status, bound, gap, raw) = _run_solver(
+            prob, solver, time_limit, gap_abs, threads
+        )
+        levels = []
+        values = [v.value() or 0.0 for v in d]
+    seconds = time.perf_counter() - t1
     if status == "infeasible":
         raise Infeasible(
             f"no {mode} test exists: every cut set that routes all runs through the test "
@@ -506,20 +538,12 @@ def solve_flow(
         )
         err.timed_out = True  # type: ignore[attr-defined]
         raise err
-    values = [v.value() or 0.0 for v in d]
-    if status == "feasible":
-        # anytime answer: the incumbent's flow need not be the max flow of its cuts; fix the
-        # cuts and let the solver maximize the flow for them
-        for v, x in zip(d, values):
-            v.lowBound = v.upBound = 1 if x > 0.5 else 0
-        _, polish = _make_solver(solver_name, time_limit, gap_abs, threads)
-        with _quiet_stdout():
-            prob.solve(polish)
-        values = [v.value() or 0.0 for v in d]
     cut_groups_on = [gi for gi, x in enumerate(values) if x > 0.5]
     cuts = sorted(k for gi in cut_groups_on for k in groups[gi])
-    flow_value = sum((f[k].value() or 0.0) for k in G.out[src] if k in f)
-    flow = int(round(flow_value))
+    # the flow of the answer's cuts (Lemma 4.7: the max flow of G without them), by graph
+    # search: an anytime incumbent's flow variables need not carry it
+    kept = set(range(nE)) - set(cuts)
+    flow = max_flow(len(G.nodes), G.edges, {src}, set(Tn), kept)
     rmap = reactive_map(pg, cuts)
     if mode == "static":
         obstacles = sorted({G.transition(k) for k in cuts})
@@ -548,8 +572,91 @@ def solve_flow(
         seconds=seconds,
         solver_status=raw,
         bidirectional=bidirectional,
-        extra={"build_seconds": build, "weight": weight},
+        extra={"build_seconds": build, "weight": weight, "method": method, "levels": levels},
     )
+
+
+def _run_solver(prob, solver: str, time_limit, gap_abs: float, threads):
+    """Solve prob once: (the solver's name, :func:`_status`)."""
+    import pulp
+
+    name, solver_obj = _make_solver(solver, time_limit, gap_abs, threads)
+    try:
+        with _quiet_stdout():
+            prob.solve(solver_obj)
+    except pulp.PulpSolverError as e:
+        raise SynthesisError(f"solver {name} failed: {e}") from None
+    return name, _status(prob, name)
+
+
+def _solve_by_levels(
+    prob, F, penalty, d, pg: ProductGraphs, solver: str, time_limit, gap_abs, threads, mode: str
+):
+    """The MILP's optimum flow level by level: the objective (4.9) ranks cut sets by flow first
+    and cuts second (the penalty stays below one unit of flow), so for L = U, U − 1, …, 1 (U the
+    max flow of G without cuts) the same model is solved with F ≥ L and the objective −penalty
+    (fewest cuts); the first level with an answer is the optimum once every level above it is
+    proven empty. Fixing F takes from the solver what it proves worst, a bound on the flow, and
+    leaves it a min-cut-like problem per level.
+
+    With a time limit, a level may take at most a quarter of it to be proven empty (an empty
+    level is usually proven in well under a second, or not at all), the last level what is
+    left. A level left unproven makes the answer below it ``feasible`` with that level as the
+    bound. Returns (status, bound, gap, raw status, cut values, per-level record)."""
+    import pulp
+
+    G = pg.G
+    start = time.perf_counter()
+    upper = max_flow(
+        len(G.nodes), G.edges, {pg.source}, set(pg.T), set(range(len(G.edges))) - set(pg.no_flow)
+    )
+    prob.setObjective(-penalty)
+    levels: list[dict] = []
+    unknown_above: int | None = None  # the highest level neither proven empty nor solved
+
+    def remaining() -> float | None:
+        return None if time_limit is None else time_limit - (time.perf_counter() - start)
+
+    def attempt(level: int, budget: float | None) -> tuple[str, float | None, str]:
+        t = time.perf_counter()
+        _, (status, bound, _, raw) = _run_solver(prob, solver, budget, gap_abs, threads)
+        levels.append({"flow": level, "status": status, "seconds": time.perf_counter() - t})
+        return status, bound, raw
+
+    for level in range(upper, 0, -1):
+        prob.constraints["flow_level"].constant = -level  # F − level ≥ 0
+        left = remaining()
+        if left is not None and left <= 0.01:
+            break
+        budget = left if (left is None or level == 1) else min(left, max(time_limit / 4, 1.0))
+        status, bound, raw = attempt(level, budget)
+        if status == "infeasible":
+            continue
+        if status == "none":
+            unknown_above = unknown_above or level
+            continue
+        values = [v.value() or 0.0 for v in d]
+        cut_term = pulp.value(-penalty) or 0.0
+        left = remaining()
+        if status == "feasible" and left is not None and left > 1.0:
+            # this level has answers: give the fewest cuts what is left of the time
+            again, bound2, raw2 = attempt(level, left)
+            better = again in ("optimal", "feasible") and (pulp.value(-penalty) or 0.0) >= cut_term
+            if better:
+                status, bound, raw = again, bound2, raw2
+                values = [v.value() or 0.0 for v in d]
+                cut_term = pulp.value(-penalty) or 0.0
+        objective = level + cut_term
+        if unknown_above is None:
+            top = objective if status == "optimal" else level + (bound or 0.0)
+        else:
+            top = float(unknown_above)
+        proven = status == "optimal" and unknown_above is None
+        gap = 0.0 if proven else max(top - objective, 0.0) / max(abs(objective), 1e-9)
+        return ("optimal" if proven else "feasible"), top, gap, raw, values, levels
+    if unknown_above is None and (time_limit is None or levels and len(levels) == upper):
+        return "infeasible", None, None, f"every flow level 1..{upper} is empty", [], levels
+    return "none", None, None, "time limit: no level solved", [], levels
 
 
 def _reachability(

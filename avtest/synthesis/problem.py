@@ -343,6 +343,11 @@ def result_json(pg: ProductGraphs, res, cert, strategy: Strategy, times: dict, n
         "solver": res.solver,
         "solver_status": res.solver_status,
         "gap": res.gap,
+        "bound": res.bound,
+        "flow_levels": [
+            {"flow": r["flow"], "status": r["status"], "seconds": round(r["seconds"], 4)}
+            for r in res.extra.get("levels", [])
+        ],
         "flow": res.flow,
         "n_cuts": res.n_cuts,
         "cuts": cuts,
@@ -388,7 +393,7 @@ def synthesize(
         return synthesize_agent(problem, pg, t_graph, solver, time_limit, plot)
     from avtest.progress import progress_bar
 
-    with progress_bar("MILP: re-solves keeping trapped states a way", None) as advance:
+    with progress_bar("MILP: re-solves keeping trapped states a way", None, lines=True) as advance:
         answer = solve_certified(
             pg,
             mode,
@@ -440,7 +445,7 @@ def synthesize_agent(
         raise SynthesisError("mode agent needs a [tester] section in the problem file")
     from avtest.progress import progress_bar
 
-    with progress_bar("MILP-AGENT: unrealizable cut sets excluded", None) as advance:
+    with progress_bar("MILP-AGENT: unrealizable cut sets excluded", None, lines=True) as advance:
         result = solve_agent(
             pg,
             problem.agent,
@@ -530,6 +535,20 @@ def format_text(out: dict) -> str:
             else ""
         ),
     ]
+    if out.get("flow_levels"):
+        said = {"infeasible": "empty", "none": "unknown (time limit)"}
+        lines.append(
+            "flow levels: "
+            + ", ".join(
+                f"{r['flow']} {said.get(r['status'], r['status'])} ({r['seconds']:.2f} s)"
+                for r in out["flow_levels"]
+            )
+            + (
+                f"; best bound {out['bound']:.4f}"
+                if out["status"] != "optimal" and out.get("bound") is not None
+                else ""
+            )
+        )
     for q, ts in out["reactive_map"].items():
         lines.append(f"  C({q}) = " + ", ".join(f"{a}->{b}" for a, b in ts))
     if out["mode"] == "agent":

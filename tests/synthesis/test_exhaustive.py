@@ -152,13 +152,14 @@ def _cases():
     return out
 
 
-def test_milp_matches_exhaustive_search_and_certifies():
+@pytest.mark.parametrize("method", ["levels", "direct"])
+def test_milp_matches_exhaustive_search_and_certifies(method):
     solved = agreed_infeasible = 0
     runs = 0
     for seed, pg, mode, static in _cases():
         truth = exhaustive(pg, mode, static)
         try:
-            res = solve_flow(pg, mode, static)
+            res = solve_flow(pg, mode, static, method=method)
         except Infeasible:
             assert truth is None, f"seed {seed}: MILP infeasible, exhaustive search found {truth}"
             agreed_infeasible += 1

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from avtest.errors import Inconsistent, Infeasible
+from avtest.errors import Inconsistent, Infeasible, SynthesisError
 from avtest.synthesis.certificate import certify
 from avtest.synthesis.flow import cut_groups, solve_flow
 from avtest.synthesis.product import build_product_graphs
@@ -151,3 +151,24 @@ def test_anytime_returns_best_solution_with_status_and_certificate():
         cert = _certify(pg, res)
         assert cert.bypass_flow == 0 and cert.flow_ok
     assert seen, "no solution within 8 s"
+
+
+def test_levels_prove_the_levels_above_the_optimum_empty():
+    """Solved level by level (the default), the answer is the one-shot MILP's, and each flow
+    level above it was proven empty before the optimum's level was solved."""
+    for pg, mode in ((example_4_2(), "reactive"), (example_4_1(), "static")):
+        direct = solve_flow(pg, mode, method="direct")
+        by_levels = solve_flow(pg, mode)
+        assert by_levels.extra["method"] == "levels"
+        assert (by_levels.status, by_levels.flow, by_levels.n_cuts) == (
+            direct.status,
+            direct.flow,
+            direct.n_cuts,
+        )
+        assert by_levels.objective == pytest.approx(direct.objective)
+        record = by_levels.extra["levels"]
+        assert [r["flow"] for r in record] == list(range(record[0]["flow"], direct.flow - 1, -1))
+        assert all(r["status"] == "infeasible" for r in record[:-1])
+        assert record[-1]["status"] == "optimal"
+    with pytest.raises(SynthesisError, match="unknown method"):
+        solve_flow(example_4_2(), "reactive", method="fast")
