@@ -344,6 +344,36 @@ class AgentResult:
         return rows
 
 
+def one_place_at_a_time(pg: ProductGraphs, static: frozenset[tuple[str, str]]) -> list[list[int]]:
+    """Per node of G, its harness edges outside the static area that lead to different places,
+    when there are two or more: the agent blocks a move by standing on its target (g6), so at
+    most one of those places can be blocked while the system is at that node.
+
+    As constraints of MILP-AGENT they lose no answer: (g6) cannot hold at a node the system
+    reaches with two such cuts, and a cut at a node it cannot reach removes no flow, bypass or
+    system path, so dropping it gives an answer at least as good. That last step needs each cut
+    decision to be a cut at that node only, so a move tied to other nodes (the same move at
+    another fuel level, :func:`~avtest.synthesis.flow.cut_key`) takes no part."""
+    from avtest.synthesis.flow import cut_key
+
+    G = pg.G
+    sources: dict[object, set[int]] = {}
+    for k in pg.harness_edges:
+        sources.setdefault(cut_key(pg, k, static), set()).add(G.edges[k][0])
+    by_node: dict[int, dict[str, list[int]]] = {}
+    for k in sorted(pg.harness_edges):
+        tr = G.transition(k)
+        u = G.edges[k][0]
+        if tr in static or sources[cut_key(pg, k, static)] != {u}:
+            continue
+        by_node.setdefault(u, {}).setdefault(pg.ts.position(tr[1]), []).append(k)
+    return [
+        [k for ks in places.values() for k in ks]
+        for _, places in sorted(by_node.items())
+        if len(places) > 1
+    ]
+
+
 def _env_moves(game: GR1Game, st: dict) -> list[dict]:
     s = game.index(st)
     lo, hi = game.half_start[s], game.half_start[s + 1]
@@ -366,6 +396,7 @@ def solve_agent(
     """
     ts = pg.ts
     static = static_area(ts, agent) & ts.harness
+    one_place = one_place_at_a_time(pg, static)
     excluded: list[list[int]] = []
     keep_live: dict[int, set[int]] = {}  # states answers trapped (Remark 4.3, lazily)
     t_opt = t_ctrl = t_cert = 0.0
@@ -381,6 +412,7 @@ def solve_agent(
                 exclude=excluded,
                 state_penalty=True,
                 keep_live=keep_live,
+                at_most_one=one_place,
             )
         except Infeasible as e:
             n = len(excluded)

@@ -214,3 +214,20 @@ def test_g8_bounds_the_turns_on_a_blocking_place(budget):
                 else:
                     assert nxt["held"] == 0
     assert longest == budget
+
+
+def test_one_place_at_a_time_loses_no_answer(solved, monkeypatch):
+    """The agent blocks one place at a time: with those constraints MILP-AGENT reaches the same
+    flow and cut count as without them, and its answers never ask for two places at a node."""
+    name, problem, pg, result = solved
+    static = static_area(problem.ts, problem.agent) & problem.ts.harness
+    cliques = agents.one_place_at_a_time(pg, static)
+    cuts = set(result.flow.cuts)
+    for edges in cliques:
+        places = {pg.ts.position(pg.G.transition(k)[1]) for k in edges}
+        assert len(places) >= 2 and len({pg.G.edges[k][0] for k in edges}) == 1
+        assert len({pg.ts.position(pg.G.transition(k)[1]) for k in edges if k in cuts}) <= 1
+    monkeypatch.setattr(agents, "one_place_at_a_time", lambda pg, static: [])
+    plain = solve_agent(pg, problem.agent)
+    assert (plain.flow.flow, plain.flow.n_cuts) == (result.flow.flow, result.flow.n_cuts)
+    assert plain.n_excluded >= result.n_excluded
