@@ -93,21 +93,23 @@ def _cmd_check(args: argparse.Namespace) -> int:
 # the options of each benchmark suite (--json: all of them) and their defaults
 _BENCH_OPTIONS = {
     "logic": ("repeats", "max_props"),
-    "flow": ("sizes", "instances", "time_limit", "modes", "solver", "seed"),
+    "flow": ("sizes", "instances", "time_limit", "modes", "solver", "seed", "method"),
     "sim": ("repeats",),
     "strategy": ("repeats",),
     "agent": ("repeats",),
-    "campaign": (),
+    "campaign": ("repeats",),
 }
+_SUITE_DEFAULTS = {"campaign": {"repeats": 3}}
 _BENCH_DEFAULTS = {
     "repeats": 5,
     "max_props": 6,
-    "sizes": [5, 10, 15, 20],
-    "instances": 25,
-    "time_limit": 60.0,
+    "sizes": [5, 10],
+    "instances": 2,
+    "time_limit": 10.0,
     "modes": ["reactive", "static"],
     "solver": "auto",
     "seed": 0,
+    "method": "auto",
 }
 
 
@@ -122,7 +124,8 @@ def _bench_options(args: argparse.Namespace) -> None:
             named = users[0] if len(users) == 1 else ", ".join(users[:-1]) + " and " + users[-1]
             raise _UsageError(f"bench {args.suite} takes no {flag} (an option of bench {named})")
         if getattr(args, name) is None:
-            setattr(args, name, _BENCH_DEFAULTS[name])
+            default = _SUITE_DEFAULTS.get(args.suite, {}).get(name, _BENCH_DEFAULTS[name])
+            setattr(args, name, default)
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -141,6 +144,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             modes=args.modes,
             solver=args.solver,
             seed=args.seed,
+            method=args.method,
             as_json=args.json,
         )
     if args.suite == "strategy":
@@ -150,7 +154,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.suite == "campaign":
         from avtest.bench.campaign import run_campaign_bench
 
-        return run_campaign_bench(as_json=args.json)
+        return run_campaign_bench(repeats=args.repeats, as_json=args.json)
     if args.suite == "agent":
         from avtest.bench.agent import run_agent_bench
 
@@ -584,7 +588,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--repeats",
         type=_bounded_int(1, 100),
-        help="logic, sim, strategy, agent: repeats per row, the median reported (1-100, default 5)",
+        help="logic, sim, strategy, agent, campaign: repeats per row, the median reported "
+        "(1-100, default 5; campaign: 3, interleaved)",
     )
     p.add_argument(
         "--max-props",
@@ -595,17 +600,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--sizes",
         type=_grid_sizes,
-        help="flow: grid sizes n for n×n grids, comma-separated (default 5,10,15,20)",
+        help="flow: grid sizes n for n×n grids, comma-separated (default 5,10; the thesis: 5,10,15,20)",
     )
     p.add_argument(
         "--instances",
         type=_bounded_int(1, 1000),
-        help="flow: instances per row (1-1000, default 25)",
+        help="flow: instances per row (1-1000, default 2; the thesis: 25)",
     )
     p.add_argument(
         "--time-limit",
         type=_seconds,
-        help="flow: seconds per MILP (up to 86400, default 60)",
+        help="flow: seconds per MILP (up to 86400, default 10; the thesis: 60)",
     )
     p.add_argument(
         "--modes",
@@ -620,6 +625,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--seed", type=_bounded_int(0, 2**31 - 1), help="flow: seed of the random grids (default 0)"
+    )
+    p.add_argument(
+        "--method",
+        choices=["auto", "levels", "direct"],
+        help="flow: levels (the MILP solved flow level by level, fewest cuts per level), "
+        "direct (the objective (4.9) handed to the solver at once) or auto (default: levels "
+        "without a time limit, direct with one)",
     )
     p.set_defaults(func=_cmd_bench)
 

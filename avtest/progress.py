@@ -6,6 +6,7 @@ Shared by every layer, like :mod:`avtest.errors`; it imports nothing from avtest
 from __future__ import annotations
 
 import sys
+import time
 from contextlib import contextmanager
 
 from rich.console import Console
@@ -14,10 +15,33 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 __all__ = ["progress_bar"]
 
 
+LINE_EVERY = 10.0  # seconds between plain progress lines
+
+
 @contextmanager
-def progress_bar(description: str, total: int | None):
-    """A progress bar on stderr (hidden when stderr is not a terminal); yields advance()."""
+def progress_bar(description: str, total: int | None, lines: bool = False):
+    """A progress bar on stderr; yields advance(). Without a terminal the bar is hidden, and
+    ``lines`` prints a plain line instead (``description: done/total, elapsed``), at most one
+    per ``LINE_EVERY`` seconds and one at the end, for long work run from scripts or CI."""
     console = Console(file=sys.stderr)
+    if lines and not console.is_terminal:
+        start = time.monotonic()
+        state = {"done": 0, "said": start}
+
+        def say() -> None:
+            of = f"/{total}" if total is not None else ""
+            elapsed = time.monotonic() - start
+            print(f"{description}: {state['done']}{of} done, {elapsed:.0f} s", file=sys.stderr)
+
+        def advance() -> None:
+            state["done"] += 1
+            now = time.monotonic()
+            if now - state["said"] >= LINE_EVERY or state["done"] == total:
+                state["said"] = now
+                say()
+
+        yield advance
+        return
     with Progress(
         TextColumn("{task.description}"),
         BarColumn(),

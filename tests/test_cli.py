@@ -161,7 +161,7 @@ def test_bench_options_are_checked_per_suite(capsys):
             ["bench", "logic", "--sizes", "10"],
             "bench logic takes no --sizes (an option of bench flow)",
         ),
-        (["bench", "campaign", "--repeats", "2"], "bench campaign takes no --repeats"),
+        (["bench", "campaign", "--sizes", "5"], "bench campaign takes no --sizes"),
         (["bench", "agent", "--seed", "3"], "bench agent takes no --seed"),
         (["bench", "logic", "--repeats", "0"], "must be between 1 and 100"),
         (["bench", "flow", "--modes", "static,foo"], "modes are static, reactive or mixed"),

@@ -37,7 +37,7 @@ def run_agent_bench(repeats: int = 3, as_json: bool = False) -> int:
     """Print the table; exit code 1 when a controller synthesis takes 1 s or more."""
     rows = []
     folder = problems_dir()
-    with progress_bar("bench agent", len(THESIS) * repeats) as advance:
+    with progress_bar("bench agent", len(THESIS) * repeats, lines=True) as advance:
         for stem, thesis in THESIS.items():
             path = folder / f"{stem}.toml"
             if not path.is_file():
@@ -77,6 +77,8 @@ def run_agent_bench(repeats: int = 3, as_json: bool = False) -> int:
                 }
             )
     ok = all(r["controller"] < CONTROLLER_GOAL for r in rows)
+    for r in rows:
+        r["same_problem"] = r["T"] == r["thesis"]["T"]
     if as_json:
         print(json.dumps({"rows": rows, "controller_goal_s": CONTROLLER_GOAL, "ok": ok}, indent=2))
         return 0 if ok else 1
@@ -99,9 +101,10 @@ def run_agent_bench(repeats: int = 3, as_json: bool = False) -> int:
     table = []
     for r in rows:
         t = r["thesis"]
+        same = r["same_problem"]
         table.append(
             [
-                r["experiment"],
+                r["experiment"] + ("" if same else " (modelled on)"),
                 f"{r['T'][0]}/{r['T'][1]}",
                 f"{r['graph']:.4f}",
                 f"{t['graph']:.4f}",
@@ -120,6 +123,15 @@ def run_agent_bench(repeats: int = 3, as_json: bool = False) -> int:
     print(format_table(headers, table))
     print(
         f"median of {repeats}; thesis figures from Table A.5 (TuLiP controllers, M2 Mac); "
-        f"goal: controller below {CONTROLLER_GOAL:.0f} s: {'met' if ok else 'NOT met'}"
+        "modelled on: our problem file is not the thesis's (|T| differs from Table A.4), so its "
+        "figures are not comparable one to one"
     )
+    slower = [
+        f"{r['experiment']} ({r['opt']:.2f} s, thesis {r['thesis']['opt']:.4f} s)"
+        for r in rows
+        if r["opt"] > r["thesis"]["opt"]
+    ]
+    if slower:
+        print("MILP-AGENT slower than the thesis: " + "; ".join(slower))
+    print(f"goal: controller below {CONTROLLER_GOAL:.0f} s: {'met' if ok else 'NOT met'}")
     return 0 if ok else 1

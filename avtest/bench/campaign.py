@@ -1,13 +1,14 @@
 """``avtest bench campaign``: runs per minute of a campaign on 1 and 2 local processes and Dask.
 
 The campaign is the pedestrian test (t2 ‖ t3, a correct and a faulty component-av) over a range of
-seeds, written to a temporary folder; each executor runs it from
-scratch (process start-up included), and the verdicts must agree.
+seeds, written to a temporary folder; each executor runs it from scratch (process start-up
+included), interleaved and repeated, and the verdicts must agree.
 """
 
 from __future__ import annotations
 
 import json
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -42,78 +43,107 @@ faults = ["planner_ignores_pedestrians"]
 """
 
 
-def run_campaign_bench(seeds: int = 24, as_json: bool = False) -> int:
-    """Print the table (exit code 0: the speed-up is reported, not enforced)."""
+def run_campaign_bench(seeds: int = 24, repeats: int = 3, as_json: bool = False) -> int:
+    """Print the table (exit code 0: the speed-up is reported, not enforced).
+
+    Each executor runs the whole campaign (planning, runs, report: what the user waits for)
+    ``repeats`` times, interleaved — round r starts with the r-th executor — after one warm-up
+    campaign, so every executor meets the same warm state (the structure-check cache, the
+    file cache); the median, min and max are reported, and the speed-up is the ratio of medians.
+    """
     executors = [
         ("1 local process", Executor(workers=1)),
         ("2 local processes", Executor(workers=2)),
         ("Dask, 2 local workers", Executor(dask_local=2)),
     ]
-    rows, verdicts = [], []
-    with tempfile.TemporaryDirectory() as tmp, progress_bar("bench campaign", 3) as advance:
+    times: dict[str, list[float]] = {name: [] for name, _ in executors}
+    errors: dict[str, str] = {}
+    runs: dict[str, int] = {}
+    verdicts = []
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        progress_bar("bench campaign", 1 + repeats * len(executors), lines=True) as advance,
+    ):
         root = Path(tmp)
         (root / "campaigns").mkdir()
         path = root / "campaigns" / "bench.toml"
         path.write_text(_CAMPAIGN.format(seeds=list(range(1, seeds + 1))))
-        # planning (structure checks, the same for every executor) is timed once and reported
-        # apart: the executors differ only in how the runs execute
         t0 = time.perf_counter()
-        plan_campaign(load_campaign(path))
-        planning = time.perf_counter() - t0
-        for i, (name, executor) in enumerate(executors):
-            t0 = time.perf_counter()
-            try:
-                summary = run_campaign(path, root / f"out{i}", executor=executor)
-            except AvtestError as e:
-                rows.append({"executor": name, "error": e.one_line()})
+        plan_campaign(load_campaign(path))  # warm-up: the structure checks reach the cache
+        warm_up = time.perf_counter() - t0
+        advance()
+        for r in range(repeats):
+            for i in range(len(executors)):
+                name, executor = executors[(i + r) % len(executors)]
+                if name in errors:
+                    advance()
+                    continue
+                t0 = time.perf_counter()
+                try:
+                    summary = run_campaign(path, root / f"out{r}_{i}", executor=executor)
+                except AvtestError as e:
+                    errors[name] = e.one_line()
+                    advance()
+                    continue
+                times[name].append(time.perf_counter() - t0)
+                runs[name] = len(summary["runs"])
+                verdicts.append([v["verdict"] for v in summary["runs"]])
                 advance()
-                continue
-            seconds = time.perf_counter() - t0
-            n = len(summary["runs"])
-            verdicts.append([r["verdict"] for r in summary["runs"]])
-            running = max(seconds - planning, 1e-9)
-            rows.append(
-                {
-                    "executor": name,
-                    "runs": n,
-                    "seconds": seconds,
-                    "running_seconds": running,
-                    "runs_per_min": 60 * n / running,
-                }
-            )
-            advance()
-    base = rows[0].get("running_seconds")
-    for r in rows:
-        if base and "running_seconds" in r:
-            r["speedup"] = base / r["running_seconds"]
+    rows = []
+    for name, _ in executors:
+        ts = times[name]
+        if not ts:
+            rows.append({"executor": name, "error": errors.get(name, "no run")})
+            continue
+        median = statistics.median(ts)
+        rows.append(
+            {
+                "executor": name,
+                "runs": runs[name],
+                "repeats": len(ts),
+                "seconds_median": median,
+                "seconds_min": min(ts),
+                "seconds_max": max(ts),
+                "runs_per_min": 60 * runs[name] / median,
+            }
+        )
+    base = rows[0].get("seconds_median")
+    for row in rows:
+        if base and "seconds_median" in row:
+            row["speedup"] = base / row["seconds_median"]
     agree = all(v == verdicts[0] for v in verdicts)
     if as_json:
         print(
             json.dumps(
-                {"rows": rows, "planning_seconds": planning, "verdicts_agree": agree}, indent=2
+                {
+                    "rows": rows,
+                    "repeats": repeats,
+                    "warm_up_planning_seconds": warm_up,
+                    "verdicts_agree": agree,
+                    "goal_speedup": SPEEDUP_GOAL,
+                },
+                indent=2,
             )
         )
         return 0
     table = [
         [
-            r["executor"],
-            r.get("runs", "-"),
-            f"{r['seconds']:.1f}" if "seconds" in r else r.get("error", "-"),
-            f"{r['running_seconds']:.1f}" if "running_seconds" in r else "-",
-            f"{r['runs_per_min']:.0f}" if "runs_per_min" in r else "-",
-            f"{r['speedup']:.2f}" if "speedup" in r else "-",
+            row["executor"],
+            row.get("runs", "-"),
+            f"{row['seconds_median']:.1f}" if "seconds_median" in row else row.get("error", "-"),
+            f"{row['seconds_min']:.1f}" if "seconds_min" in row else "-",
+            f"{row['seconds_max']:.1f}" if "seconds_max" in row else "-",
+            f"{row['runs_per_min']:.0f}" if "runs_per_min" in row else "-",
+            f"{row['speedup']:.2f}" if "speedup" in row else "-",
         ]
-        for r in rows
+        for row in rows
     ]
-    headers = ["executor", "runs", "total s", "running s", "runs/min", "speed-up"]
+    headers = ["executor", "runs", "median s", "min s", "max s", "runs/min", "speed-up"]
     print(format_table(headers, table))
     print(
-        f"planning (load, compose, check the structures; the same for every executor) "
-        f"{planning:.1f} s, not in 'running'"
-    )
-    print(
-        f"pedestrian campaign, {seeds} seeds x 2 runs; verdicts "
-        f"{'agree' if agree else 'DIFFER'} across executors; goal: speed-up >= {SPEEDUP_GOAL}"
-        " on 2 cores"
+        f"pedestrian campaign, {seeds} seeds x 2 runs, each executor {repeats} times interleaved "
+        f"after a warm-up (planning {warm_up:.1f} s); times: the whole campaign (planning, "
+        f"runs, report); verdicts {'agree' if agree else 'DIFFER'} across executors; goal: "
+        f"speed-up >= {SPEEDUP_GOAL} on 2 cores"
     )
     return 0

@@ -4,8 +4,12 @@ For each grid size n×n and each specification family of Tables 4.2–4.4, ``ins
 layouts (fixed seeds; a layout whose problem data are inconsistent or whose reactive MILP is
 infeasible is replaced by another, as in the thesis) are built and solved with MILP-REACTIVE and
 MILP-STATIC under a time limit. Reported per row: median and interquartile range of the
-graph-construction time and of each solve time, median flow and cuts, the share of instances
-solved to proven optimality, next to the thesis's means (Gurobi, M2 Mac).
+graph-construction time and of what each MILP makes the user wait (model building and every
+solve; a capped run counts at its full time and is marked), how many instances were proven
+optimal, capped with an answer, or capped with none, how many answers the certificate accepts,
+median flow and cuts, next to the thesis's means (Gurobi, M2 Mac, its own random grids: modelled
+on, not the same instances). The defaults finish in a few minutes; the thesis's tables are
+``--sizes 5,10,15,20 --instances 25 --time-limit 60`` (hours).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import time
 
 from avtest.bench.table import format_table, progress_bar
 from avtest.errors import Inconsistent, Infeasible, SpecError, SynthesisError
+from avtest.synthesis.certificate import certify_result
 from avtest.synthesis.flow import solve_flow
 from avtest.synthesis.product import build_product_graphs
 from avtest.synthesis.transition_system import from_grid
@@ -85,8 +90,11 @@ def _quartiles(xs: list[float]) -> tuple[float, float, float]:
     return q[0], statistics.median(xs), q[2]
 
 
-def run_instance(n: int, family: int, seed: int, modes, time_limit: float, solver: str) -> dict:
-    """One layout (replaced until consistent and reactive-feasible); times and results per mode."""
+def run_instance(
+    n: int, family: int, seed: int, modes, time_limit: float, solver: str, method: str = "auto"
+) -> dict:
+    """One layout (replaced until consistent and reactive-feasible); per mode what the user
+    waits for (model building and every solve, ``seconds``), the answer, and its certificate."""
     _, _, phi_sys, phi_test, props = FAMILIES[family]
     rng = random.Random(seed)
     for attempt in range(50):
@@ -103,22 +111,31 @@ def run_instance(n: int, family: int, seed: int, modes, time_limit: float, solve
         out: dict = {"graph": t_graph, "attempt": attempt, "G": list(pg.G.size), "modes": {}}
         replaced = False
         for mode in modes:
+            t1 = time.perf_counter()
             try:
-                res = solve_flow(pg, mode, solver=solver, time_limit=time_limit)
+                res = solve_flow(pg, mode, solver=solver, time_limit=time_limit, method=method)
             except Infeasible as e:
-                if mode == modes[0] and not getattr(e, "timed_out", False):
+                timed_out = getattr(e, "timed_out", False)
+                if mode == modes[0] and not timed_out:
                     replaced = True  # an infeasible layout is replaced (Sec. 4.10)
                     break
-                status = "none" if getattr(e, "timed_out", False) else "infeasible"
-                out["modes"][mode] = {"status": status, "seconds": time_limit}
+                out["modes"][mode] = {
+                    "status": "none" if timed_out else "infeasible",
+                    "seconds": time.perf_counter() - t1,
+                    "capped": timed_out,
+                }
                 continue
+            seconds = time.perf_counter() - t1
             out["modes"][mode] = {
                 "status": res.status,
-                "seconds": res.seconds,
+                "seconds": seconds,
+                "solver_seconds": res.seconds,
+                "capped": res.status != "optimal",
                 "flow": res.flow,
                 "cuts": res.n_cuts,
                 "gap": res.gap,
                 "binary": res.model["binary"],
+                "certified": certify_result(pg, res).holds,
             }
         if not replaced:
             return out
@@ -126,12 +143,13 @@ def run_instance(n: int, family: int, seed: int, modes, time_limit: float, solve
 
 
 def run_flow_bench(
-    sizes=(5, 10, 15, 20),
-    instances: int = 25,
-    time_limit: float = 60.0,
+    sizes=(5, 10),
+    instances: int = 2,
+    time_limit: float = 10.0,
     modes=("reactive", "static"),
     solver: str = "auto",
     seed: int = 0,
+    method: str = "auto",
     as_json: bool = False,
 ) -> int:
     """Print the Section 4.10 tables; returns the exit code. ``modes=["graph"]``: graphs only."""
@@ -141,10 +159,10 @@ def run_flow_bench(
         raise SynthesisError(f"bench flow: unknown mode {unknown[0]!r} (static, reactive, graph)")
     jobs = [(fi, n, i) for fi in range(len(FAMILIES)) for n in sizes for i in range(instances)]
     results: dict[tuple[int, int], list[dict]] = {}
-    with progress_bar("flow bench", len(jobs)) as advance:
+    with progress_bar("flow bench", len(jobs), lines=True) as advance:
         for fi, n, i in jobs:
             r = run_instance(
-                n, fi, seed * 100003 + fi * 1009 + n * 101 + i, modes, time_limit, solver
+                n, fi, seed * 100003 + fi * 1009 + n * 101 + i, modes, time_limit, solver, method
             )
             results.setdefault((fi, n), []).append(r)
             advance()
@@ -172,6 +190,12 @@ def run_flow_bench(
             row[mode] = {
                 "solve_median": s50,
                 "solve_iqr": [s25, s75],
+                "instances": len(ms),
+                "optimal": sum(m["status"] == "optimal" for m in ms),
+                "capped_with_answer": sum(m["status"] == "feasible" for m in ms),
+                "capped_no_answer": sum(m["status"] == "none" for m in ms),
+                "infeasible": sum(m["status"] == "infeasible" for m in ms),
+                "certified": sum(bool(m.get("certified")) for m in ms),
                 "optimal_share": (sum(m["status"] == "optimal" for m in ms) / len(ms))
                 if ms
                 else None,
@@ -184,12 +208,23 @@ def run_flow_bench(
         rows.append(row)
     if as_json:
         print(
-            json.dumps({"rows": rows, "time_limit": time_limit, "instances": instances}, indent=2)
+            json.dumps(
+                {
+                    "rows": rows,
+                    "time_limit": time_limit,
+                    "instances": instances,
+                    "method": method,
+                    "seconds": "model building and every solve (what the user waits for)",
+                    "thesis": "means over the thesis's own random grids (Gurobi, M2 Mac): "
+                    "modelled on, not the same instances",
+                },
+                indent=2,
+            )
         )
         return 0
     print(
         f"flow synthesis on random n×n grids, {instances} instances per row, seed {seed}, "
-        f"time limit {time_limit:g} s (medians; [25%, 75%])"
+        f"time limit {time_limit:g} s, method {method} (medians; [25%, 75%])"
     )
     head = ["family", "|AP|", "n", "G nodes", "graph s", "thesis s", "x faster"]
     table = []
@@ -204,13 +239,13 @@ def run_flow_bench(
                 r["family"],
                 r["AP"],
                 r["size"],
-                r["G_nodes"],
+                _num(r["G_nodes"]),
                 r["graph_median"],
                 r["thesis_graph"],
                 ratio,
             ]
         )
-    print("\nGraph construction (Table 4.2)")
+    print("\nGraph construction (Table 4.2; thesis: its own grids, modelled on)")
     print(format_table(head, table))
     for mode in modes:
         print(f"\nMILP-{mode.upper()} (Table {'4.3' if mode == 'reactive' else '4.4'})")
@@ -222,30 +257,55 @@ def run_flow_bench(
             "25%",
             "75%",
             "optimal",
+            "capped",
+            "no answer",
+            "certified",
             "flow",
             "cuts",
-            "thesis s",
+            "thesis s*",
         ]
         table = []
         for r in rows:
             m = r[mode]
-            share = None if m["optimal_share"] is None else f"{100 * m['optimal_share']:.0f}%"
+            k = m["instances"]
             table.append(
                 [
                     r["family"],
                     r["AP"],
                     r["size"],
-                    m["solve_median"],
-                    m["solve_iqr"][0],
-                    m["solve_iqr"][1],
-                    share,
-                    m["flow_median"],
-                    m["cuts_median"],
+                    _capped(m["solve_median"], time_limit),
+                    _capped(m["solve_iqr"][0], time_limit),
+                    _capped(m["solve_iqr"][1], time_limit),
+                    f"{m['optimal']}/{k}",
+                    m["capped_with_answer"],
+                    m["capped_no_answer"],
+                    f"{m['certified']}/{k - m['capped_no_answer'] - m['infeasible']}",
+                    _num(m["flow_median"]),
+                    _num(m["cuts_median"]),
                     m["thesis_solve"],
                 ]
             )
         print(format_table(head, table))
+    print(
+        "\nsolve s: model building and every solve, what the user waits for; a time at the "
+        "limit (marked >=) is a capped run, counted under capped (an answer, not proven "
+        "optimal) or no answer; optimal: proven (flow and cuts, gap 0); certified: answers "
+        "that pass the graph-search certificate. * thesis: means over its own random grids "
+        "(Gurobi, M2 Mac), modelled on, not the same instances."
+    )
     return 0
+
+
+def _num(x: float | None) -> str | None:
+    """A median count as printed: 3, 2.5."""
+    return None if x is None else f"{x:g}"
+
+
+def _capped(seconds: float | None, time_limit: float) -> str | None:
+    """A time, marked when it reached the time limit (a capped run, not a solve time)."""
+    if seconds is None:
+        return None
+    return f">={seconds:.1f}" if seconds >= time_limit else f"{seconds:.3f}"
 
 
 def _thesis(table, fi: int, n: int):

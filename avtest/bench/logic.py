@@ -49,7 +49,7 @@ def run_logic_bench(max_props: int = 6, repeats: int = 5, as_json: bool = False)
                 jobs.append((name, n, formula))
     jobs.append(("mixed (issue target)", 5, TARGET))
     rows = []
-    with progress_bar("translating", len(jobs)) as advance:
+    with progress_bar("translating", len(jobs), lines=True) as advance:
         for name, n, formula in jobs:
             seconds, aut = median_seconds(lambda f=formula: translate(f), repeats)
             rows.append(

@@ -134,7 +134,7 @@ def run_sim_bench(repeats: int = 5, as_json: bool = False) -> int:
     if not net_dir.is_dir():
         raise SimulationError(f"network crosswalk not found in {net_dir.parent}")
     busy = busy_street(load_meta(net_dir))
-    with progress_bar("bench sim", 4 * repeats) as advance:
+    with progress_bar("bench sim", 4 * repeats, lines=True) as advance:
         scenes = [
             _scene(net_dir, "pedestrian", None, repeats, advance),
             _scene(net_dir, "busy street", busy, repeats, advance),

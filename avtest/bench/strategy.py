@@ -60,7 +60,7 @@ def run_strategy_bench(
 ) -> int:
     """Print the tables; the exit code is 1 if a filter at the longest track misses 1 s."""
     rows, turns = [], []
-    with progress_bar("bench strategy", len(tracks) + len(conflict_rounds)) as advance:
+    with progress_bar("bench strategy", len(tracks) + len(conflict_rounds), lines=True) as advance:
         for track in tracks:
             row = _row(
                 lambda track=track: lc.lane_change_game(track),

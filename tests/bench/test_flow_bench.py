@@ -1,0 +1,46 @@
+"""`avtest bench flow` says which figures hit the time limit, times what the user waits for,
+and certifies every answer."""
+
+from __future__ import annotations
+
+import json
+
+from avtest.bench.flow import run_flow_bench
+
+
+def test_proven_answers_are_certified_and_counted(capsys):
+    assert run_flow_bench(sizes=(5,), instances=1, time_limit=10, as_json=True) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert "model building" in out["seconds"] and "modelled on" in out["thesis"]
+    for row in out["rows"]:
+        for mode in ("reactive", "static"):
+            m = row[mode]
+            answered = m["instances"] - m["capped_no_answer"] - m["infeasible"]
+            assert m["certified"] == answered  # every answer passes the graph search
+            assert (
+                m["optimal"] + m["capped_with_answer"] + m["capped_no_answer"] + m["infeasible"]
+                == m["instances"]
+            )
+    # 5×5 reachability with one proposition is proven within the limit
+    first = out["rows"][0]
+    assert first["size"] == 5 and first["reactive"]["optimal"] == 1
+
+
+def test_a_time_limit_hit_is_marked_and_counted_apart(capsys):
+    assert run_flow_bench(sizes=(5,), instances=1, time_limit=0.001) == 0
+    out, err = capsys.readouterr()
+    table = out.split("MILP-REACTIVE")[1]
+    assert ">=" in table  # a capped time is not printed as a solve time
+    assert "capped" in table and "no answer" in table
+    assert "modelled on, not the same instances" in out
+    # progress without a terminal: plain lines on stderr, the last one whatever the pace
+    assert "flow bench: 6/6 done" in err
+
+
+def test_progress_lines_without_a_terminal(capsys):
+    from avtest.progress import progress_bar
+
+    with progress_bar("work", 3, lines=True) as advance:
+        for _ in range(3):
+            advance()
+    assert capsys.readouterr().err.splitlines()[-1].startswith("work: 3/3 done")
