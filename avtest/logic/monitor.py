@@ -130,6 +130,23 @@ def holds_atom(atom: Formula, val: Valuation) -> bool:
     raise TypeError(f"not an atom: {atom}")
 
 
+def _atom_values(atom: Formula, steps: Sequence[Valuation]) -> list[bool]:
+    """:func:`holds_atom` at every step; a comparison of a variable every step has with an
+    integer is read straight from the steps (the same answers, without a call per step)."""
+    if isinstance(atom, Compare) and isinstance(atom.left, str) and isinstance(atom.right, int):
+        name, number = atom.left, atom.right
+        if all(name in s for s in steps):
+            column = [s[name] for s in steps]
+            if atom.op == "=":
+                return [v == number for v in column]
+            if atom.op == "!=":
+                return [v != number for v in column]
+            if all(isinstance(v, int) for v in column):
+                op = _ORDER_OPS[atom.op]
+                return [op(v, number) for v in column]
+    return [holds_atom(atom, s) for s in steps]
+
+
 def _lasso_values(f: Formula, steps: Sequence[Valuation], loop_start: int) -> list[bool]:
     """Truth of f at every position of the lasso steps[:loop_start] (steps[loop_start:])^ω."""
     n = len(steps)
@@ -154,15 +171,15 @@ def _lasso_values(f: Formula, steps: Sequence[Valuation], loop_start: int) -> li
         if isinstance(g, Const):
             out = [g.value] * n
         elif isinstance(g, (Prop, Compare)):
-            out = [holds_atom(g, s) for s in steps]
+            out = _atom_values(g, steps)
         elif isinstance(g, Not):
             out = [not v for v in values(g.arg)]
         elif isinstance(g, And):
             parts = [values(a) for a in g.args]
-            out = [all(p[i] for p in parts) for i in range(n)]
+            out = [all(column) for column in zip(*parts)] if parts else [True] * n
         elif isinstance(g, Or):
             parts = [values(a) for a in g.args]
-            out = [any(p[i] for p in parts) for i in range(n)]
+            out = [any(column) for column in zip(*parts)] if parts else [False] * n
         elif isinstance(g, Implies):
             a, b = values(g.left), values(g.right)
             out = [(not x) or y for x, y in zip(a, b)]
