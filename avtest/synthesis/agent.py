@@ -357,14 +357,15 @@ def one_place_at_a_time(pg: ProductGraphs, static: frozenset[tuple[str, str]]) -
     from avtest.synthesis.flow import cut_key
 
     G = pg.G
+    key_of = {k: cut_key(pg, k, static) for k in sorted(pg.harness_edges)}
     sources: dict[object, set[int]] = {}
-    for k in pg.harness_edges:
-        sources.setdefault(cut_key(pg, k, static), set()).add(G.edges[k][0])
+    for k, key in key_of.items():
+        sources.setdefault(key, set()).add(G.edges[k][0])
     by_node: dict[int, dict[str, list[int]]] = {}
-    for k in sorted(pg.harness_edges):
+    for k, key in key_of.items():
         tr = G.transition(k)
         u = G.edges[k][0]
-        if tr in static or sources[cut_key(pg, k, static)] != {u}:
+        if tr in static or sources[key] != {u}:
             continue
         by_node.setdefault(u, {}).setdefault(pg.ts.position(tr[1]), []).append(k)
     return [

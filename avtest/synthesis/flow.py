@@ -514,10 +514,9 @@ def solve_flow(
     if method == "auto":
         method = "levels" if time_limit is None else "direct"
     if method == "levels":
-        status, bound, gap, raw, values, levels = _solve_by_levels(
-            prob, F, penalty, d, pg, solver, time_limit, gap_abs, threads, mode
+        solver_name, (status, bound, gap, raw, values, levels) = _solve_by_levels(
+            prob, F, penalty, d, pg, solver, time_limit, gap_abs, threads
         )
-        solver_name = _make_solver(solver, time_limit, gap_abs, threads)[0]
     else:
         solver_name, (status, bound, gap, raw) = _run_solver(
             prob, solver, time_limit, gap_abs, threads
@@ -590,7 +589,7 @@ def _run_solver(prob, solver: str, time_limit, gap_abs: float, threads):
 
 
 def _solve_by_levels(
-    prob, F, penalty, d, pg: ProductGraphs, solver: str, time_limit, gap_abs, threads, mode: str
+    prob, F, penalty, d, pg: ProductGraphs, solver: str, time_limit, gap_abs, threads
 ):
     """The MILP's optimum flow level by level: the objective (4.9) ranks cut sets by flow first
     and cuts second (the penalty stays below one unit of flow), so for L = U, U − 1, …, 1 (U the
@@ -602,24 +601,25 @@ def _solve_by_levels(
     With a time limit, a level may take at most a quarter of it to be proven empty (an empty
     level is usually proven in well under a second, or not at all), the last level what is
     left. A level left unproven makes the answer below it ``feasible`` with that level as the
-    bound. Returns (status, bound, gap, raw status, cut values, per-level record)."""
+    bound. Returns the solver's name and (status, bound, gap, raw status, cut values, per-level
+    record)."""
     import pulp
 
     G = pg.G
     start = time.perf_counter()
-    upper = max_flow(
-        len(G.nodes), G.edges, {pg.source}, set(pg.T), set(range(len(G.edges))) - set(pg.no_flow)
-    )
+    upper = max_flow(len(G.nodes), G.edges, {pg.source}, set(pg.T), set(range(len(G.edges))))
     prob.setObjective(-penalty)
     levels: list[dict] = []
     unknown_above: int | None = None  # the highest level neither proven empty nor solved
+    name = solver
 
     def remaining() -> float | None:
         return None if time_limit is None else time_limit - (time.perf_counter() - start)
 
     def attempt(level: int, budget: float | None) -> tuple[str, float | None, str]:
+        nonlocal name
         t = time.perf_counter()
-        _, (status, bound, _, raw) = _run_solver(prob, solver, budget, gap_abs, threads)
+        name, (status, bound, _, raw) = _run_solver(prob, solver, budget, gap_abs, threads)
         levels.append({"flow": level, "status": status, "seconds": time.perf_counter() - t})
         return status, bound, raw
 
@@ -627,7 +627,7 @@ def _solve_by_levels(
         prob.constraints["flow_level"].constant = -level  # F − level ≥ 0
         left = remaining()
         if left is not None and left <= 0.01:
-            break
+            return name, ("none", None, None, "time limit: no level solved", [], levels)
         budget = left if (left is None or level == 1) else min(left, max(time_limit / 4, 1.0))
         status, bound, raw = attempt(level, budget)
         if status == "infeasible":
@@ -653,10 +653,10 @@ def _solve_by_levels(
             top = float(unknown_above)
         proven = status == "optimal" and unknown_above is None
         gap = 0.0 if proven else max(top - objective, 0.0) / max(abs(objective), 1e-9)
-        return ("optimal" if proven else "feasible"), top, gap, raw, values, levels
-    if unknown_above is None and (time_limit is None or levels and len(levels) == upper):
-        return "infeasible", None, None, f"every flow level 1..{upper} is empty", [], levels
-    return "none", None, None, "time limit: no level solved", [], levels
+        return name, (("optimal" if proven else "feasible"), top, gap, raw, values, levels)
+    if unknown_above is None:
+        return name, ("infeasible", None, None, f"every flow level 1..{upper} is empty", [], levels)
+    return name, ("none", None, None, "time limit: no level solved", [], levels)
 
 
 def _reachability(

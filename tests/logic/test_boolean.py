@@ -10,7 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from avtest.logic.boolean import cover, simplify
-from avtest.logic.ltl import Prop, parse
+from avtest.logic.ltl import parse
+from avtest.logic.monitor import evaluate
 
 
 def _members(care: int, value: int, n: int) -> set[int]:
@@ -64,21 +65,5 @@ def test_simplify_keeps_the_meaning():
     names = ("a", "b", "c")
     for values in itertools.product((False, True), repeat=3):
         env = dict(zip(names, values))
-        assert _value(f, env) == _value(g, env)
+        assert evaluate(f, [env]) == evaluate(g, [env])  # the monitor's reading of one state
     assert len(str(g)) < len(str(f))
-
-
-def _value(f, env: dict[str, bool]) -> bool:
-    from avtest.logic.ltl import And, Const, Not, Or
-
-    if isinstance(f, Prop):
-        return env[f.name]
-    if isinstance(f, Const):
-        return f.value
-    if isinstance(f, Not):
-        return not _value(f.arg, env)
-    if isinstance(f, And):
-        return all(_value(a, env) for a in f.args)
-    if isinstance(f, Or):
-        return any(_value(a, env) for a in f.args)
-    raise AssertionError(f"unexpected {f!r}")
