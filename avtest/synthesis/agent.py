@@ -27,14 +27,20 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 from avtest.errors import Infeasible, SpecError, SynthesisError
 from avtest.synthesis.certificate import certify_result
 from avtest.synthesis.certified import add_dead_ends, only_dead_ends
 from avtest.synthesis.flow import FlowResult, solve_flow
-from avtest.synthesis.gr1 import GR1Game, GR1Strategy, solve_gr1
+from avtest.synthesis.gr1 import (
+    GR1Game,
+    GR1Solution,
+    GR1Strategy,
+    safety_counterexample,
+    solve_gr1,
+)
 from avtest.synthesis.product import ProductGraphs
 from avtest.synthesis.transition_system import TransitionSystem, cell, parse_cell
 
@@ -93,13 +99,15 @@ def tester_on_grid(
     cells: Iterable[str],
     park: Iterable[str],
     start: Iterable[str] | None = None,
-    moves: str = "4",
+    moves: str | Iterable[Sequence[str]] = "4",
     block: Iterable[str] | None = None,
     block_budget: int = 1,
 ) -> TesterAgent:
     """A test agent on grid cells ``"r,c"``: ``cells`` it shares with the system, ``park`` cells
-    outside the system's states; it moves between neighbouring places (4 or 8 neighbours).
-    ``start`` defaults to the park cells (the agent enters the test from outside)."""
+    outside the system's states. ``moves``: ``"4"`` or ``"8"`` (between neighbouring places, both
+    ways) or the agent's moves as directed pairs (from, to) of its places (the dynamics of
+    T_tester, Sec. 4.7; staying is always a move). ``start`` defaults to the park cells (the agent
+    enters the test from outside)."""
     cells, park = list(dict.fromkeys(cells)), list(dict.fromkeys(park))
     system_places = {ts.position(s) for s in ts.states}
     goals = {ts.position(g) for g in ts.goals}
@@ -120,19 +128,30 @@ def tester_on_grid(
     if not cells:
         raise SpecError("tester: needs at least one cell it shares with the system")
     places = cells + [p for p in park if p not in cells]
-    steps = [(-1, 0), (0, 1), (1, 0), (0, -1)]
-    if moves == "8":
-        steps += [(-1, -1), (-1, 1), (1, -1), (1, 1)]
-    elif moves != "4":
-        raise SpecError(f'tester: moves must be "4" or "8", not {moves!r}')
     index = set(places)
     edges = set()
-    for p in places:
-        r, c = parse_cell(p)
-        for dr, dc in steps:
-            q = cell(r + dr, c + dc)
-            if q in index:
-                edges.add((p, q))
+    if isinstance(moves, str):
+        steps = [(-1, 0), (0, 1), (1, 0), (0, -1)]
+        if moves == "8":
+            steps += [(-1, -1), (-1, 1), (1, -1), (1, 1)]
+        elif moves != "4":
+            raise SpecError(f'tester: moves must be "4", "8" or a list of moves, not {moves!r}')
+        for p in places:
+            r, c = parse_cell(p)
+            for dr, dc in steps:
+                q = cell(r + dr, c + dc)
+                if q in index:
+                    edges.add((p, q))
+    else:
+        for move in moves:
+            if isinstance(move, str) or len(move) != 2:
+                raise SpecError(f"tester: a move is a pair [from, to] of places, not {move!r}")
+            a, b = move
+            for p in (a, b):
+                if p not in index:
+                    raise SpecError(f"tester: moves {a!r} -> {b!r}: {p!r} is not one of its places")
+            if a != b:
+                edges.add((a, b))
     start = tuple(park if start is None else start)
     for s in start:
         if s not in index:
@@ -375,6 +394,26 @@ def one_place_at_a_time(pg: ProductGraphs, static: frozenset[tuple[str, str]]) -
     ]
 
 
+def unrealizable_core(ag: AgentGame, solution: GR1Solution) -> frozenset[int]:
+    """The nodes of G whose cut decisions make the agent's game unrealizable.
+
+    The system's winning strategy in the game (:func:`~avtest.synthesis.gr1.safety_counterexample`:
+    it drives the agent to a place where (g2)–(g8) leave no move) only visits these nodes (the
+    system's states with their histories, and the nodes it moves to). What the game is at a node
+    u — (g6)/(g7) through R(q) from s, and the system's moves through the static obstacles —
+    depends only on the cut decisions of the harness edges out of u; so every cut set that
+    decides those edges as this one does is unrealizable too, and excluding them all (the
+    generalized counterexample of :func:`solve_agent`) loses no realizable answer."""
+    game = ag.game
+    core = {ag.pg.source}
+    ny_ = len(game.ys)
+    cx = safety_counterexample(solution)
+    for s, xi in zip(cx.states, cx.env_moves):
+        core.add(game.xs[int(s) // ny_]["node"])
+        core.add(game.xs[int(xi)]["node"])
+    return frozenset(core)
+
+
 def _env_moves(game: GR1Game, st: dict) -> list[dict]:
     s = game.index(st)
     lo, hi = game.half_start[s], game.half_start[s + 1]
@@ -398,7 +437,8 @@ def solve_agent(
     ts = pg.ts
     static = static_area(ts, agent) & ts.harness
     one_place = one_place_at_a_time(pg, static)
-    excluded: list[list[int]] = []
+    excluded: list[list[int]] = []  # exact cut sets (c15)
+    nogoods: list[tuple[list[int], list[int]]] = []  # generalized: (cut, uncut) edges of a core
     keep_live: dict[int, set[int]] = {}  # states answers trapped (Remark 4.3, lazily)
     t_opt = t_ctrl = t_cert = 0.0
     while True:
@@ -411,12 +451,13 @@ def solve_agent(
                 solver=solver,
                 time_limit=time_limit,
                 exclude=excluded,
+                nogoods=nogoods,
                 state_penalty=True,
                 keep_live=keep_live,
                 at_most_one=one_place,
             )
         except Infeasible as e:
-            n = len(excluded)
+            n = len(excluded) + len(nogoods)
             if getattr(e, "timed_out", False):
                 raise
             raise Infeasible(
@@ -441,10 +482,17 @@ def solve_agent(
                     res,
                     ag,
                     solution.strategy(),
-                    len(excluded),
+                    len(excluded) + len(nogoods),
                     {"opt": t_opt, "controller": t_ctrl, "certificate": t_cert},
                     cert,
                 )
+            t1 = time.perf_counter()
+            core = unrealizable_core(ag, solution)
+            t_ctrl += time.perf_counter() - t1
+            G = pg.G
+            decided = [k for u in sorted(core) for k in G.out[u] if k in pg.harness_edges]
+            cut = set(res.cuts)
+            nogoods.append(([k for k in decided if k in cut], [k for k in decided if k not in cut]))
         elif not only_dead_ends(cert):
             raise SynthesisError(
                 "the certificate of the solver's answer failed: " + "; ".join(cert.problems[:3])
@@ -454,11 +502,13 @@ def solve_agent(
             # wherever the test can reach them (exact lazy constraints, not one cut set less)
             if add_dead_ends(keep_live, cert):
                 continue
-        if len(excluded) >= max_excluded:
+        n = len(excluded) + len(nogoods)
+        if n >= max_excluded:
             raise Infeasible(
-                f"no test agent strategy found after excluding {len(excluded)} cut sets "
-                f"(|C_ex| = {len(excluded)}, the limit); use another agent or obstacles"
+                f"no test agent strategy found after excluding {n} cut sets "
+                f"(|C_ex| = {n}, the limit); use another agent or obstacles"
             )
-        excluded.append(list(res.cuts))
+        if not ok:
+            excluded.append(list(res.cuts))
         if progress is not None:
-            progress(len(excluded))
+            progress(len(excluded) + len(nogoods))

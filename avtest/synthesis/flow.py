@@ -343,6 +343,7 @@ def solve_flow(
     keep_live: Mapping[int, Iterable[int]] | None = None,
     method: str = "auto",
     at_most_one: Iterable[Iterable[int]] = (),
+    nogoods: Iterable[tuple[Iterable[int], Iterable[int]]] = (),
 ) -> FlowResult:
     """Solve MILP-STATIC (4.14), MILP-REACTIVE (4.13) or MILP-MIXED (4.15) on the product graphs.
 
@@ -360,6 +361,8 @@ def solve_flow(
     ``auto`` (default): ``levels`` without a time limit, ``direct`` with one.
     ``at_most_one``: sets of edges of which at most one cut group may be cut (MILP-AGENT: a
     test agent blocks one place at a time).
+    ``nogoods``: pairs (cut, uncut) of edge lists; the answer must decide at least one of these
+    edges otherwise (a generalized (c15): Algorithm 4.2's unrealizable core).
     Raises Inconsistent (Sec. 4.5) and Infeasible (no cut vector satisfies the constraints, or
     none was found in time; then ``timed_out`` is set on the error).
     """
@@ -500,6 +503,11 @@ def solve_flow(
         if gis:
             prob += pulp.lpSum(d) - pulp.lpSum(d[gi] for gi in gis) >= 1
             n_cons += 1
+    for cut, uncut in nogoods:
+        ones = sorted({group_of[k] for k in cut if k in group_of})
+        zeros = sorted({group_of[k] for k in uncut if k in group_of} - set(ones))
+        prob += pulp.lpSum(1 - d[gi] for gi in ones) + pulp.lpSum(d[gi] for gi in zeros) >= 1
+        n_cons += 1
     build = time.perf_counter() - t0
 
     # an absolute gap below the smallest objective difference between two cut sets

@@ -29,7 +29,14 @@ import numpy as np
 
 from avtest.errors import SpecError, SynthesisError
 
-__all__ = ["GR1Game", "GR1Solution", "GR1Strategy", "solve_gr1"]
+__all__ = [
+    "GR1Game",
+    "GR1Solution",
+    "GR1Strategy",
+    "SafetyCounterexample",
+    "safety_counterexample",
+    "solve_gr1",
+]
 
 Valuation = dict[str, object]
 
@@ -316,3 +323,75 @@ class GR1Strategy:
     def n_memory(self) -> int:
         """Number of memory values of the finite-state machine (the goal counter)."""
         return self.m
+
+
+@dataclass(frozen=True)
+class SafetyCounterexample:
+    """The environment's winning strategy in an unrealizable game without system justice.
+
+    ``states``: every state a play can reach from the initial states when the environment plays
+    it (whatever the system answers); ``env_moves``: the environment's choice x' (an index into
+    ``game.xs``) at each of them. Everything the environment needs to win is there: a game that
+    agrees with this one on these states and half-states is unrealizable too.
+    """
+
+    states: np.ndarray
+    env_moves: np.ndarray
+
+
+def safety_counterexample(solution: GR1Solution) -> SafetyCounterexample:
+    """The environment's attractor strategy to the states where the system has no move.
+
+    For a game whose only system goal is its safety (no system justice), the losing region is
+    the environment's attractor: rank 0 are the states with an environment move the system
+    cannot answer, rank r + 1 those with a move all of whose answers have rank ≤ r. The strategy
+    takes, at each state, the move whose worst answer has the lowest rank; the plays from the
+    initial states (each initial environment valuation without a winning system answer) give
+    the states of the counterexample."""
+    game = solution.game
+    if solution.realizable:
+        raise SynthesisError("the game is realizable: the environment has no winning strategy")
+    if game.sys_justice:
+        raise SynthesisError("safety_counterexample needs a game without system justice")
+    n = game.n_states
+    inf = np.iinfo(np.int64).max
+    rank = np.full(n, inf, dtype=np.int64)
+    forced = np.zeros(n, dtype=bool)
+    r = 0
+    while True:
+        new = ~game.cpre(~forced) & ~forced
+        if not new.any():
+            break
+        rank[new] = r
+        forced |= new
+        r += 1
+    # per half-state: the highest rank among the system's answers (-1: it has none)
+    counts = np.diff(game.succ_start)
+    worst = np.full(len(counts), -1, dtype=np.int64)
+    has = counts > 0
+    if len(game.succ):
+        worst[has] = np.maximum.reduceat(rank[game.succ], game.succ_start[:-1][has])
+    ny_ = len(game.ys)
+    todo = []
+    for xi, ok in enumerate(game.env_init):
+        if not ok:
+            continue
+        block = np.arange(xi * ny_, (xi + 1) * ny_)
+        starts = block[game.sys_init[block]]
+        if starts.size and not np.all(forced[starts]):
+            continue  # the system has a winning answer here
+        todo.extend(int(s) for s in starts)
+    seen = set(todo)
+    env_move: dict[int, int] = {}
+    while todo:
+        s = todo.pop()
+        lo, hi = int(game.half_start[s]), int(game.half_start[s + 1])
+        h = lo + int(np.argmin(worst[lo:hi]))
+        env_move[s] = int(game.half_x[h])
+        for t in game.succ[game.succ_start[h] : game.succ_start[h + 1]]:
+            t = int(t)
+            if t not in seen:
+                seen.add(t)
+                todo.append(t)
+    states = np.array(sorted(seen), dtype=np.int64)
+    return SafetyCounterexample(states, np.array([env_move[int(s)] for s in states], np.int64))

@@ -304,7 +304,20 @@ def _tester(ts: TransitionSystem, tester: dict, fail) -> TesterAgent:
     budget = tester.get("block_budget", 1)
     if not isinstance(budget, int) or isinstance(budget, bool) or budget < 1:
         fail("[tester] block_budget must be a positive integer", "tester", "block_budget")
-    moves = str(tester.get("moves", "4"))
+    moves = tester.get("moves", "4")
+    if isinstance(moves, list):
+        if not all(
+            isinstance(m, list) and len(m) == 2 and all(isinstance(c, str) for c in m)
+            for m in moves
+        ):
+            fail(
+                '[tester] moves must be "4", "8" or a list of [from, to] cell pairs',
+                "tester",
+                "moves",
+            )
+        moves = [tuple(m) for m in moves]
+    else:
+        moves = str(moves)
     try:
         return tester_on_grid(ts, cells, park, start, moves, block, budget)
     except SpecError as e:

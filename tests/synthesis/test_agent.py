@@ -164,6 +164,9 @@ def test_synth_agent_json_and_plot(capsys, tmp_path):
         ('cells = ["5,5"]\npark = ["2,1"]', "cell '5,5' is a wall or outside the grid"),
         ('park = ["2,1"]', "needs cells"),
         ('cells = ["1,1"]\npark = ["2,1"]\nblock_budget = 0', "block_budget"),
+        ('cells = ["1,1"]\npark = ["2,1"]\nmoves = "6"', 'moves must be "4", "8" or a list'),
+        ('cells = ["1,1"]\npark = ["2,1"]\nmoves = [["1,1"]]', "list of [from, to] cell pairs"),
+        ('cells = ["1,1"]\npark = ["2,1"]\nmoves = [["1,1", "0,0"]]', "'0,0' is not one of its"),
     ],
 )
 def test_bad_tester_sections_name_file_and_line(tmp_path, tester, message):
@@ -231,3 +234,81 @@ def test_one_place_at_a_time_loses_no_answer(solved, monkeypatch):
     plain = solve_agent(pg, problem.agent)
     assert (plain.flow.flow, plain.flow.n_cuts) == (result.flow.flow, result.flow.n_cuts)
     assert plain.n_excluded >= result.n_excluded
+
+
+def test_cut_sets_sharing_an_unrealizable_core_are_unrealizable(monkeypatch):
+    """The generalized counterexample of Algorithm 4.2 loses no answer: cut sets that decide the
+    harness edges out of the core's nodes as an unrealizable answer did (anything elsewhere:
+    random, 25 per core) give unrealizable agent games too, checked by solving each game."""
+    import random
+
+    from avtest.synthesis.gr1 import solve_gr1
+
+    problem = load_problem(PROBLEMS / "exp-4-11-agent-cross.toml")
+    pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
+    cores = []
+    real_core = agents.unrealizable_core
+
+    def recording(ag, solution):
+        core = real_core(ag, solution)
+        cores.append((ag, core))
+        return core
+
+    monkeypatch.setattr(agents, "unrealizable_core", recording)
+    solve_agent(pg, problem.agent)
+    assert len(cores) >= 2  # its first answers are unrealizable
+    G = pg.G
+    static = static_area(problem.ts, problem.agent) & problem.ts.harness
+    harness = sorted(pg.harness_edges)
+    rng = random.Random(7)
+    for ag, core in cores[:3]:
+        cut_transitions = set(ag.obstacles)
+        cut_reactive = {(q, tr) for q, trs in ag.reactive.items() for tr in trs}
+        pinned_static = {G.transition(k) for u in core for k in G.out[u]} & static
+        free = [k for k in harness if G.edges[k][0] not in core]
+        free_static = sorted({G.transition(k) for k in free} & static - pinned_static)
+        free_reactive = [k for k in free if G.transition(k) not in static]
+        assert free_static or free_reactive  # the core leaves something to vary
+        for _ in range(25):
+            obstacles = set(cut_transitions)
+            for tr in free_static:
+                if rng.random() < 0.3:
+                    obstacles ^= {tr}
+            reactive_cuts = set(cut_reactive)
+            for k in free_reactive:
+                if rng.random() < 0.3:
+                    reactive_cuts ^= {(pg.history(G.edges[k][0]), G.transition(k))}
+            reactive: dict[int, set] = {}
+            for q, tr in reactive_cuts:
+                reactive.setdefault(q, set()).add(tr)
+            game = agents.agent_game(
+                pg, problem.agent, {q: frozenset(v) for q, v in reactive.items()}, obstacles
+            ).game
+            assert not solve_gr1(game).realizable
+
+
+def test_exp_4_9_from_its_original_definition_matches_tables_a4_a5():
+    problem = load_problem(PROBLEMS / "exp-4-9-agent-row.toml")
+    pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
+    result = solve_agent(pg, problem.agent)
+    sizes = pg.sizes()
+    assert (sizes["T"], sizes["G"]) == ([26, 80], [196, 604])  # Table A.4
+    assert (result.flow.flow, result.flow.n_cuts) == (1, 3)  # Table A.5
+    # the agent walks up its column only: every move of the agent is one of the listed moves
+    agent = problem.agent
+    assert set(agent.successors("4,2")) == {"4,2", "3,2"}
+    assert set(agent.successors("-1,2")) == {"-1,2"}
+
+
+def test_explicit_tester_moves_are_directed(tmp_path):
+    path = tmp_path / "p.toml"
+    path.write_text(
+        '[problem]\nmode = "agent"\n[system]\ngrid = """\nS.T\n..a\n"""\n'
+        'labels = { a = ["I"] }\nobjective = "F goal"\n[test]\nobjective = "F I"\n'
+        '[tester]\ncells = ["1,1", "1,0"]\npark = ["2,1"]\n'
+        'moves = [["2,1", "1,1"], ["1,1", "1,0"], ["1,0", "1,0"]]\n'
+    )
+    agent = load_problem(path).agent
+    assert set(agent.successors("2,1")) == {"2,1", "1,1"}
+    assert set(agent.successors("1,1")) == {"1,1", "1,0"}
+    assert set(agent.successors("1,0")) == {"1,0"}

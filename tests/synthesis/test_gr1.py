@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from avtest.errors import SynthesisError
-from avtest.synthesis.gr1 import GR1Game, GR1Strategy, solve_gr1
+from avtest.synthesis.gr1 import GR1Game, GR1Strategy, safety_counterexample, solve_gr1
 
 
 def random_game(rng: random.Random, n_env_goals: int, n_sys_goals: int) -> GR1Game:
@@ -219,3 +219,62 @@ def test_environment_justice_excuses_the_system():
     w = solve_gr1(no_assumption).winning
     # without the assumption only the goal itself wins (the environment may never let it move)
     assert [no_assumption.state(int(i))["p"] for i in np.flatnonzero(w)] == [2, 2]
+
+
+def _env_wins_by(cx, game) -> bool:
+    """The environment's strategy ``cx`` wins outright: the states it reaches are closed under the
+    system's answers to its moves, and no play loops (every play ends where the system has no
+    answer)."""
+    states = {int(s) for s in cx.states}
+    move = dict(zip((int(s) for s in cx.states), (int(x) for x in cx.env_moves)))
+    succ = {}
+    for s in states:
+        hs = [
+            h
+            for h in range(game.half_start[s], game.half_start[s + 1])
+            if game.half_x[h] == move[s]
+        ]
+        if len(hs) != 1:
+            return False  # not a move the environment has here
+        h = hs[0]
+        succ[s] = [int(t) for t in game.succ[game.succ_start[h] : game.succ_start[h + 1]]]
+        if not set(succ[s]) <= states:
+            return False
+    colour = dict.fromkeys(states, 0)  # depth-first search for a cycle
+
+    def cyclic(s):
+        colour[s] = 1
+        for t in succ[s]:
+            if colour[t] == 1 or (colour[t] == 0 and cyclic(t)):
+                return True
+        colour[s] = 2
+        return False
+
+    return not any(colour[s] == 0 and cyclic(s) for s in states)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_safety_counterexample_is_a_winning_environment_strategy(seed):
+    rng = random.Random(5000 + seed)
+    game = random_game(rng, n_env_goals=seed % 2, n_sys_goals=0)
+    solution = solve_gr1(game)
+    if solution.realizable:
+        with pytest.raises(SynthesisError, match="realizable"):
+            safety_counterexample(solution)
+        return
+    cx = safety_counterexample(solution)
+    assert len(cx.states) and not solution.winning[cx.states].any()
+    # it starts where the game starts: every initial state of some losing initial valuation
+    assert any(game.sys_init[s] for s in cx.states)
+    assert _env_wins_by(cx, game)
+
+
+def test_safety_counterexample_needs_a_game_without_system_justice():
+    game = GR1Game(
+        {"a": [0, 1]},
+        {"b": [0, 1]},
+        sys_trans=lambda s, x, y: y["b"] == s["a"],
+        sys_justice=[lambda s: s["a"] == s["b"]],
+    )
+    with pytest.raises(SynthesisError, match="without system justice"):
+        safety_counterexample(solve_gr1(game))
