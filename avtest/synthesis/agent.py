@@ -420,6 +420,41 @@ def _env_moves(game: GR1Game, st: dict) -> list[dict]:
     return [game.xs[int(i)] for i in game.half_x[lo:hi]]
 
 
+@dataclass(frozen=True)
+class AgentRound:
+    """One round of Algorithm 4.2: MILP-AGENT's answer and what became of it.
+
+    ``flow``/``cuts``: the answer's flow and cut count; when it is ``optimal``, every later round
+    optimizes over fewer cut sets, so these bound the final answer (no realizable answer has a
+    higher flow, or fewer cuts at this flow). ``outcome``: ``"realizable"``,
+    ``"unrealizable"`` (``core`` nodes of G generalized into a counterexample) or ``"dead ends"``
+    (the certificate found states the answer traps; they are kept live from now on).
+    """
+
+    number: int
+    flow: int
+    cuts: int
+    outcome: str
+    core: int
+    seconds: float
+    optimal: bool = True
+
+    def line(self) -> str:
+        """One progress line: the answer, the bound it proves, what became of it, time so far."""
+        what = self.outcome + (
+            f" (core {self.core} nodes)" if self.outcome == "unrealizable" else ""
+        )
+        bound = (
+            f"bound: flow <= {self.flow}, at flow {self.flow} cuts >= {self.cuts}"
+            if self.optimal
+            else "not proven optimal: no bound"
+        )
+        return (
+            f"MILP-AGENT round {self.number}: flow {self.flow}, {self.cuts} cuts ({bound}): "
+            f"{what}, {self.seconds:.1f} s"
+        )
+
+
 def solve_agent(
     pg: ProductGraphs,
     agent: TesterAgent,
@@ -427,10 +462,11 @@ def solve_agent(
     time_limit: float | None = None,
     bidirectional: bool = False,
     max_excluded: int = MAX_EXCLUDED,
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[AgentRound], None] | None = None,
 ) -> AgentResult:
     """Algorithm 4.2: MILP-AGENT, R (4.22), the GR(1) game, counterexamples (c15) until realizable.
 
+    ``progress`` is called after every round with its :class:`AgentRound`.
     Raises Infeasible when MILP-AGENT becomes infeasible (the message gives |C_ex|), or after
     ``max_excluded`` unrealizable cut sets.
     """
@@ -441,7 +477,16 @@ def solve_agent(
     nogoods: list[tuple[list[int], list[int]]] = []  # generalized: (cut, uncut) edges of a core
     keep_live: dict[int, set[int]] = {}  # states answers trapped (Remark 4.3, lazily)
     t_opt = t_ctrl = t_cert = 0.0
+    started = time.perf_counter()
+    rounds = 0
+
+    def report(res: FlowResult, outcome: str, core: int = 0) -> None:
+        if progress is not None:
+            elapsed = time.perf_counter() - started
+            progress(AgentRound(rounds, res.flow, res.n_cuts, outcome, core, elapsed, res.optimal))
+
     while True:
+        rounds += 1
         try:
             res = solve_flow(
                 pg,
@@ -477,6 +522,7 @@ def solve_agent(
             solution = solve_gr1(ag.game)
             t_ctrl += time.perf_counter() - t1
             if solution.realizable:
+                report(res, "realizable")
                 res.seconds = t_opt
                 return AgentResult(
                     res,
@@ -493,6 +539,7 @@ def solve_agent(
             decided = [k for u in sorted(core) for k in G.out[u] if k in pg.harness_edges]
             cut = set(res.cuts)
             nogoods.append(([k for k in decided if k in cut], [k for k in decided if k not in cut]))
+            report(res, "unrealizable", len(core))
         elif not only_dead_ends(cert):
             raise SynthesisError(
                 "the certificate of the solver's answer failed: " + "; ".join(cert.problems[:3])
@@ -501,6 +548,7 @@ def solve_agent(
             # the cuts trap the system somewhere: those states must keep a way to the goal
             # wherever the test can reach them (exact lazy constraints, not one cut set less)
             if add_dead_ends(keep_live, cert):
+                report(res, "dead ends")
                 continue
         n = len(excluded) + len(nogoods)
         if n >= max_excluded:
@@ -510,5 +558,4 @@ def solve_agent(
             )
         if not ok:
             excluded.append(list(res.cuts))
-        if progress is not None:
-            progress(len(excluded) + len(nogoods))
+            report(res, "dead ends, excluded")

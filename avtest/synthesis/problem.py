@@ -9,6 +9,7 @@ JSON object that ``avtest synth --json`` prints.
 from __future__ import annotations
 
 import re
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -456,17 +457,14 @@ def synthesize_agent(
     """Algorithm 4.2 on a problem with a [tester]: MILP-AGENT, GR(1), counterexamples (c15)."""
     if problem.agent is None:
         raise SynthesisError("mode agent needs a [tester] section in the problem file")
-    from avtest.progress import progress_bar
-
-    with progress_bar("MILP-AGENT: unrealizable cut sets excluded", None, lines=True) as advance:
-        result = solve_agent(
-            pg,
-            problem.agent,
-            solver=solver,
-            time_limit=time_limit,
-            bidirectional=problem.bidirectional,
-            progress=progress or (lambda n: advance()),
-        )
+    result = solve_agent(
+        pg,
+        problem.agent,
+        solver=solver,
+        time_limit=time_limit,
+        bidirectional=problem.bidirectional,
+        progress=progress or (lambda r: print(r.line(), file=sys.stderr, flush=True)),
+    )
     res = result.flow
     strategy = strategy_from_result(pg, res, problem.realization)
     times = {

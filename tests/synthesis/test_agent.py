@@ -312,3 +312,28 @@ def test_explicit_tester_moves_are_directed(tmp_path):
     assert set(agent.successors("2,1")) == {"2,1", "1,1"}
     assert set(agent.successors("1,1")) == {"1,1", "1,0"}
     assert set(agent.successors("1,0")) == {"1,0"}
+
+
+def test_every_shipped_agent_problem_ends_within_20_rounds():
+    """Algorithm 4.2 with generalized counterexamples: every agent problem of campaigns/problems
+    ends (an answer or a proof that none exists) within 20 rounds; our harder problem (two visits,
+    a branching agent; one exact cut set per round had no answer after 44 minutes) included."""
+    from avtest.synthesis.agent import AgentRound
+
+    files = [p for p in sorted(PROBLEMS.glob("*.toml")) if 'mode = "agent"' in p.read_text()]
+    assert len(files) >= 5
+    for path in files:
+        problem = load_problem(path)
+        pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
+        rounds: list[AgentRound] = []
+        try:
+            result = solve_agent(pg, problem.agent, progress=rounds.append)
+        except Infeasible:
+            assert path.stem == "agent-unreachable"
+        else:
+            assert result.certificate.holds and rounds[-1].outcome == "realizable"
+            assert result.n_excluded == sum(r.outcome != "dead ends" for r in rounds[:-1])
+        assert 1 <= len(rounds) <= 20, (path.stem, len(rounds))
+        # the rounds' answers only get worse: lower flow, or more cuts at the same flow
+        for a, b in zip(rounds, rounds[1:]):
+            assert (b.flow, -b.cuts) <= (a.flow, -a.cuts), path.stem
