@@ -12,10 +12,28 @@ from contextlib import contextmanager
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-__all__ = ["progress_bar"]
+__all__ = ["late_lines", "progress_bar"]
 
 
 LINE_EVERY = 10.0  # seconds between plain progress lines
+LATE_AFTER = 2.0  # seconds of work before per-step progress lines appear
+
+
+def late_lines(after: float = LATE_AFTER):
+    """A printer of progress lines on stderr that stays silent for quick work: lines are held
+    until ``after`` seconds have passed since it was made, then printed (the held ones first)
+    as they come. A problem solved in a second prints nothing; a long loop shows every step."""
+    start = time.monotonic()
+    held: list[str] = []
+
+    def say(line: str) -> None:
+        held.append(line)
+        if time.monotonic() - start >= after:
+            for text in held:
+                print(text, file=sys.stderr, flush=True)
+            held.clear()
+
+    return say
 
 
 @contextmanager

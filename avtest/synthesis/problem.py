@@ -9,7 +9,6 @@ JSON object that ``avtest synth --json`` prints.
 from __future__ import annotations
 
 import re
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -457,13 +456,16 @@ def synthesize_agent(
     """Algorithm 4.2 on a problem with a [tester]: MILP-AGENT, GR(1), counterexamples (c15)."""
     if problem.agent is None:
         raise SynthesisError("mode agent needs a [tester] section in the problem file")
+    from avtest.progress import late_lines
+
+    say = late_lines()
     result = solve_agent(
         pg,
         problem.agent,
         solver=solver,
         time_limit=time_limit,
         bidirectional=problem.bidirectional,
-        progress=progress or (lambda r: print(r.line(), file=sys.stderr, flush=True)),
+        progress=progress or (lambda r: say(r.line())),
     )
     res = result.flow
     strategy = strategy_from_result(pg, res, problem.realization)

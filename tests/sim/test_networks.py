@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -17,10 +18,18 @@ def rebuilt(tmp_path_factory):
     return {p.name: p for p in networks.build(out_dir=out)}
 
 
+def _without_netconvert_version(net: bytes) -> bytes:
+    """The network without the version stamp of the netconvert that wrote it (the wheel on the
+    registry moves on; the network it builds must not)."""
+    return re.sub(rb"netconvert \d+(\.\d+)*", b"netconvert", net, count=1)
+
+
 @pytest.mark.parametrize("name", networks.NETWORKS)
 def test_committed_net_is_what_build_makes(name, rebuilt):
-    committed = networks.network_path(name).read_bytes()
-    assert rebuilt[f"{name}.net.xml"].read_bytes() == committed, (
+    committed = _without_netconvert_version(networks.network_path(name).read_bytes())
+    built = _without_netconvert_version(rebuilt[f"{name}.net.xml"].read_bytes())
+    assert b"netconvert\n" in built
+    assert built == committed, (
         f"avtest/networks/{name}/{name}.net.xml is stale: run 'avtest networks build {name}'"
     )
 
