@@ -15,6 +15,7 @@ for ``!``, ``1 0`` for ``true false``, ``==`` for ``=``. As in Spot, a word that
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Iterable, Iterator
 
@@ -580,9 +581,16 @@ def parse(text: str | Formula) -> Formula:
     if not text.strip():
         raise SpecError("the formula is empty")
     try:
-        return _Parser(text).formula()
+        return _parse_text(text)
     except RecursionError:
         raise SpecError("the formula is nested too deeply to parse") from None
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse_text(text: str) -> Formula:
+    # formulas are immutable: a text parsed once (a case's definitions, for every run) is shared;
+    # a text that fails raises again each time (exceptions are not cached)
+    return _Parser(text).formula()
 
 
 # ---------------------------------------------------------------------------------------------

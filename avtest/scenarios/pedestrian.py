@@ -273,34 +273,10 @@ class GR1StepOnStrategy:
 
     def _solve(self) -> None:
         from avtest.errors import Infeasible
-        from avtest.synthesis.gr1 import GR1Game, solve_gr1
 
-        g, limit, goals = self.geometry, speed_limit(self.visibility), self.goals
-
-        def env_next(st):  # it gains a level a step; where it is within a cell is uncertain
-            x, v = st["x_car"], st["v"]
-            for x2 in (x, min(x + 1, g.road_end)) if v > 0 else (x,):
-                yield {"x_car": x2, "v": min(v + 1, limit)}
-
-        def sys_next(st, env):
-            if st["ped"] == "cw":
-                yield {"ped": "cw", "ok": st["ok"]}
-                return
-            yield {"ped": "off", "ok": self.never}
-            if (env["x_car"], env["v"]) in goals:
-                yield {"ped": "cw", "ok": True}
-
-        self.game = GR1Game(
-            {"x_car": list(range(g.road_end + 1)), "v": list(range(limit + 1))},
-            {"ped": ["off", "cw"], "ok": [False, True]},
-            env_init=lambda x: x["x_car"] == 0 and x["v"] == 0,
-            sys_init=lambda x, y: y["ped"] == "off" and y["ok"] == self.never,
-            env_next=env_next,
-            sys_next=sys_next,
-            env_justice=[lambda st: st["x_car"] == g.road_end],  # the car makes progress
-            sys_justice=[lambda st: bool(st["ok"])],
+        self.game, self.solution = _tester_game(
+            self.geometry, speed_limit(self.visibility), self.goals, self.never
         )
-        self.solution = solve_gr1(self.game)
         self.win = self.solution.winning
         if not self.solution.realizable:
             raise Infeasible(
@@ -349,6 +325,39 @@ class GR1StepOnStrategy:
 
 
 _T2_T3_OBJECTIVE = None  # set below: the composed objective of t2 ‖ t3
+
+
+@functools.lru_cache(maxsize=64)
+def _tester_game(g: Geometry, limit: int, goals: frozenset, never: bool):
+    """The pedestrian tester's GR(1) game and its solution (Sec. 3.6's hardest step-on), for one
+    geometry, speed limit and goal set: built once per process and shared by every run with the
+    same geometry (every system under test of a campaign's seed)."""
+    from avtest.synthesis.gr1 import GR1Game, solve_gr1
+
+    def env_next(st):  # it gains a level a step; where it is within a cell is uncertain
+        x, v = st["x_car"], st["v"]
+        for x2 in (x, min(x + 1, g.road_end)) if v > 0 else (x,):
+            yield {"x_car": x2, "v": min(v + 1, limit)}
+
+    def sys_next(st, env):
+        if st["ped"] == "cw":
+            yield {"ped": "cw", "ok": st["ok"]}
+            return
+        yield {"ped": "off", "ok": never}
+        if (env["x_car"], env["v"]) in goals:
+            yield {"ped": "cw", "ok": True}
+
+    game = GR1Game(
+        {"x_car": list(range(g.road_end + 1)), "v": list(range(limit + 1))},
+        {"ped": ["off", "cw"], "ok": [False, True]},
+        env_init=lambda x: x["x_car"] == 0 and x["v"] == 0,
+        sys_init=lambda x, y: y["ped"] == "off" and y["ok"] == never,
+        env_next=env_next,
+        sys_next=sys_next,
+        env_justice=[lambda st: st["x_car"] == g.road_end],  # the car makes progress
+        sys_justice=[lambda st: bool(st["ok"])],
+    )
+    return game, solve_gr1(game)
 
 
 @functools.lru_cache(maxsize=64)

@@ -591,3 +591,10 @@ def test_atoms_and_is_propositional():
     assert not is_propositional(parse("a & X b"))
     assert not is_propositional(parse("a | (b U c)"))
     assert not is_propositional(parse("!(a M b)"))
+
+
+def test_a_text_is_parsed_once_and_a_bad_text_fails_every_time():
+    assert parse("G (a -> F b)") is parse("G (a -> F b)")
+    for _ in range(2):
+        with pytest.raises(SpecError):
+            parse("G (a ->")

@@ -71,3 +71,25 @@ def test_the_tester_is_synthesized_from_the_runs_own_objective():
         run = nominal_execution(g, s.visibility, None)
         decisions[name] = next((k for k, st in enumerate(run) if s.decide(st)["ped"] == "cw"), None)
     assert decisions["never"] is None and decisions["t1"] != decisions["t23"]
+
+
+def test_testers_of_one_geometry_share_one_solved_game_but_not_their_decisions():
+    """The tester's game is solved once per geometry and process (every system under test of a
+    seed plays the same one); each tester keeps its own decisions, and a game built afresh has
+    the same winning region."""
+    import numpy as np
+
+    from avtest.scenarios import pedestrian
+    from avtest.scenarios.pedestrian import Geometry, GR1StepOnStrategy, nominal_execution
+
+    g = Geometry(road_end=40, crosswalk=30)
+    a, b = GR1StepOnStrategy(g), GR1StepOnStrategy(g)
+    assert a.game is b.game
+    for state in nominal_execution(g, "high", None):  # a steps on during a nominal approach
+        if a.decide(state)["ped"] == "cw":
+            break
+    assert a.stepped and not b.stepped
+    assert b.decide({"x_car": 0, "v": 0, "ped": "off", "vis": "high"}) == {"ped": "off"}
+    pedestrian._tester_game.cache_clear()
+    fresh = GR1StepOnStrategy(g)
+    assert fresh.game is not a.game and np.array_equal(fresh.win, a.win)
