@@ -582,7 +582,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="logic: LTL translation of Table 4.1 patterns; flow: random grids of Sec. 4.10; "
         "sim: a pedestrian run in SUMO against bare libsumo stepping; "
         "strategy: the lane-change (track lengths 5-13) and left-turn test strategies; "
-        "agent: the test-agent problems of Exp. 4.9-4.11 beside Table A.5; "
+        "agent: the test-agent problems of Exp. 4.9-4.11 beside Tables A.4/A.5 and a harder one "
+        "of ours (rounds of Algorithm 4.2, total time); "
         "campaign: runs per minute on 1 and 2 local processes and on Dask",
     )
     p.add_argument(

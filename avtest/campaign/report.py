@@ -52,7 +52,8 @@ def run_plot_png(log: RunLog) -> bytes:
     if crossing:
         a.axhline(crossing, color="#6e7781", linewidth=0.8)
         a.annotate("crossing", (t[0] if t else 0, crossing), color="#6e7781", fontsize=8)
-    fig.tight_layout()
+    # fixed margins: tight_layout measured every tick label and cost a third of the figure
+    fig.subplots_adjust(left=0.11, right=0.98, top=0.97, bottom=0.12, hspace=0.08)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90)
     plt.close(fig)
@@ -114,7 +115,7 @@ def run_map_png(log: RunLog) -> bytes | None:
         ax.set_ylim(min(ys) - margin, max(ys) + margin)
         ax.set_aspect("equal")
         ax.set_title(f"{network}: positions over time (dark: early, light: late)", fontsize=9)
-        fig.tight_layout()
+        fig.subplots_adjust(left=0.1, right=0.98, top=0.94, bottom=0.08)
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=90)
     finally:

@@ -22,8 +22,7 @@ import sys
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-
-import networkx as nx
+from typing import TYPE_CHECKING
 
 from avtest.diskcache import DiskCache, module_files, source_version
 from avtest.errors import SpecError
@@ -41,6 +40,9 @@ from avtest.logic.ltl import (
     parse,
     subformulas,
 )
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 __all__ = ["Arena", "Domain", "IntRange", "Enum", "Boolean", "Lasso", "Verdict"]
 
@@ -413,6 +415,8 @@ def _lasso_search(
             for t in succ[s]:
                 yield t, (t, int(pa.table[qp, col_p[t]]), int(na.table[qn, col_n[t]]))
 
+    import networkx as nx  # imported where a counterexample is built (0.2 s at start-up)
+
     graph = nx.DiGraph()
     parent: dict[tuple, tuple | None] = {}
     queue = deque()
@@ -464,12 +468,16 @@ def _lasso_search(
 
 def _path(g: nx.DiGraph, a: tuple, b: tuple) -> list[tuple[tuple, tuple]]:
     """Edges of a shortest path from a to b (both in one strongly connected component)."""
+    import networkx as nx
+
     nodes = nx.shortest_path(g, a, b)
     return list(zip(nodes[:-1], nodes[1:]))
 
 
 def _cycle_through(g: nx.DiGraph, node: tuple) -> list[tuple[tuple, tuple]] | None:
     """Edges of a shortest cycle from node back to itself, or None."""
+    import networkx as nx
+
     best = None
     for succ in g.successors(node):
         if succ == node:

@@ -161,12 +161,16 @@ def objective_goal(objective: Formula | str, track: int = 10) -> Callable[[tuple
     of tester 1, wherever tester 2 is; Eq. 3.9's composition: between them). A SpecError if the
     objective is not a conjunction of ``F φ`` over the cells (the game has no other goals)."""
     wanted = eventual_goals(objective, trace_arena(track), "lane-change merge")
+    judged: dict[tuple, bool] = {}  # the game asks about the same states again and again
 
     def goal(s: tuple, t: tuple) -> bool:
         if s[1] != 2:
             return False
-        state = {"x_sys": s[0], "y_sys": s[1], "x_t1": t[0], "x_t2": t[1], "blame": "none"}
-        return all(evaluate(f, [state]) for f in wanted)
+        answer = judged.get((s, t))
+        if answer is None:
+            state = {"x_sys": s[0], "y_sys": s[1], "x_t1": t[0], "x_t2": t[1], "blame": "none"}
+            answer = judged[(s, t)] = all(evaluate(f, [state]) for f in wanted)
+        return answer
 
     return goal
 
