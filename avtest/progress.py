@@ -38,7 +38,7 @@ def late_lines(after: float = LATE_AFTER):
 
 @contextmanager
 def progress_bar(description: str, total: int | None, lines: bool = False):
-    """A progress bar on stderr; yields advance(). Without a terminal the bar is hidden, and
+    """A progress bar on stderr; yields advance(n=1). Without a terminal the bar is hidden, and
     ``lines`` prints a plain line instead (``description: done/total, elapsed``), at most one
     per ``LINE_EVERY`` seconds and one at the end, for long work run from scripts or CI."""
     console = Console(file=sys.stderr)
@@ -51,8 +51,8 @@ def progress_bar(description: str, total: int | None, lines: bool = False):
             elapsed = time.monotonic() - start
             print(f"{description}: {state['done']}{of} done, {elapsed:.0f} s", file=sys.stderr)
 
-        def advance() -> None:
-            state["done"] += 1
+        def advance(n: int = 1) -> None:
+            state["done"] += n
             now = time.monotonic()
             if now - state["said"] >= LINE_EVERY or state["done"] == total:
                 state["said"] = now
@@ -70,4 +70,4 @@ def progress_bar(description: str, total: int | None, lines: bool = False):
         disable=not console.is_terminal,
     ) as bar:
         task = bar.add_task(description, total=total)
-        yield lambda: bar.advance(task)
+        yield lambda n=1: bar.advance(task, n)

@@ -26,6 +26,7 @@ CONTROLLER_GOAL = 1.0  # seconds, every problem
 EXP_4_9_MILP_GOAL = 1.0  # seconds, Exp. 4.9's MILP-AGENT (Table A.5: 0.001 s)
 CONVERGE_GOAL = 60.0  # seconds, our harder problem, all of Algorithm 4.2
 MAX_ROUNDS = 20  # rounds of Algorithm 4.2, every problem
+ONCE_AFTER = 10.0  # seconds: a problem whose first solve takes longer is not repeated
 
 
 @dataclass(frozen=True)
@@ -40,14 +41,18 @@ class Thesis:
     cuts: int
     T: tuple[int, int]
     G: tuple[int, int]
+    original: bool = False  # our problem file is translated from the thesis's experiment code
 
 
 # problem file stem → (label, the thesis's figures or None for a problem of our own)
 PROBLEMS: dict[str, tuple[str, Thesis | None]] = {
-    "exp-4-9-agent-row": ("Exp. 4.9", Thesis(1.6226, 0.0010, 100.0, 4, 1, 3, (26, 80), (196, 604))),
+    "exp-4-9-agent-row": (
+        "Exp. 4.9",
+        Thesis(1.6226, 0.0010, 100.0, 4, 1, 3, (26, 80), (196, 604), original=True),
+    ),
     "exp-4-10-agent-patrol": (
         "Exp. 4.10",
-        Thesis(0.4573, 6.0535, 16.1191, 0, 1, 13, (386, 1153), (210, 831)),
+        Thesis(0.4573, 6.0535, 16.1191, 0, 1, 13, (386, 1153), (210, 831), original=True),
     ),
     "exp-4-11-agent-cross": (
         "Exp. 4.11",
@@ -68,7 +73,10 @@ def _bench_one(stem: str, repeats: int, advance) -> dict:
         raise SynthesisError(f"bench agent: problem file {path} not found")
     problem = load_problem(path)
     graph, opt, ctrl, total = [], [], [], []
-    for _ in range(repeats):
+    for i in range(repeats):
+        if total and total[0] > ONCE_AFTER:
+            advance(repeats - i)
+            break
         rounds: list[AgentRound] = []
         t0 = time.perf_counter()
         pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
@@ -89,6 +97,7 @@ def _bench_one(stem: str, repeats: int, advance) -> dict:
         "opt": statistics.median(opt),
         "controller": statistics.median(ctrl),
         "total": statistics.median(total),
+        "repeats": len(total),
         "rounds": len(rounds),
         "n_excluded": result.n_excluded,
         "flow": result.flow.flow,
@@ -108,6 +117,7 @@ def run_agent_bench(repeats: int = 3, as_json: bool = False) -> int:
             row["experiment"] = label
             row["thesis"] = None
             row["same_problem"] = None
+            row["original"] = thesis is not None and thesis.original
             if thesis is not None:
                 row["thesis"] = {
                     "graph": thesis.graph,
@@ -133,11 +143,14 @@ def run_agent_bench(repeats: int = 3, as_json: bool = False) -> int:
         print(json.dumps(out, indent=2))
         return 0 if ok else 1
     print(format_table(_HEADERS, [_table_row(r) for r in rows]))
+    once = [r["experiment"] for r in rows if r["repeats"] < repeats]
     print(
-        f"median of {repeats}; thesis figures (in brackets) from Tables A.4/A.5 (TuLiP "
-        "controllers, M2 Mac); 'modelled on': our problem file is not the thesis's (T or G has "
-        "other sizes than Table A.4), so its figures are not comparable one to one; ours: no "
-        "thesis counterpart"
+        f"median of {repeats}"
+        + (f" (once, taking over {ONCE_AFTER:.0f} s: {', '.join(once)})" if once else "")
+        + "; thesis figures (in brackets) from Tables A.4/A.5 (TuLiP controllers, M2 Mac); "
+        "'original': our problem file is translated from the thesis's experiment code, with "
+        "other sizes by our counting conventions (README); 'modelled on': not the thesis's "
+        "problem, its figures are not comparable one to one; ours: no thesis counterpart"
     )
     slower = [
         f"{r['experiment']} ({r['opt']:.2f} s, thesis {r['thesis']['opt']:.4f} s"
@@ -180,7 +193,9 @@ def _with_thesis(ours: object, thesis: dict | None, key: str, fmt: str = "{}") -
 
 def _table_row(r: dict) -> list[str]:
     t = r["thesis"]
-    label = r["experiment"] + ("" if t is None or r["same_problem"] else " (modelled on)")
+    label = r["experiment"]
+    if t is not None and not r["same_problem"]:
+        label += " (original)" if r["original"] else " (modelled on)"
     return [
         label,
         _with_thesis(f"{r['T'][0]}/{r['T'][1]}", t, "T"),

@@ -477,6 +477,7 @@ def solve_agent(
     nogoods: list[tuple[list[int], list[int]]] = []  # generalized: (cut, uncut) edges of a core
     keep_live: dict[int, set[int]] = {}  # states answers trapped (Remark 4.3, lazily)
     t_opt = t_ctrl = t_cert = 0.0
+    flow_at_most: int | None = None  # each round only adds constraints: the flow cannot grow
     started = time.perf_counter()
     rounds = 0
 
@@ -500,6 +501,7 @@ def solve_agent(
                 state_penalty=True,
                 keep_live=keep_live,
                 at_most_one=one_place,
+                flow_at_most=flow_at_most,
             )
         except Infeasible as e:
             n = len(excluded) + len(nogoods)
@@ -511,6 +513,8 @@ def solve_agent(
                 "agent or static/reactive obstacles"
             ) from None
         t_opt += res.seconds
+        if res.optimal:
+            flow_at_most = res.flow
         t1 = time.perf_counter()
         cert = certify_result(pg, res)
         t_cert += time.perf_counter() - t1

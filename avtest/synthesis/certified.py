@@ -82,6 +82,7 @@ def solve_certified(
     keep_live: dict[int, set[int]] = {}
     t_solve = t_cert = 0.0
     rounds = 0
+    flow_at_most: int | None = None  # each round only adds constraints: the flow cannot grow
     while True:
         res = solve_flow(
             pg,
@@ -92,7 +93,10 @@ def solve_certified(
             time_limit=time_limit,
             exclude=excluded,
             keep_live=keep_live,
+            flow_at_most=flow_at_most,
         )
+        if res.optimal:
+            flow_at_most = res.flow
         t_solve += res.seconds
         t0 = time.perf_counter()
         cert = certify_result(pg, res)

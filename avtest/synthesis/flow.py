@@ -344,6 +344,7 @@ def solve_flow(
     method: str = "auto",
     at_most_one: Iterable[Iterable[int]] = (),
     nogoods: Iterable[tuple[Iterable[int], Iterable[int]]] = (),
+    flow_at_most: int | None = None,
 ) -> FlowResult:
     """Solve MILP-STATIC (4.14), MILP-REACTIVE (4.13) or MILP-MIXED (4.15) on the product graphs.
 
@@ -363,6 +364,9 @@ def solve_flow(
     test agent blocks one place at a time).
     ``nogoods``: pairs (cut, uncut) of edge lists; the answer must decide at least one of these
     edges otherwise (a generalized (c15): Algorithm 4.2's unrealizable core).
+    ``flow_at_most``: a bound on the flow proven by an earlier solve of a less constrained model
+    (a loop that only adds constraints: exclusions, nogoods, dead ends); ``levels`` starts there
+    instead of proving the levels above empty again.
     Raises Inconsistent (Sec. 4.5) and Infeasible (no cut vector satisfies the constraints, or
     none was found in time; then ``timed_out`` is set on the error).
     """
@@ -523,7 +527,7 @@ def solve_flow(
         method = "levels" if time_limit is None else "direct"
     if method == "levels":
         solver_name, (status, bound, gap, raw, values, levels) = _solve_by_levels(
-            prob, F, penalty, d, pg, solver, time_limit, gap_abs, threads
+            prob, F, penalty, d, pg, solver, time_limit, gap_abs, threads, flow_at_most
         )
     else:
         solver_name, (status, bound, gap, raw) = _run_solver(
@@ -597,7 +601,16 @@ def _run_solver(prob, solver: str, time_limit, gap_abs: float, threads):
 
 
 def _solve_by_levels(
-    prob, F, penalty, d, pg: ProductGraphs, solver: str, time_limit, gap_abs, threads
+    prob,
+    F,
+    penalty,
+    d,
+    pg: ProductGraphs,
+    solver: str,
+    time_limit,
+    gap_abs,
+    threads,
+    flow_at_most: int | None = None,
 ):
     """The MILP's optimum flow level by level: the objective (4.9) ranks cut sets by flow first
     and cuts second (the penalty stays below one unit of flow), so for L = U, U − 1, …, 1 (U the
@@ -616,8 +629,13 @@ def _solve_by_levels(
     G = pg.G
     start = time.perf_counter()
     upper = max_flow(len(G.nodes), G.edges, {pg.source}, set(pg.T), set(range(len(G.edges))))
-    prob.setObjective(-penalty)
     levels: list[dict] = []
+    if flow_at_most is not None and flow_at_most < upper:
+        # proven empty by an earlier solve of a less constrained model
+        for level in range(upper, max(flow_at_most, 0), -1):
+            levels.append({"flow": level, "status": "empty before", "seconds": 0.0})
+        upper = max(flow_at_most, 0)
+    prob.setObjective(-penalty)
     unknown_above: int | None = None  # the highest level neither proven empty nor solved
     name = solver
 

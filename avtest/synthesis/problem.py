@@ -549,7 +549,11 @@ def format_text(out: dict) -> str:
         ),
     ]
     if out.get("flow_levels"):
-        said = {"infeasible": "empty", "none": "unknown (time limit)"}
+        said = {
+            "infeasible": "empty",
+            "none": "unknown (time limit)",
+            "empty before": "empty (proven in an earlier round)",
+        }
         lines.append(
             "flow levels: "
             + ", ".join(

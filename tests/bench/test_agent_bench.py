@@ -11,22 +11,33 @@ def test_thesis_problems_are_labelled_by_their_sizes(capsys, monkeypatch):
     monkeypatch.setattr(
         bench,
         "PROBLEMS",
-        {k: bench.PROBLEMS[k] for k in ("exp-4-9-agent-row", "exp-4-10-agent-patrol")},
+        {k: bench.PROBLEMS[k] for k in ("exp-4-9-agent-row", "exp-4-11-agent-cross")},
     )
-    assert bench.run_agent_bench(repeats=1, as_json=True) == 0
+    assert bench.run_agent_bench(repeats=2, as_json=True) == 0
     out = json.loads(capsys.readouterr().out)
-    row49, row410 = out["rows"]
+    row49, row411 = out["rows"]
     # Exp. 4.9 from its original grid: the sizes of Table A.4, flow and cuts of Table A.5
     assert row49["same_problem"] and (row49["T"], row49["G"]) == ([26, 80], [196, 604])
-    assert (row49["flow"], row49["cuts"], row49["rounds"]) == (1, 3, 1)
+    assert (row49["flow"], row49["cuts"], row49["rounds"], row49["repeats"]) == (1, 3, 1, 2)
     assert row49["opt"] < row49["total"]
-    # our Exp. 4.10 is a different grid: not the thesis's problem
-    assert row410["same_problem"] is False and row410["G"] != row410["thesis"]["G"]
+    assert row411["same_problem"] and row411["rounds"] == row411["n_excluded"] + 1
     assert all(g["met"] for g in out["goals"]) and out["ok"]
     assert bench.run_agent_bench(repeats=1) == 0
     text = capsys.readouterr().out
-    assert "Exp. 4.10 (modelled on)" in text and "Exp. 4.9 (modelled on)" not in text
+    assert "(modelled on)" not in text and "(original)" not in text
     assert "196/604 (196/604)" in text and "goal: Exp. 4.9's MILP-AGENT below 1 s: met" in text
+
+
+def test_labels_say_whose_problem_a_row_is():
+    thesis = {"T": [386, 1153], "G": [210, 831], "graph": 0.5, "opt": 6.0, "controller": 16.1}
+    thesis |= {"n_excluded": 0, "flow": 1, "cuts": 13}
+    row = {"experiment": "Exp. 4.10", "T": [396, 1565], "G": [142, 521], "graph": 0.08}
+    row |= {"opt": 49.7, "controller": 0.03, "total": 50.0, "rounds": 2, "n_excluded": 0}
+    row |= {"flow": 1, "cuts": 25, "thesis": thesis, "same_problem": False, "original": True}
+    assert bench._table_row(row)[0] == "Exp. 4.10 (original)"
+    assert bench._table_row({**row, "original": False})[0] == "Exp. 4.10 (modelled on)"
+    assert bench._table_row({**row, "thesis": None})[0] == "Exp. 4.10"
+    assert bench._table_row(row)[1] == "396/1565 (386/1153)"
 
 
 def test_goals_fail_when_rounds_or_time_run_over():

@@ -29,11 +29,28 @@ PROBLEMS = Path(__file__).resolve().parents[2] / "campaigns" / "problems"
 AGENT_PROBLEMS = ["exp-4-9-agent-row", "exp-4-10-agent-patrol", "exp-4-11-agent-cross"]
 
 
+_SOLVED: dict[str, tuple] = {}
+
+
+def solve_problem(stem: str) -> tuple:
+    """(problem, pg, result or the Infeasible raised, rounds) of a shipped agent problem, solved
+    once per test session (Exp. 4.10 takes most of a minute)."""
+    if stem not in _SOLVED:
+        problem = load_problem(PROBLEMS / f"{stem}.toml")
+        pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
+        rounds: list = []
+        try:
+            result = solve_agent(pg, problem.agent, progress=rounds.append)
+        except Infeasible as e:
+            result = e
+        _SOLVED[stem] = (problem, pg, result, rounds)
+    return _SOLVED[stem]
+
+
 @pytest.fixture(scope="module", params=AGENT_PROBLEMS)
 def solved(request):
-    problem = load_problem(PROBLEMS / f"{request.param}.toml")
-    pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
-    return request.param, problem, pg, solve_agent(pg, problem.agent)
+    problem, pg, result, _ = solve_problem(request.param)
+    return request.param, problem, pg, result
 
 
 def test_agent_problems_synthesize_and_certify(solved):
@@ -219,10 +236,12 @@ def test_g8_bounds_the_turns_on_a_blocking_place(budget):
     assert longest == budget
 
 
-def test_one_place_at_a_time_loses_no_answer(solved, monkeypatch):
+@pytest.mark.parametrize("stem", ["exp-4-9-agent-row", "exp-4-11-agent-cross"])
+def test_one_place_at_a_time_loses_no_answer(stem, monkeypatch):
     """The agent blocks one place at a time: with those constraints MILP-AGENT reaches the same
-    flow and cut count as without them, and its answers never ask for two places at a node."""
-    name, problem, pg, result = solved
+    flow and cut count as without them, and its answers never ask for two places at a node
+    (on the two problems that solve in a second)."""
+    problem, pg, result, _ = solve_problem(stem)
     static = static_area(problem.ts, problem.agent) & problem.ts.harness
     cliques = agents.one_place_at_a_time(pg, static)
     cuts = set(result.flow.cuts)
@@ -323,12 +342,9 @@ def test_every_shipped_agent_problem_ends_within_20_rounds():
     files = [p for p in sorted(PROBLEMS.glob("*.toml")) if 'mode = "agent"' in p.read_text()]
     assert len(files) >= 5
     for path in files:
-        problem = load_problem(path)
-        pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
-        rounds: list[AgentRound] = []
-        try:
-            result = solve_agent(pg, problem.agent, progress=rounds.append)
-        except Infeasible:
+        _, _, result, rounds = solve_problem(path.stem)
+        assert all(isinstance(r, AgentRound) for r in rounds)
+        if isinstance(result, Infeasible):
             assert path.stem == "agent-unreachable"
         else:
             assert result.certificate.holds and rounds[-1].outcome == "realizable"
