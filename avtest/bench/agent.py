@@ -154,7 +154,7 @@ def run_agent_bench(repeats: int = 3, as_json: bool = False) -> int:
     )
     slower = [
         f"{r['experiment']} ({r['opt']:.2f} s, thesis {r['thesis']['opt']:.4f} s"
-        + ("" if r["same_problem"] else ", modelled on")
+        + ("" if r["same_problem"] else (", original" if r["original"] else ", modelled on"))
         + ")"
         for r in rows
         if r["thesis"] is not None and r["opt"] > r["thesis"]["opt"]
