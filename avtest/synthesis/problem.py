@@ -17,6 +17,7 @@ from avtest.errors import AvtestError, CampaignError, SpecError, SynthesisError
 from avtest.logic.ltl import Compare, atoms, parse
 from avtest.synthesis.agent import TesterAgent, solve_agent, tester_on_grid
 from avtest.synthesis.certified import solve_certified
+from avtest.synthesis.definitions import with_definitions
 from avtest.synthesis.flow import MODES
 from avtest.synthesis.product import ProductGraphs, build_product_graphs
 from avtest.synthesis.strategy import REALIZATIONS, Strategy, strategy_from_result
@@ -34,7 +35,17 @@ ALL_MODES = (*MODES, "agent")
 MAX_CELLS = 10_000  # grid cells of a problem file (the product graphs grow with them)
 KEYS = {
     "problem": {"name", "mode", "bidirectional", "static", "realization"},
-    "system": {"grid", "labels", "cells", "objective", "moves", "harness", "exclude", "fuel"},
+    "system": {
+        "grid",
+        "labels",
+        "cells",
+        "definitions",
+        "objective",
+        "moves",
+        "harness",
+        "exclude",
+        "fuel",
+    },
     "test": {"objective"},
     "tester": {"cells", "park", "start", "moves", "block", "block_budget"},
 }
@@ -212,8 +223,22 @@ def load_problem(path: str | Path) -> Problem:
             fail("[problem] static is not supported with fuel", "problem", "static")
         ts = _fuel_system(ts, fuel, grid, fail)
     compared = {a for f in (phi_sys, phi_test) for a in atoms(parse(f)) if isinstance(a, Compare)}
-    if compared and not ts.values:
+    definitions = system.get("definitions", {})
+    if not isinstance(definitions, dict) or not all(
+        isinstance(v, str) for v in definitions.values()
+    ):
+        fail(
+            '[system] definitions is a table of propositions, e.g. { low = "f <= d - 2" }',
+            "system",
+            "definitions",
+        )
+    if (compared or definitions) and not ts.values:
         ts = with_values(ts, grid_values(ts))
+    if definitions:
+        try:
+            ts = with_definitions(ts, definitions)
+        except SpecError as e:
+            fail(f"[system] {e.one_line()}", "system", "definitions")
     static: set[tuple[str, str]] = set()
     if "static" in prob:
         static = transitions("problem", "static", prob["static"])
