@@ -86,18 +86,17 @@ class _Parser:
         return left
 
     def disjunction(self) -> Predicate:
-        parts = [self.conjunction()]
-        while self.peek() == "|":
-            self.take()
-            parts.append(self.conjunction())
-        return parts[0] if len(parts) == 1 else (lambda v, p: any(f(v, p) for f in parts))
+        return self._chain("|", self.conjunction, any)
 
     def conjunction(self) -> Predicate:
-        parts = [self.negation()]
-        while self.peek() == "&":
+        return self._chain("&", self.negation, all)
+
+    def _chain(self, token: str, operand: Callable[[], Predicate], combine) -> Predicate:
+        parts = [operand()]
+        while self.peek() == token:
             self.take()
-            parts.append(self.negation())
-        return parts[0] if len(parts) == 1 else (lambda v, p: all(f(v, p) for f in parts))
+            parts.append(operand())
+        return parts[0] if len(parts) == 1 else (lambda v, p: combine(f(v, p) for f in parts))
 
     def negation(self) -> Predicate:
         if self.peek() == "!":
