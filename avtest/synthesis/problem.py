@@ -24,6 +24,7 @@ from avtest.synthesis.strategy import REALIZATIONS, Strategy, strategy_from_resu
 from avtest.synthesis.transition_system import (
     TransitionSystem,
     from_grid,
+    from_transitions,
     grid_values,
     parse_cell,
     with_fuel,
@@ -45,6 +46,10 @@ KEYS = {
         "harness",
         "exclude",
         "fuel",
+        "states",
+        "transitions",
+        "initial",
+        "goals",
     },
     "test": {"objective"},
     "tester": {"cells", "park", "start", "moves", "block", "block_budget"},
@@ -138,7 +143,21 @@ def load_problem(path: str | Path) -> Problem:
             "problem",
             "realization",
         )
-    grid = need("system", "grid", system)
+    explicit = "grid" not in system and ("states" in system or "transitions" in system)
+    if explicit:
+        for key in ("labels", "cells", "moves", "fuel"):
+            if key in system and key != "labels":
+                fail(f"[system] {key} needs a grid (not states and transitions)", "system", key)
+    else:
+        for key in ("states", "transitions", "initial", "goals"):
+            if key in system:
+                fail(
+                    f"[system] {key} describes a transition system without a grid; "
+                    "remove it or the grid",
+                    "system",
+                    key,
+                )
+    grid = "" if explicit else need("system", "grid", system)
     n_cells = sum(len(row.strip()) for row in grid.splitlines())
     if n_cells > MAX_CELLS:
         fail(
@@ -164,17 +183,10 @@ def load_problem(path: str | Path) -> Problem:
             parse(formula)
         except SpecError as e:
             fail(f"[{section}] objective: {e.one_line()}", section, key)
-    try:
-        ts = from_grid(grid, labels, cells, moves)
-    except SpecError as e:
-        offset = 0
-        m = re.search(r"row (\d+)", str(e))
-        line = _line_of(text, "system", "grid")
-        if m and line is not None:
-            head = text.splitlines()[line - 1].rstrip()
-            offset = int(m.group(1)) + (1 if head.endswith(('"""', "'''")) else 0)
-        key = "cells" if str(e).startswith("grid labels: cell") else "grid"
-        fail(e.one_line(), "system", key if key in system else "grid", offset)
+    if explicit:
+        ts = _explicit_system(system, labels, fail)
+    else:
+        ts = _grid_system(text, system, grid, labels, cells, moves, fail)
 
     def transitions(section: str, key: str, value) -> set[tuple[str, str]]:
         """Moves ["r,c", "r,c"], or a cell "r,c" for every move into it."""
@@ -192,22 +204,26 @@ def load_problem(path: str | Path) -> Problem:
         out = set()
         for x in value:
             if isinstance(x, str):
-                try:
-                    parse_cell(x)
-                except SpecError as e:
-                    fail(e.one_line(), section, key)
+                if not explicit:
+                    try:
+                        parse_cell(x)
+                    except SpecError as e:
+                        fail(e.one_line(), section, key)
                 into = {(a, b) for a, b in ts.transitions if b == x and a != b}
                 if x not in ts.states:
-                    fail(f"[{section}] {key}: {x!r} is a wall or outside the grid", section, key)
+                    where = "not a state" if explicit else "a wall or outside the grid"
+                    fail(f"[{section}] {key}: {x!r} is {where}", section, key)
                 out |= into
                 continue
             a, b = x
-            try:
-                parse_cell(a), parse_cell(b)
-            except SpecError as e:
-                fail(e.one_line(), section, key)
+            if not explicit:
+                try:
+                    parse_cell(a), parse_cell(b)
+                except SpecError as e:
+                    fail(e.one_line(), section, key)
             if (a, b) not in ts.transitions or a == b:
-                fail(f"[{section}] {key}: [{a!r}, {b!r}] is not a move of the grid", section, key)
+                what = "system" if explicit else "grid"
+                fail(f"[{section}] {key}: [{a!r}, {b!r}] is not a move of the {what}", section, key)
             out.add((a, b))
         return out
 
@@ -232,7 +248,14 @@ def load_problem(path: str | Path) -> Problem:
             "system",
             "definitions",
         )
-    if (compared or definitions) and not ts.values:
+    if explicit and compared:
+        fail(
+            "[system] comparisons need a grid's state variables (r, c, d, f); a system of "
+            "states and transitions has propositions only",
+            "system",
+            "states",
+        )
+    if (compared or definitions) and not ts.values and not explicit:
         ts = with_values(ts, grid_values(ts))
     if definitions:
         try:
@@ -265,6 +288,55 @@ def load_problem(path: str | Path) -> Problem:
         tester=tester,
         agent=agent,
     )
+
+
+def _grid_system(text: str, system: dict, grid: str, labels, cells, moves: str, fail):
+    """T from ``[system] grid`` (its letters' labels, cells' labels, 4 or 8 moves)."""
+    try:
+        return from_grid(grid, labels, cells, moves)
+    except SpecError as e:
+        offset = 0
+        m = re.search(r"row (\d+)", str(e))
+        line = _line_of(text, "system", "grid")
+        if m and line is not None:
+            head = text.splitlines()[line - 1].rstrip()
+            offset = int(m.group(1)) + (1 if head.endswith(('"""', "'''")) else 0)
+        key = "cells" if str(e).startswith("grid labels: cell") else "grid"
+        fail(e.one_line(), "system", key if key in system else "grid", offset)
+
+
+def _explicit_system(system: dict, labels: dict, fail) -> TransitionSystem:
+    """T from ``[system] states``, ``transitions`` (directed ``[from, to]`` pairs), ``initial``,
+    ``goals`` and ``labels`` (state → propositions): a transition system of Def. 2.3 that is no
+    grid (Exp. 4.7's motion primitives)."""
+    states = system.get("states")
+    if not isinstance(states, list) or not states or not all(isinstance(x, str) for x in states):
+        fail("[system] states is a non-empty list of state names", "system", "states")
+    moves = system.get("transitions", [])
+    if not isinstance(moves, list) or not all(
+        isinstance(m, list) and len(m) == 2 and all(isinstance(x, str) for x in m) for m in moves
+    ):
+        fail("[system] transitions is a list of [from, to] state pairs", "system", "transitions")
+    known = set(states)
+    for a, b in moves:
+        for x in (a, b):
+            if x not in known:
+                fail(
+                    f"[system] transitions: {x!r} is not one of the states", "system", "transitions"
+                )
+    initial = system.get("initial", states[0])
+    if initial not in known:
+        fail(f"[system] initial {initial!r} is not one of the states", "system", "initial")
+    goals = system.get("goals", [])
+    if not isinstance(goals, list) or any(g not in known for g in goals):
+        fail("[system] goals is a list of states", "system", "goals")
+    for state in labels:
+        if state not in known:
+            fail(f"[system] labels: {state!r} is not one of the states", "system", "labels")
+    try:
+        return from_transitions(states, [tuple(m) for m in moves], initial, labels, goals)
+    except SpecError as e:
+        fail(f"[system] {e.one_line()}", "system", "states")
 
 
 def _cell_list(value, section: str, key: str, fail) -> list[str]:

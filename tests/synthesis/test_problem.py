@@ -198,3 +198,53 @@ def test_sizes_and_limits_are_checked_before_anything_is_built(tmp_path, capsys)
     for limit in ("-5", "0", "1e9", "soon"):
         code, _, err = synth(capsys, PROBLEMS / "example-4-1-static.toml", "--time-limit", limit)
         assert code == 2 and err.startswith("error: argument --time-limit") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "name, b_pi, flow, cuts",
+    [("exp-4-7-beaver-rescue", [12, 54], 2, 2), ("exp-4-8-motion-primitives", [16, 81], 3, 15)],
+)
+def test_explicit_transition_systems_give_table_a2(capsys, name, b_pi, flow, cuts):
+    """Exp. 4.7 and 4.8 from their original definitions (states and transitions, no grid):
+    B_pi of Table A.1, flow and cuts of Table A.2, certified."""
+    code, out, err = synth(capsys, PROBLEMS / f"{name}.toml", "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["certificate"]["holds"] and data["sizes"]["B_pi"] == b_pi
+    assert (data["flow"], data["n_cuts"]) == (flow, cuts)
+
+
+def test_an_explicit_system_is_what_the_file_lists():
+    problem = load_problem(PROBLEMS / "exp-4-7-beaver-rescue.toml")
+    ts = problem.ts
+    assert set(ts.states) == {"init", "d1", "d2", "int_goal", "p1", "p2", "goal"}
+    assert ts.initial == "init" and set(ts.goals) == {"goal"}
+    assert ("d1", "int_goal") in ts.transitions and ("int_goal", "d1") not in ts.transitions
+    assert ts.labels["p1"] == {"door_1"} and ts.labels["int_goal"] == {"beaver"}
+
+
+@pytest.mark.parametrize(
+    "system, message",
+    [
+        ('states = ["a", "b"]\ntransitions = [["a", "c"]]', "'c' is not one of the states"),
+        ('states = ["a", "b"]\ntransitions = [["a"]]', "list of [from, to] state pairs"),
+        ('states = ["a", "b"]\ninitial = "z"', "initial 'z' is not one of the states"),
+        ('states = ["a", "b"]\nlabels = { q = ["p"] }', "labels: 'q' is not one of the states"),
+        ('states = ["a", "b"]\nmoves = "8"', "moves needs a grid"),
+        ('grid = "S.T"\nstates = ["a"]', "states describes a transition system without a grid"),
+        (
+            'states = ["a", "b"]\ntransitions = [["a", "b"]]\ngoals = ["b"]\nobjective2 = 1',
+            "unknown key",
+        ),
+    ],
+)
+def test_explicit_system_errors_name_file_and_line(tmp_path, system, message):
+    path = tmp_path / "p.toml"
+    objective = "" if "objective" in system else 'objective = "F goal"\n'
+    path.write_text(
+        f'[problem]\nmode = "reactive"\n[system]\n{system}\n{objective}[test]\nobjective = "F p"\n'
+    )
+    with pytest.raises(CampaignError) as e:
+        load_problem(path)
+    text = e.value.one_line()
+    assert message in text and f"{path}:" in text
