@@ -56,7 +56,7 @@ PROBLEMS: dict[str, tuple[str, Thesis | None]] = {
     ),
     "exp-4-11-agent-cross": (
         "Exp. 4.11",
-        Thesis(0.2195, 0.0292, 7.151, 8, 2, 8, (21, 66), (80, 252)),
+        Thesis(0.2195, 0.0292, 7.151, 8, 2, 8, (21, 66), (80, 252), original=True),
     ),
     "agent-two-visits-branching": ("two visits, branching agent (ours)", None),
 }

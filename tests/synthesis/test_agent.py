@@ -1,7 +1,7 @@
 """Dynamic test agents (Sec. 4.7): MILP-AGENT, the agent's GR(1) game, Algorithm 4.2, the runner.
 
-The agent problems of campaigns/problems (modeled on Exp. 4.9–4.11) synthesize and certify; the
-agent's strategy is checked against (g5)–(g7) read directly off R(q) and T (not through the game
+The agent problems of campaigns/problems (Exp. 4.9–4.11 from the thesis's experiment code)
+synthesize and certify; the agent's strategy is checked against (g5)–(g7) read directly off R(q) and T (not through the game
 encoding) on every state a correct system can lead it to; 100 seeded random correct systems and
 the re-synthesizing GR(1) system pass every check of the runner.
 """
