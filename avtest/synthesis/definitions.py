@@ -24,7 +24,6 @@ from avtest.synthesis.transition_system import TransitionSystem
 
 __all__ = ["compile_definition", "with_definitions"]
 
-State = tuple[Mapping[str, int], frozenset[str]]  # (the state's variables, its propositions)
 Predicate = Callable[[Mapping[str, int], frozenset[str]], bool]
 
 _TOKEN = re.compile(r"\s*(?:(\d+)|([A-Za-z_][A-Za-z0-9_]*)|(<=|>=|!=|->|==|[<>=!&|()+\-*]))")

@@ -145,8 +145,8 @@ def load_problem(path: str | Path) -> Problem:
         )
     explicit = "grid" not in system and ("states" in system or "transitions" in system)
     if explicit:
-        for key in ("labels", "cells", "moves", "fuel"):
-            if key in system and key != "labels":
+        for key in ("cells", "moves", "fuel"):
+            if key in system:
                 fail(f"[system] {key} needs a grid (not states and transitions)", "system", key)
     else:
         for key in ("states", "transitions", "initial", "goals"):
@@ -190,11 +190,7 @@ def load_problem(path: str | Path) -> Problem:
 
     def transitions(section: str, key: str, value) -> set[tuple[str, str]]:
         """Moves ["r,c", "r,c"], or a cell "r,c" for every move into it."""
-        if not isinstance(value, list) or not all(
-            isinstance(x, str)
-            or (isinstance(x, list) and len(x) == 2 and all(isinstance(c, str) for c in x))
-            for x in value
-        ):
+        if not isinstance(value, list) or not all(isinstance(x, str) or _pairs([x]) for x in value):
             fail(
                 f'[{section}] {key} is a list of ["r,c", "r,c"] moves or "r,c" cells (every '
                 "move into the cell)",
@@ -290,6 +286,13 @@ def load_problem(path: str | Path) -> Problem:
     )
 
 
+def _pairs(value) -> bool:
+    """Whether ``value`` is a list of [from, to] pairs of names (moves, transitions)."""
+    return isinstance(value, list) and all(
+        isinstance(m, list) and len(m) == 2 and all(isinstance(x, str) for x in m) for m in value
+    )
+
+
 def _grid_system(text: str, system: dict, grid: str, labels, cells, moves: str, fail):
     """T from ``[system] grid`` (its letters' labels, cells' labels, 4 or 8 moves)."""
     try:
@@ -313,9 +316,7 @@ def _explicit_system(system: dict, labels: dict, fail) -> TransitionSystem:
     if not isinstance(states, list) or not states or not all(isinstance(x, str) for x in states):
         fail("[system] states is a non-empty list of state names", "system", "states")
     moves = system.get("transitions", [])
-    if not isinstance(moves, list) or not all(
-        isinstance(m, list) and len(m) == 2 and all(isinstance(x, str) for x in m) for m in moves
-    ):
+    if not _pairs(moves):
         fail("[system] transitions is a list of [from, to] state pairs", "system", "transitions")
     known = set(states)
     for a, b in moves:
@@ -403,10 +404,7 @@ def _tester(ts: TransitionSystem, tester: dict, fail) -> TesterAgent:
         fail("[tester] block_budget must be a positive integer", "tester", "block_budget")
     moves = tester.get("moves", "4")
     if isinstance(moves, list):
-        if not all(
-            isinstance(m, list) and len(m) == 2 and all(isinstance(c, str) for c in m)
-            for m in moves
-        ):
+        if not _pairs(moves):
             fail(
                 '[tester] moves must be "4", "8" or a list of [from, to] cell pairs',
                 "tester",
