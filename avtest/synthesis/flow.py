@@ -27,6 +27,14 @@ on a bypass edge into T), and an optimal cut group contains an edge from μ = 1 
 uncutting it keeps every bypass blocked and saves cuts). The exhaustive-search tests check that
 the answers are unchanged; on 5×5 random grids they cut the median solve time by about 10×.
 
+Region classes (:func:`_region_classes`, also with ``strengthen``) close the relaxation's worst
+leak: with μ fractional everywhere (0.75 on a whole grid, say), a fraction of the system's flow
+(c6)–(c8), or of the flow of G behind a static wall, slips out of the region R that the test
+reaches without passing I through cuts of one half, so no flow level above the answer could be
+proven empty. Split each such flow into its part at places inside R and the rest; inside flow
+stays inside along uncut moves and leaves only where the history changes. On a 10×10 instance of
+``bench flow`` the level above the answer, unproven after 30 s before, is now empty in 0.2 s.
+
 Without a time limit the model is solved flow level by level (:func:`_solve_by_levels`): the objective
 ranks cut sets by flow first, so for L = U, U − 1, … (U the max flow of G without cuts) the same
 model is solved with F ≥ L and the fewest cuts as objective, and the first level with an answer
@@ -45,7 +53,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Container, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from avtest.errors import Inconsistent, Infeasible, SynthesisError
@@ -345,6 +353,8 @@ def solve_flow(
     at_most_one: Iterable[Iterable[int]] = (),
     nogoods: Iterable[tuple[Iterable[int], Iterable[int]]] = (),
     flow_at_most: int | None = None,
+    fix_cuts: Iterable[int] | None = None,
+    region_classes: bool | None = None,
 ) -> FlowResult:
     """Solve MILP-STATIC (4.14), MILP-REACTIVE (4.13) or MILP-MIXED (4.15) on the product graphs.
 
@@ -364,6 +374,12 @@ def solve_flow(
     test agent blocks one place at a time).
     ``nogoods``: pairs (cut, uncut) of edge lists; the answer must decide at least one of these
     edges otherwise (a generalized (c15): Algorithm 4.2's unrealizable core).
+    ``region_classes``: add the valid inequalities of :func:`_region_classes` (with
+    ``strengthen``); default: yes, but for MILP-AGENT (``state_penalty``) on a system whose moves
+    are reversible, where they were measured to slow Algorithm 4.2 down (our branching problem:
+    27 s → 68 s) and only pay where the system cannot undo its moves (Exp. 4.10: 50 s → 2 s).
+    ``fix_cuts``: evaluate one given cut set (edge ids of G): every cut group holding one of them
+    is cut, every other group is not; Infeasible if that cut set violates a constraint.
     ``flow_at_most``: a bound on the flow proven by an earlier solve of a less constrained model
     (a loop that only adds constraints: exclusions, nogoods, dead ends); ``levels`` starts there
     instead of proving the levels above empty again.
@@ -376,6 +392,9 @@ def solve_flow(
     if method not in METHODS:
         raise SynthesisError(f"unknown method {method!r}: use {', '.join(METHODS)}")
     t0 = time.perf_counter()
+    if region_classes is None:
+        region_classes = not (state_penalty and reversible(pg.ts))
+    classes = strengthen and region_classes
     static = frozenset(static_transitions or ())
     if mode == "mixed":
         unknown = [tr for tr in static if tr not in pg.ts.transitions]
@@ -484,6 +503,24 @@ def solve_flow(
                 prob += d[gi] <= pulp.lpSum(mu[u] for u, _ in ends)
                 prob += d[gi] <= pulp.lpSum(1 - mu[v] for _, v in ends)
                 n_cons += 2
+    static_moves = frozenset(pg.Gr_static) if mode == "static" else static
+    harness = pg.ts.harness
+    if classes and src not in In and mode != "reactive" and static_moves & harness:
+        # a static wall stands in every history: the flow of G in a later history cannot leave
+        # the region R of an earlier one through its walls either
+        place = [s for s, _ in G.nodes]
+        walled = frozenset(
+            k for k in f if G.transition(k) in static_moves or G.transition(k) not in harness
+        )
+        absorbing = _test_acceptance_absorbing(pg)
+        for q in sorted({pg.history(u) for u, m in mu.items() if not isinstance(m, int)}):
+            # in history q itself the strengthening above keeps the flow inside (f ≤ μ)
+            own = frozenset(k for k in f if pg.history(G.edges[k][0]) == q) if absorbing else ()
+            cons, conts = _region_classes(
+                prob, pg, q, mu, region, f, G.edges, place, 1, f"f{q}", walled, own
+            )
+            n_cons += cons
+            n_cont += conts
     # (c6)–(c8) system-perspective feasibility (reactive and mixed settings; static too when
     # the system cannot undo its moves, where Lemma 4.3 does not hold: fuel, one-way roads)
     n_sys_flows = 0
@@ -492,7 +529,10 @@ def solve_flow(
     n_cont += len(reached)
     if mode in ("reactive", "mixed") or not reversible(pg.ts) or live:
         walls = frozenset(pg.Gr_static) if mode == "static" else static
-        cons, conts, nets = _feasibility(prob, pg, d, group_of, per_source, walls, live, reached)
+        potential = mu if (classes and src not in In) else None
+        cons, conts, nets = _feasibility(
+            prob, pg, d, group_of, per_source, walls, live, reached, potential, region
+        )
         n_cons += cons
         n_cont += conts
         n_sys_flows = nets
@@ -501,6 +541,10 @@ def solve_flow(
         if len(gis) > 1:
             prob += pulp.lpSum(d[gi] for gi in gis) <= 1
             n_cons += 1
+    if fix_cuts is not None:
+        fixed = {group_of[k] for k in fix_cuts if k in group_of}
+        for gi, x in enumerate(d):
+            x.lowBound = x.upBound = 1 if gi in fixed else 0
     # (c15) excluded cut sets
     for ex in exclude or ():
         gis = sorted({group_of[k] for k in ex if k in group_of})
@@ -723,10 +767,16 @@ def _feasibility(
     static: frozenset,
     keep_live: Mapping[int, frozenset[int]] | None = None,
     reached: Mapping[tuple[int, int], object] | None = None,
+    potential: Mapping[int, object] | None = None,
+    region: frozenset[int] = frozenset(),
 ):
     """(c6)–(c8): a path from every s ∈ S_Gsys(q) to T_sys on G_sys under the cuts of Gr(q);
     and from every node p of ``keep_live[q]`` the test can reach (``reached[(q, p)]``, see
-    :func:`_reachability`): Corollary 4.6 on the dead ends a certificate found."""
+    :func:`_reachability`): Corollary 4.6 on the dead ends a certificate found.
+
+    ``potential``: the partition μ of (c4)–(c5); then each system flow is split in two classes
+    (valid inequalities, :func:`_region_classes`): flow at a place whose node of G in history q
+    has μ = 1 (inside the region R the test reaches without passing I) and flow elsewhere."""
     import pulp
 
     Gs = pg.G_sys
@@ -742,6 +792,7 @@ def _feasibility(
     harness = pg.ts.harness
     n_cons = n_cont = nets = 0
     reached = reached or {}
+    sys_place = [s for s, _ in Gs.nodes]
     for q in sorted(set(pg.S_Gsys) | set(keep_live)):
         first = set(pg.S_Gsys.get(q, ()))
         sources = sorted(first | set(keep_live.get(q, ())))
@@ -798,7 +849,112 @@ def _feasibility(
                 else:
                     prob += balance == 0  # (c6)
                 n_cons += 1
+            if potential is not None:
+                cons, conts = _region_classes(
+                    prob,
+                    pg,
+                    q,
+                    potential,
+                    region,
+                    g,
+                    Gs.edges,
+                    sys_place,
+                    cap,
+                    f"s{q}_{bi}",
+                )
+                n_cons += cons
+                n_cont += conts
     return n_cons, n_cont, nets
+
+
+def _region_classes(
+    prob,
+    pg: ProductGraphs,
+    q: int,
+    potential: Mapping[int, object],
+    region: frozenset[int],
+    flow: Mapping[int, object],
+    ends: Sequence[tuple[int, int]],
+    place: Sequence[str],
+    cap: int,
+    name: str,
+    shared: Container[int] | None = None,
+    inside_only: Container[int] = (),
+) -> tuple[int, int]:
+    """Valid inequalities: a flow cannot slip out of the region R that the test reaches in history
+    q without passing I, except by a move that leaves history q.
+
+    Take μ = 1 exactly on the nodes of G_by that S reaches under the cuts (it satisfies (c4)–(c5)
+    for every cut vector that blocks all bypasses). A state p is *inside* when its node (p, q) of
+    G has μ = 1. ``flow[k]`` is a flow on an edge ``ends[k] = (x, y)`` of some network whose nodes
+    are at the states ``place[x]``; the edges in ``shared`` (all when None) are gated by the cut
+    decision of their move in history q: a system flow of history q, (c7), or the flow of G on a
+    static move (c9); the others may leave R (their decision is another one). If the
+    flow is inside at p and uses the (so uncut) move p → p', the edge of G from (p, q) on that
+    move is uncut too; if it is an edge of G_by its head has μ = 1; if that head is (p', q) the flow
+    is still inside. So the flow out of an inside state is split off, x_in ≤ cap·μ and
+    flow − x_in ≤ cap·(1 − μ), it may take a bypass edge only into μ = 1 (never into T), and what
+    arrives inside leaves inside. An integer answer meets these with x_in the flow on edges out of
+    inside states. A fractional one can no longer leak a flow out of R through half cuts, the
+    relaxation's weak spot: levels of flow it could not prove empty, it now proves at the root.
+    ``flow`` must hold every edge of the network out of a node where inside flow arrives (what
+    leaves there is counted); on the edges of ``inside_only`` other constraints already keep the
+    flow inside (f ≤ μ). Returns (constraints, continuous variables) added."""
+    import pulp
+
+    G = pg.G
+    node_in_q: dict[str, int | None] = {}
+
+    def node_of(state: str) -> int | None:
+        if state not in node_in_q:
+            u = G.index.get((state, q))
+            node_in_q[state] = u if u is not None and u in potential else None
+        return node_in_q[state]
+
+    inside: dict[int, object] = {}
+    arriving: dict[int, list[int]] = {}
+    leaving: dict[int, list[int]] = {}
+    n_cons = n_cont = 0
+    for k, x in flow.items():
+        a, b = ends[k]
+        u = node_of(place[a])
+        if u is None:
+            continue
+        m = potential[u]
+        if isinstance(m, int):
+            if m == 0:
+                continue
+            xin = x
+        elif k in inside_only:
+            xin = x
+        else:
+            xin = _var(prob, f"in{name}_{k}", 0, cap)
+            n_cont += 1
+            prob += xin <= x
+            prob += xin <= cap * m
+            prob += x - xin <= cap * (1 - m)
+            n_cons += 3
+        inside[k] = xin
+        leaving.setdefault(a, []).append(k)
+        kq = pg.edge_on_move(u, place[b])
+        if kq is None or kq not in region or (shared is not None and k not in shared):
+            continue
+        head = G.edges[kq][1]
+        mh = potential[head]
+        if isinstance(mh, int):
+            if mh == 0:
+                xin.upBound = 0
+            continue
+        prob += xin <= cap * mh
+        n_cons += 1
+        if head == node_of(place[b]):
+            arriving.setdefault(b, []).append(k)
+    for y, ins in arriving.items():
+        prob += pulp.lpSum(inside[k] for k in leaving.get(y, ())) >= pulp.lpSum(
+            inside[k] for k in ins
+        )
+        n_cons += 1
+    return n_cons, n_cont
 
 
 def _var(prob, name: str, low: float, up: float, cat: str = "Continuous"):

@@ -15,6 +15,7 @@ search per product: linear in the number of edges of G and G_sys.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -100,6 +101,15 @@ class ProductGraphs:
         """P_{G→G_sys}(u) (4.7): the G_sys node (u.s, q_sys), or None when it is not in G_sys."""
         s, q = self.G.nodes[u]
         return self.G_sys.index.get((s, self.components[q][0]))
+
+    @functools.cached_property
+    def _moves_out(self) -> dict[tuple[int, str], int]:
+        return {(u, self.G.nodes[v][0]): k for k, (u, v) in enumerate(self.G.edges)}
+
+    def edge_on_move(self, u: int, state: str) -> int | None:
+        """The edge of G out of node u whose move goes to ``state`` (at most one: the product
+        is deterministic), or None."""
+        return self._moves_out.get((u, state))
 
     def E_I(self) -> frozenset[int]:
         """E(I): edges of G into or out of an intermediate node."""

@@ -34,7 +34,7 @@ _SOLVED: dict[str, tuple] = {}
 
 def solve_problem(stem: str) -> tuple:
     """(problem, pg, result or the Infeasible raised, rounds) of a shipped agent problem, solved
-    once per test session (Exp. 4.10 takes most of a minute)."""
+    once per test session (our branching problem takes about half a minute)."""
     if stem not in _SOLVED:
         problem = load_problem(PROBLEMS / f"{stem}.toml")
         pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
