@@ -379,7 +379,9 @@ def solve_flow(
     are reversible, where they were measured to slow Algorithm 4.2 down (our branching problem:
     27 s → 68 s) and only pay where the system cannot undo its moves (Exp. 4.10: 50 s → 2 s).
     ``fix_cuts``: evaluate one given cut set (edge ids of G): every cut group holding one of them
-    is cut, every other group is not; Infeasible if that cut set violates a constraint.
+    is cut, every other group is not; Infeasible if that cut set violates a constraint (with
+    ``strengthen``, also when one of its cut groups is redundant: the valid inequalities keep
+    only answers without one, among them every optimal answer).
     ``flow_at_most``: a bound on the flow proven by an earlier solve of a less constrained model
     (a loop that only adds constraints: exclusions, nogoods, dead ends); ``levels`` starts there
     instead of proving the levels above empty again.
