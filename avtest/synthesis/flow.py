@@ -394,8 +394,9 @@ def solve_flow(
     if method not in METHODS:
         raise SynthesisError(f"unknown method {method!r}: use {', '.join(METHODS)}")
     t0 = time.perf_counter()
+    undoable = reversible(pg.ts)
     if region_classes is None:
-        region_classes = not (state_penalty and reversible(pg.ts))
+        region_classes = not (state_penalty and undoable)
     classes = strengthen and region_classes
     static = frozenset(static_transitions or ())
     if mode == "mixed":
@@ -505,19 +506,22 @@ def solve_flow(
                 prob += d[gi] <= pulp.lpSum(mu[u] for u, _ in ends)
                 prob += d[gi] <= pulp.lpSum(1 - mu[v] for _, v in ends)
                 n_cons += 2
-    static_moves = frozenset(pg.Gr_static) if mode == "static" else static
+    walls = frozenset(pg.Gr_static) if mode == "static" else static
     harness = pg.ts.harness
-    if classes and src not in In and mode != "reactive" and static_moves & harness:
+    if classes and src not in In and mode != "reactive" and walls & harness:
         # a static wall stands in every history: the flow of G in a later history cannot leave
         # the region R of an earlier one through its walls either
         place = [s for s, _ in G.nodes]
         walled = frozenset(
-            k for k in f if G.transition(k) in static_moves or G.transition(k) not in harness
+            k for k in f if G.transition(k) in walls or G.transition(k) not in harness
         )
         absorbing = _test_acceptance_absorbing(pg)
+        by_history: dict[int, set[int]] = {}
+        for k in f:
+            by_history.setdefault(pg.history(G.edges[k][0]), set()).add(k)
         for q in sorted({pg.history(u) for u, m in mu.items() if not isinstance(m, int)}):
             # in history q itself the strengthening above keeps the flow inside (f ≤ μ)
-            own = frozenset(k for k in f if pg.history(G.edges[k][0]) == q) if absorbing else ()
+            own = by_history.get(q, set()) if absorbing else ()
             cons, conts = _region_classes(
                 prob, pg, q, mu, region, f, G.edges, place, 1, f"f{q}", walled, own
             )
@@ -529,8 +533,7 @@ def solve_flow(
     live = {q: frozenset(v) for q, v in (keep_live or {}).items() if v}
     reached = _reachability(prob, pg, d, group_of, live) if live else {}
     n_cont += len(reached)
-    if mode in ("reactive", "mixed") or not reversible(pg.ts) or live:
-        walls = frozenset(pg.Gr_static) if mode == "static" else static
+    if mode in ("reactive", "mixed") or not undoable or live:
         potential = mu if (classes and src not in In) else None
         cons, conts, nets = _feasibility(
             prob, pg, d, group_of, per_source, walls, live, reached, potential, region
@@ -923,12 +926,10 @@ def _region_classes(
         if u is None:
             continue
         m = potential[u]
-        if isinstance(m, int):
-            if m == 0:
-                continue
-            xin = x
-        elif k in inside_only:
-            xin = x
+        if isinstance(m, int) and m == 0:
+            continue
+        if isinstance(m, int) or k in inside_only:
+            xin = x  # the flow here is inside whenever it flows
         else:
             xin = _var(prob, f"in{name}_{k}", 0, cap)
             n_cont += 1
