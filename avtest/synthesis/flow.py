@@ -29,7 +29,7 @@ the answers are unchanged; on 5×5 random grids they cut the median solve time b
 
 Region classes (:func:`_region_classes`, also with ``strengthen``) close the relaxation's worst
 leak: with μ fractional everywhere (0.75 on a whole grid, say), a fraction of the system's flow
-(c6)–(c8), or of the flow of G behind a static wall, slips out of the region R that the test
+(c6)–(c8), or (asked for) of the flow of G behind a static wall, slips out of the region R that the test
 reaches without passing I through cuts of one half, so no flow level above the answer could be
 proven empty. Split each such flow into its part at places inside R and the rest; inside flow
 stays inside along uncut moves and leaves only where the history changes. On a 10×10 instance of
@@ -375,9 +375,11 @@ def solve_flow(
     ``nogoods``: pairs (cut, uncut) of edge lists; the answer must decide at least one of these
     edges otherwise (a generalized (c15): Algorithm 4.2's unrealizable core).
     ``region_classes``: add the valid inequalities of :func:`_region_classes` (with
-    ``strengthen``); default: yes, but for MILP-AGENT (``state_penalty``) on a system whose moves
-    are reversible, where they were measured to slow Algorithm 4.2 down (our branching problem:
-    27 s → 68 s) and only pay where the system cannot undo its moves (Exp. 4.10: 50 s → 2 s).
+    ``strengthen``); default: on the system flows (c6)–(c8), but for MILP-AGENT
+    (``state_penalty``) on a system whose moves are reversible, where they were measured to slow
+    Algorithm 4.2 down (our branching problem: 27 s → 68 s) and only pay where the system cannot
+    undo its moves (Exp. 4.10: 50 s → 2 s); on the flow of G behind static walls only with
+    ``region_classes=True`` (measured slower by default, see the code).
     ``fix_cuts``: evaluate one given cut set (edge ids of G): every cut group holding one of them
     is cut, every other group is not; Infeasible if that cut set violates a constraint (with
     ``strengthen``, also when one of its cut groups is redundant: the valid inequalities keep
@@ -395,6 +397,10 @@ def solve_flow(
         raise SynthesisError(f"unknown method {method!r}: use {', '.join(METHODS)}")
     t0 = time.perf_counter()
     undoable = reversible(pg.ts)
+    # the classes of a flow of G behind static walls only when asked: measured slower on
+    # multiple visits (3×5, three visits: 2.8 s → 12 s; Exp. 4.3 0.7 → 1.5 s; Exp. 4.4 156 →
+    # 192 cuts at 60 s) and even on the static 10×10 rows of bench flow
+    wall_classes = bool(region_classes) and strengthen
     if region_classes is None:
         region_classes = not (state_penalty and undoable)
     classes = strengthen and region_classes
@@ -508,7 +514,7 @@ def solve_flow(
                 n_cons += 2
     walls = frozenset(pg.Gr_static) if mode == "static" else static
     harness = pg.ts.harness
-    if classes and src not in In and mode != "reactive" and walls & harness:
+    if wall_classes and src not in In and mode != "reactive" and walls & harness:
         # a static wall stands in every history: the flow of G in a later history cannot leave
         # the region R of an earlier one through its walls either
         place = [s for s, _ in G.nodes]

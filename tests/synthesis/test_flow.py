@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from avtest.errors import Inconsistent, Infeasible, SynthesisError
@@ -128,15 +130,23 @@ def test_infeasible_when_the_harness_cannot_block_the_bypass():
 
 
 def test_anytime_returns_best_solution_with_status_and_certificate():
+    """Under a time limit the answer is the best found so far, with its status, gap and bound;
+    nothing found yet is said as such, never "infeasible". The limits are fractions and
+    multiples of this machine's own exact solve time, so a slow machine shifts them alike; the
+    last (twice the exact time, at least 4 s) must return an answer."""
     ts = from_grid("a...b\n.....\nT.S.c", {"a": ["I1"], "b": ["I2"], "c": ["I3"]})
     pg = build_product_graphs(ts, "F goal", "F I1 & F I2 & F I3")
+    start = time.perf_counter()
     exact = solve_flow(pg, "static")
+    exact_seconds = time.perf_counter() - start
     assert exact.status == "optimal"
+    limits = [exact_seconds * share for share in (0.05, 0.2, 0.5)] + [max(4.0, 2 * exact_seconds)]
     seen = []
-    for limit in (0.5, 1.0, 2.0, 4.0, 8.0):
+    for limit in limits:
         try:
             res = solve_flow(pg, "static", time_limit=limit)
         except Infeasible as e:
+            assert limit != limits[-1], f"no solution within {limit:.1f} s"
             assert "time limit" in str(e)  # nothing found yet: said so, not "infeasible"
             continue
         seen.append(res.status)
@@ -150,7 +160,7 @@ def test_anytime_returns_best_solution_with_status_and_certificate():
             assert (res.flow, res.n_cuts) == (exact.flow, exact.n_cuts)
         cert = _certify(pg, res)
         assert cert.bypass_flow == 0 and cert.flow_ok
-    assert seen, "no solution within 8 s"
+    assert seen
 
 
 def test_levels_prove_the_levels_above_the_optimum_empty():

@@ -59,11 +59,11 @@ def test_strengthened_model_keeps_the_plain_optimum(case):
         # no answer to keep; the strengthened model must agree that there is none
         with pytest.raises((Inconsistent, Infeasible, SpecError)):
             pg = build_product_graphs(ts, phi_sys, phi_test)
-            solve_flow(pg, mode, static, method="levels")
+            solve_flow(pg, mode, static, method="levels", region_classes=True)
         return
     assert plain.optimal
-    kept = solve_flow(pg, mode, static, fix_cuts=plain.cuts, method="direct")
+    kept = solve_flow(pg, mode, static, fix_cuts=plain.cuts, method="direct", region_classes=True)
     assert (kept.flow, kept.cuts) == (plain.flow, plain.cuts), f"{mode}: the answer was cut off"
-    strong = solve_flow(pg, mode, static, method="levels")
+    strong = solve_flow(pg, mode, static, method="levels", region_classes=True)
     assert strong.optimal
     assert (strong.flow, strong.n_cuts) == (plain.flow, plain.n_cuts), mode
