@@ -98,8 +98,9 @@ _BENCH_OPTIONS = {
     "strategy": ("repeats",),
     "agent": ("repeats",),
     "campaign": ("repeats",),
+    "thesis": ("time_limit",),
 }
-_SUITE_DEFAULTS = {"campaign": {"repeats": 3}}
+_SUITE_DEFAULTS = {"campaign": {"repeats": 3}, "thesis": {"time_limit": 120.0}}
 _BENCH_DEFAULTS = {
     "repeats": 5,
     "max_props": 6,
@@ -159,6 +160,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from avtest.bench.agent import run_agent_bench
 
         return run_agent_bench(repeats=args.repeats, as_json=args.json)
+    if args.suite == "thesis":
+        from avtest.bench.thesis import run_thesis_bench
+
+        return run_thesis_bench(time_limit=args.time_limit, as_json=args.json)
     if args.suite == "sim":
         from avtest.bench.sim import run_sim_bench
 
@@ -578,13 +583,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "suite",
-        choices=["logic", "flow", "sim", "strategy", "agent", "campaign"],
+        choices=["logic", "flow", "sim", "strategy", "agent", "campaign", "thesis"],
         help="logic: LTL translation of Table 4.1 patterns; flow: random grids of Sec. 4.10; "
         "sim: a pedestrian run in SUMO against bare libsumo stepping; "
         "strategy: the lane-change (track lengths 5-13) and left-turn test strategies; "
         "agent: the test-agent problems of Exp. 4.9-4.11 beside Tables A.4/A.5 and a harder one "
         "of ours (rounds of Algorithm 4.2, total time); "
-        "campaign: runs per minute on 1 and 2 local processes and on Dask",
+        "campaign: runs per minute on 1 and 2 local processes and on Dask; "
+        "thesis: every experiment of Sec. 4.9 from its problem file beside Tables A.1-A.6",
     )
     p.add_argument(
         "--repeats",
@@ -611,7 +617,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--time-limit",
         type=_seconds,
-        help="flow: seconds per MILP (up to 86400, default 10; the thesis: 60)",
+        help="flow, thesis: seconds per MILP (up to 86400; flow: default 10, the thesis: 60; "
+        "thesis: default 120)",
     )
     p.add_argument(
         "--modes",

@@ -163,6 +163,7 @@ def test_bench_options_are_checked_per_suite(capsys):
         ),
         (["bench", "campaign", "--sizes", "5"], "bench campaign takes no --sizes"),
         (["bench", "agent", "--seed", "3"], "bench agent takes no --seed"),
+        (["bench", "thesis", "--repeats", "2"], "bench thesis takes no --repeats"),
         (["bench", "logic", "--repeats", "0"], "must be between 1 and 100"),
         (["bench", "flow", "--modes", "static,foo"], "modes are static, reactive or mixed"),
         (["bench", "flow", "--solver", "x"], "invalid choice"),

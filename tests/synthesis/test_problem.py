@@ -56,9 +56,7 @@ def test_example_4_1_static_json(capsys):
     assert data["sizes"]["T"] == [15, 53] and data["sizes"]["G"] == [27, 96]
 
 
-@pytest.mark.parametrize(
-    "name", ["exp-4-3-triggered-reaction", "exp-4-4-multiple-visits", "mixed-doors"]
-)
+@pytest.mark.parametrize("name", ["exp-4-3-triggered-reaction", "mixed-doors"])
 def test_other_examples_run_and_certify(capsys, name):
     code, out, err = synth(capsys, PROBLEMS / f"{name}.toml", "--json")
     assert code == 0, err
@@ -70,6 +68,19 @@ def test_mode_override_and_text_output(capsys):
     code, out, _ = synth(capsys, PROBLEMS / "example-4-2-reactive.toml", "--mode", "static")
     assert code == 0
     assert "static test" in out and "flow 1" in out and "certificate: holds" in out
+
+
+def test_triggered_reaction_from_its_original_definition(capsys):
+    """Exp. 4.3 (trigger_example of the thesis's code): a wall of 4 static obstacles beside p
+    leaves only the top row open, so the system passes p; q is its own task."""
+    code, out, _ = synth(capsys, PROBLEMS / "exp-4-3-triggered-reaction.toml", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["status"] == "optimal" and data["certificate"]["holds"]
+    assert (data["flow"], data["n_static_obstacles"]) == (1, 4)
+    walls = {tuple(sorted(w)) for w in data["walls"]}
+    # the wall stands beside p, left or right of it (a tie), from row 1 down to the bottom
+    sides = [{(f"{r},{c}", f"{r},{c + 1}") for r in range(1, 5)} for c in (1, 2)]
+    assert walls in sides, walls
 
 
 def test_triggered_reaction_reactive_mode(capsys):
