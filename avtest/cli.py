@@ -180,6 +180,7 @@ def _cmd_synth(args: argparse.Namespace) -> int:
         solver=args.solver,
         time_limit=args.time_limit,
         plot=args.plot,
+        method=args.method,
     )
     print(json.dumps(out, indent=2) if args.json else format_text(out))
     return 0
@@ -673,6 +674,15 @@ def build_parser() -> argparse.ArgumentParser:
         type=_seconds,
         default=None,
         help="seconds (up to 86400); the best solution found is returned with its gap (anytime)",
+    )
+    p.add_argument(
+        "--method",
+        choices=["auto", "levels", "direct"],
+        default="auto",
+        help="levels: the MILP solved flow level by level (each level above the answer proven "
+        "empty, then the fewest cuts; with a time limit a level gets at most a quarter of it); "
+        "direct: the objective (4.9) at once; auto (default): levels without a time limit, "
+        "direct with one",
     )
     p.set_defaults(func=_cmd_synth)
 

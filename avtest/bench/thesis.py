@@ -1,8 +1,9 @@
 """``avtest bench thesis``: every experiment of Section 4.9 from its problem file, beside the
 thesis's Tables A.1–A.6 (and the text's figures for the experiments the tables leave out).
 
-Each experiment is solved once, as ``avtest synth`` would (Algorithm 4.1, or Algorithm 4.2 in
-agent mode), with a time limit per MILP: sizes of B_pi, T and G, graph and solve seconds, the
+Each experiment is solved once, as ``avtest synth --method levels`` would (Algorithm 4.1, or
+Algorithm 4.2 in agent mode), with a time limit per MILP (levels: the flow levels above the
+answer proven empty within a quarter of it each, the answer's level given what is left): sizes of B_pi, T and G, graph and solve seconds, the
 answer's status, flow, cuts, static obstacles, |C_ex| and the model's variables and constraints.
 Every answer printed is certified (:func:`avtest.synthesis.problem.synthesize` refuses an
 uncertified one); an experiment with no certified answer in time, or with no problem file yet,
@@ -49,10 +50,10 @@ class Experiment:
 EXPERIMENTS: tuple[Experiment, ...] = (
     Experiment(
         "Exp. 4.1 (sequencing)",
-        "",
+        "exp-4-1-sequencing",
         flow=1,
-        note="the thesis's 10x10 grid with six ordered visits: no problem file yet (HiGHS finds "
-        "no answer in 540 s; the thesis's Gurobi run stopped unproven at flow 1)",
+        note="the thesis's Gurobi run stopped unproven at flow 1; HiGHS alone found no answer in "
+        "540 s, the greedy warm start (greedy.py) gives one at once",
     ),
     Experiment(
         "Exp. 4.2 (Example 4.1)",
@@ -230,7 +231,7 @@ def bench_experiment(exp: Experiment, time_limit: float) -> dict:
     problem = load_problem(path)
     start = time.perf_counter()
     try:
-        out = synthesize(problem, time_limit=time_limit)
+        out = synthesize(problem, time_limit=time_limit, method="levels")
     except AvtestError as e:
         line = e.one_line() if hasattr(e, "one_line") else str(e)
         return row | {

@@ -74,10 +74,12 @@ def solve_certified(
     time_limit: float | None = None,
     max_excluded: int = MAX_EXCLUDED,
     progress: Callable[[int], None] | None = None,
+    method: str = "auto",
 ) -> CertifiedAnswer:
     """MILP-STATIC/REACTIVE/MIXED on ``pg``, re-solved without each cut set whose certificate
     finds only dead ends (``progress`` is told how many are excluded). The caller decides what
-    an uncertified last answer means; Infeasible and Inconsistent propagate."""
+    an uncertified last answer means; Infeasible and Inconsistent propagate. ``method``: as
+    :func:`avtest.synthesis.flow.solve_flow`."""
     excluded: list[list[int]] = []
     keep_live: dict[int, set[int]] = {}
     t_solve = t_cert = 0.0
@@ -94,6 +96,7 @@ def solve_certified(
             exclude=excluded,
             keep_live=keep_live,
             flow_at_most=flow_at_most,
+            method=method,
         )
         if res.optimal:
             flow_at_most = res.flow

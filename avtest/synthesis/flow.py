@@ -49,6 +49,7 @@ have spent the time on a level above the answer.
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import os
 import sys
@@ -304,7 +305,15 @@ def _quiet_stdout():
         os.close(devnull)
 
 
-def _make_solver(name: str, time_limit: float | None, gap_abs: float, threads: int | None):
+def _make_solver(
+    name: str,
+    time_limit: float | None,
+    gap_abs: float,
+    threads: int | None,
+    start: Mapping[str, float] | None = None,
+):
+    """The PuLP solver object; ``start``: values of variables by name, handed to HiGHS as a
+    (partial) starting solution it completes or drops."""
     import pulp
 
     if name not in SOLVERS:
@@ -316,9 +325,12 @@ def _make_solver(name: str, time_limit: float | None, gap_abs: float, threads: i
         if "HiGHS" not in available:
             raise SynthesisError("solver highs is not available (pip install highspy)")
         kw = {"threads": threads} if threads else {}
-        return "highs", pulp.HiGHS(
+        cls = _highs_with_start() if start else pulp.HiGHS
+        solver_obj = cls(
             msg=False, timeLimit=time_limit, gapRel=0.0, gapAbs=gap_abs, random_seed=0, **kw
         )
+        solver_obj.start = dict(start or {})
+        return "highs", solver_obj
     if name == "cbc":
         if "PULP_CBC_CMD" not in available:
             raise SynthesisError("solver cbc is not available (PuLP's bundled CBC is missing)")
@@ -567,6 +579,36 @@ def solve_flow(
         zeros = sorted({group_of[k] for k in uncut if k in group_of} - set(ones))
         prob += pulp.lpSum(1 - d[gi] for gi in ones) + pulp.lpSum(d[gi] for gi in zeros) >= 1
         n_cons += 1
+    greedy = None
+    start: dict[str, float] = {}
+    eligible = mode == "static" and undoable and not live and not state_penalty
+    if eligible and fix_cuts is None and not exclude and not nogoods:
+        # a greedy answer (greedy.py): the solver's warm start, and the answer under a time
+        # limit when the solver has found nothing better
+        from avtest.synthesis.greedy import greedy_static_cuts
+
+        chosen = greedy_static_cuts(pg, groups, region)
+        if chosen is not None:
+            on = set(chosen)
+            greedy = _result(
+                pg,
+                mode,
+                groups,
+                [1.0 if gi in on else 0.0 for gi in range(len(groups))],
+                static,
+                bidirectional,
+                weight,
+                False,
+                "feasible",
+                "greedy",
+                None,
+                None,
+                {},
+                0.0,
+                "greedy",
+                {},
+            )
+            start = {d[gi].name: (1.0 if gi in on else 0.0) for gi in range(len(groups))}
     build = time.perf_counter() - t0
 
     # an absolute gap below the smallest objective difference between two cut sets
@@ -582,11 +624,22 @@ def solve_flow(
         method = "levels" if time_limit is None else "direct"
     if method == "levels":
         solver_name, (status, bound, gap, raw, values, levels) = _solve_by_levels(
-            prob, F, penalty, d, pg, solver, time_limit, gap_abs, threads, flow_at_most
+            prob,
+            F,
+            penalty,
+            d,
+            pg,
+            solver,
+            time_limit,
+            gap_abs,
+            threads,
+            flow_at_most,
+            start,
+            greedy.flow if greedy is not None else 0,
         )
     else:
         solver_name, (status, bound, gap, raw) = _run_solver(
-            prob, solver, time_limit, gap_abs, threads
+            prob, solver, time_limit, gap_abs, threads, start
         )
         levels = []
         values = [v.value() or 0.0 for v in d]
@@ -597,13 +650,74 @@ def solve_flow(
             "objective leaves some history without a path to the system's goal "
             f"(MILP-{mode.upper()} is infeasible; solver {solver_name}: {raw})"
         )
-    if status == "none":
+    if status == "none" and greedy is None:
         err = Infeasible(
             f"no {mode} test found within the time limit of {time_limit} s "
             f"(solver {solver_name}: {raw})"
         )
         err.timed_out = True  # type: ignore[attr-defined]
         raise err
+    extra = {"build_seconds": build, "weight": weight, "method": method, "levels": levels}
+    if status == "feasible" and bound is None:
+        # cut short before the solver had a bound: the max flow of G without cuts is one
+        bound = float(max_flow(len(G.nodes), G.edges, {src}, set(Tn), set(range(nE))))
+    result = _result(
+        pg,
+        mode,
+        groups,
+        values,
+        static,
+        bidirectional,
+        weight,
+        state_penalty,
+        status,
+        solver_name,
+        bound,
+        gap,
+        model,
+        seconds,
+        raw,
+        extra,
+    )
+    if status == "feasible" and gap is None:
+        result.gap = max(bound - result.objective, 0.0) / max(abs(result.objective), 1e-9)
+    if greedy is not None and (status == "none" or result.objective < greedy.objective - 1e-9):
+        # the solver, cut short, has nothing better than the greedy answer: that one, with
+        # the solver's bound (or the max flow of G without cuts) and its gap
+        if bound is None:  # status none
+            bound = float(max_flow(len(G.nodes), G.edges, {src}, set(Tn), set(range(nE))))
+        top = max(bound, greedy.objective)
+        greedy.status, greedy.bound, greedy.seconds = "feasible", top, seconds
+        greedy.gap = max(top - greedy.objective, 0.0) / max(abs(greedy.objective), 1e-9)
+        greedy.model, greedy.solver_status = model, f"{raw}; the greedy answer kept"
+        greedy.extra = extra | {"greedy": True}
+        return greedy
+    return result
+
+
+def _result(
+    pg: ProductGraphs,
+    mode: str,
+    groups: Sequence[Sequence[int]],
+    values: Sequence[float],
+    static: frozenset,
+    bidirectional: bool,
+    weight: float,
+    state_penalty: bool,
+    status: str,
+    solver_name: str,
+    bound: float | None,
+    gap: float | None,
+    model: dict,
+    seconds: float,
+    raw: str,
+    extra: dict,
+) -> FlowResult:
+    """The FlowResult of a cut vector (one value per cut group): its cut edges, the flow they
+    leave (Lemma 4.7, by graph search), C(q) (4.17), Obs (4.19) and the walls."""
+    G = pg.G
+    nE = len(G.edges)
+    src, Tn = pg.source, pg.T
     cut_groups_on = [gi for gi, x in enumerate(values) if x > 0.5]
     cuts = sorted(k for gi in cut_groups_on for k in groups[gi])
     # the flow of the answer's cuts (Lemma 4.7: the max flow of G without them), by graph
@@ -638,15 +752,38 @@ def solve_flow(
         seconds=seconds,
         solver_status=raw,
         bidirectional=bidirectional,
-        extra={"build_seconds": build, "weight": weight, "method": method, "levels": levels},
+        extra=extra,
     )
 
 
-def _run_solver(prob, solver: str, time_limit, gap_abs: float, threads):
+@functools.cache
+def _highs_with_start():
+    """PuLP's HiGHS interface, handing HiGHS a starting solution (``start``, by variable name)
+    before it runs: PuLP's own ``warmStart`` is for the command-line HiGHS only."""
+    import numpy as np
+    import pulp
+
+    class HiGHSWithStart(pulp.HiGHS):
+        start: dict[str, float] = {}
+
+        def callSolver(self, lp):
+            index = {v.name: v.index for v in lp.variables()}
+            named = sorted((index[n], x) for n, x in self.start.items() if n in index)
+            if named:
+                cols = np.array([i for i, _ in named], dtype=np.int32)
+                vals = np.array([x for _, x in named], dtype=np.float64)
+                # a start HiGHS cannot complete to a feasible solution it ignores
+                lp.solverModel.setSolution(len(named), cols, vals)
+            lp.solverModel.run()
+
+    return HiGHSWithStart
+
+
+def _run_solver(prob, solver: str, time_limit, gap_abs: float, threads, start=None):
     """Solve prob once: (the solver's name, :func:`_status`)."""
     import pulp
 
-    name, solver_obj = _make_solver(solver, time_limit, gap_abs, threads)
+    name, solver_obj = _make_solver(solver, time_limit, gap_abs, threads, start)
     try:
         with _quiet_stdout():
             prob.solve(solver_obj)
@@ -666,6 +803,8 @@ def _solve_by_levels(
     gap_abs,
     threads,
     flow_at_most: int | None = None,
+    warm_start: Mapping[str, float] | None = None,
+    start_flow: int = 0,
 ):
     """The MILP's optimum flow level by level: the objective (4.9) ranks cut sets by flow first
     and cuts second (the penalty stays below one unit of flow), so for L = U, U − 1, …, 1 (U the
@@ -700,7 +839,8 @@ def _solve_by_levels(
     def attempt(level: int, budget: float | None) -> tuple[str, float | None, str]:
         nonlocal name
         t = time.perf_counter()
-        name, (status, bound, _, raw) = _run_solver(prob, solver, budget, gap_abs, threads)
+        given = warm_start if level <= start_flow else None
+        name, (status, bound, _, raw) = _run_solver(prob, solver, budget, gap_abs, threads, given)
         levels.append({"flow": level, "status": status, "seconds": time.perf_counter() - t})
         return status, bound, raw
 

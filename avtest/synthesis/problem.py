@@ -485,12 +485,14 @@ def synthesize(
     solver: str = "auto",
     time_limit: float | None = None,
     plot: str | Path | None = None,
+    method: str = "auto",
 ) -> dict:
     """Algorithm 4.1 on a problem: graphs, MILP, certificate, strategy; returns the result JSON.
 
     A failed certificate raises SynthesisError: no uncertified answer is ever printed. Cuts
     that would leave the system a dead end are excluded by (c15) and the MILP solved again
-    (Remark 4.3), up to MAX_EXCLUDED times.
+    (Remark 4.3), up to MAX_EXCLUDED times. ``method``: how the MILP is solved (flow level by
+    level or at once, :func:`avtest.synthesis.flow.solve_flow`); not used in agent mode.
     """
     mode = mode or problem.mode
     static = problem.static if mode == "mixed" else frozenset()
@@ -510,6 +512,7 @@ def synthesize(
             solver=solver,
             time_limit=time_limit,
             progress=lambda n: advance(),
+            method=method,
         )
     res, cert, excluded = answer.result, answer.certificate, answer.excluded
     opt_seconds, t_cert = answer.solve_seconds, answer.certificate_seconds
@@ -610,11 +613,12 @@ def synthesize_file(
     solver: str = "auto",
     time_limit: float | None = None,
     plot: str | Path | None = None,
+    method: str = "auto",
 ) -> dict:
     """``avtest synth``: load the problem file and :func:`synthesize` it."""
     problem = load_problem(path)
     try:
-        return synthesize(problem, mode, solver, time_limit, plot)
+        return synthesize(problem, mode, solver, time_limit, plot, method)
     except CampaignError:
         raise
     except AvtestError as e:
