@@ -35,6 +35,11 @@ proven empty. Split each such flow into its part at places inside R and the rest
 stays inside along uncut moves and leaves only where the history changes. On a 10×10 instance of
 ``bench flow`` the level above the answer, unproven after 30 s before, is now empty in 0.2 s.
 
+Where MILP-STATIC needs no (c6)–(c8) (Lemma 4.3), a greedy answer by graph search
+(:mod:`avtest.synthesis.greedy`) is the solver's starting solution, and under a time limit the
+answer is never worse than it: the 10×10 sequencing grid of Exp. 4.1, where HiGHS alone found
+no answer in 540 s, has a certified one at once.
+
 Without a time limit the model is solved flow level by level (:func:`_solve_by_levels`): the objective
 ranks cut sets by flow first, so for L = U, U − 1, … (U the max flow of G without cuts) the same
 model is solved with F ≥ L and the fewest cuts as objective, and the first level with an answer
@@ -816,8 +821,9 @@ def _solve_by_levels(
     With a time limit, a level may take at most a quarter of it to be proven empty (an empty
     level is usually proven in well under a second, or not at all), the last level what is
     left. A level left unproven makes the answer below it ``feasible`` with that level as the
-    bound. Returns the solver's name and (status, bound, gap, raw status, cut values, per-level
-    record)."""
+    bound. ``warm_start`` (values by variable name: a cut set whose flow is ``start_flow``) is
+    handed to the solver at the levels it satisfies. Returns the solver's name and (status,
+    bound, gap, raw status, cut values, per-level record)."""
     import pulp
 
     G = pg.G
