@@ -105,7 +105,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     ),
     Experiment(
         "Exp. 4.6 (Mars exploration)",
-        "",
+        "exp-4-6-mars-exploration",
         B_pi=(36, 354),
         T=(376, 1146),
         G=(4073, 17251),
@@ -116,7 +116,8 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         binary=13178,
         continuous=17251,
         constraints=1647774,
-        note="no problem file yet: the translation of its fuel and sample rules is not done",
+        note="T counts the refuel stations at every fuel level and the stay moves; G only the "
+        "nodes the rover can reach",
     ),
     Experiment(
         "Example 4.2",

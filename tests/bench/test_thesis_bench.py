@@ -62,3 +62,16 @@ def test_rows_without_an_answer_are_said_and_fail_the_bench(capsys, monkeypatch)
     text = capsys.readouterr().out
     assert "NOT met: Exp. 9.9 (none): no problem file" in text and "not translated" in text
     assert "15/36 (15/39)" in text  # the goal's stay moves are not counted
+
+
+def test_mars_from_its_original_definition_has_table_a1_b_pi():
+    """Exp. 4.6's labels with precedence (definitions in order) give Table A.1's B_pi exactly;
+    T differs only by the convention the row's note states (refuel stations at every fuel
+    level: 2 × 10 states, and stay moves)."""
+    from avtest.synthesis.problem import load_problem
+    from avtest.synthesis.product import build_product_graphs
+
+    problem = load_problem(bench.problems_dir() / "exp-4-6-mars-exploration.toml")
+    sizes = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test).sizes()
+    assert sizes["B_pi"] == [36, 354] == list(_experiment("exp-4-6-mars-exploration").B_pi)
+    assert sizes["T"][0] == 376 + 2 * 10
