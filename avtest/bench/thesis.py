@@ -16,8 +16,8 @@ from __future__ import annotations
 import json
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
+from avtest.bench.agent import problems_dir
 from avtest.bench.table import format_table, progress_bar
 from avtest.errors import AvtestError
 from avtest.synthesis.problem import load_problem, synthesize
@@ -215,11 +215,6 @@ EXPERIMENTS: tuple[Experiment, ...] = (
 )
 
 
-def problems_dir() -> Path:
-    """campaigns/problems of the checkout."""
-    return Path(__file__).resolve().parents[2] / "campaigns" / "problems"
-
-
 def bench_experiment(exp: Experiment, time_limit: float) -> dict:
     """Solve one experiment's problem file as ``avtest synth`` does; a row of the table."""
     row: dict = {"experiment": exp.label, "problem": exp.stem or None, "thesis": _thesis(exp)}
@@ -234,11 +229,10 @@ def bench_experiment(exp: Experiment, time_limit: float) -> dict:
     try:
         out = synthesize(problem, time_limit=time_limit, method="levels")
     except AvtestError as e:
-        line = e.one_line() if hasattr(e, "one_line") else str(e)
         return row | {
             "status": "no answer",
             "answer": False,
-            "reason": line,
+            "reason": e.one_line(),
             "seconds": time.perf_counter() - start,
             "mode": problem.mode,
         }
@@ -264,8 +258,7 @@ def bench_experiment(exp: Experiment, time_limit: float) -> dict:
         "continuous": out["model"].get("continuous"),
         "constraints": out["model"].get("constraints"),
     }
-    thesis_flow = exp.flow
-    row["flow_as_thesis"] = thesis_flow is None or out["flow"] == thesis_flow
+    row["flow_as_thesis"] = exp.flow is None or out["flow"] == exp.flow
     row["flow_differs_because"] = exp.flow_differs_because if not row["flow_as_thesis"] else ""
     return row
 

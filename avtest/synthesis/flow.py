@@ -595,25 +595,13 @@ def solve_flow(
         chosen = greedy_static_cuts(pg, groups, region)
         if chosen is not None:
             on = set(chosen)
+            greedy_values = [1.0 if gi in on else 0.0 for gi in range(len(groups))]
             greedy = _result(
-                pg,
-                mode,
-                groups,
-                [1.0 if gi in on else 0.0 for gi in range(len(groups))],
-                static,
-                bidirectional,
-                weight,
-                False,
-                "feasible",
-                "greedy",
-                None,
-                None,
-                {},
-                0.0,
-                "greedy",
-                {},
-            )
-            start = {d[gi].name: (1.0 if gi in on else 0.0) for gi in range(len(groups))}
+                pg, mode, groups, greedy_values, static, bidirectional, weight,
+                state_penalty=False, status="feasible", solver_name="greedy", bound=None,
+                gap=None, model={}, seconds=0.0, raw="greedy", extra={},
+            )  # fmt: skip
+            start = {x.name: v for x, v in zip(d, greedy_values)}
     build = time.perf_counter() - t0
 
     # an absolute gap below the smallest objective difference between two cut sets
@@ -663,9 +651,11 @@ def solve_flow(
         err.timed_out = True  # type: ignore[attr-defined]
         raise err
     extra = {"build_seconds": build, "weight": weight, "method": method, "levels": levels}
-    if status == "feasible" and bound is None:
+    if bound is None and status in ("feasible", "none"):
         # cut short before the solver had a bound: the max flow of G without cuts is one
         bound = float(max_flow(len(G.nodes), G.edges, {src}, set(Tn), set(range(nE))))
+    if status == "none":  # nothing from the solver, but a greedy answer (checked above)
+        return _kept(greedy, bound, seconds, model, raw, extra)
     result = _result(
         pg,
         mode,
@@ -685,19 +675,27 @@ def solve_flow(
         extra,
     )
     if status == "feasible" and gap is None:
-        result.gap = max(bound - result.objective, 0.0) / max(abs(result.objective), 1e-9)
-    if greedy is not None and (status == "none" or result.objective < greedy.objective - 1e-9):
-        # the solver, cut short, has nothing better than the greedy answer: that one, with
-        # the solver's bound (or the max flow of G without cuts) and its gap
-        if bound is None:  # status none
-            bound = float(max_flow(len(G.nodes), G.edges, {src}, set(Tn), set(range(nE))))
-        top = max(bound, greedy.objective)
-        greedy.status, greedy.bound, greedy.seconds = "feasible", top, seconds
-        greedy.gap = max(top - greedy.objective, 0.0) / max(abs(greedy.objective), 1e-9)
-        greedy.model, greedy.solver_status = model, f"{raw}; the greedy answer kept"
-        greedy.extra = extra | {"greedy": True}
-        return greedy
+        result.gap = _relative_gap(bound, result.objective)
+    if greedy is not None and result.objective < greedy.objective - 1e-9:
+        return _kept(greedy, bound, seconds, model, raw, extra)
     return result
+
+
+def _relative_gap(bound: float, objective: float) -> float:
+    return max(bound - objective, 0.0) / max(abs(objective), 1e-9)
+
+
+def _kept(
+    greedy: FlowResult, bound: float, seconds: float, model: dict, raw: str, extra: dict
+) -> FlowResult:
+    """The greedy answer, where the solver, cut short, has nothing better: with the solver's
+    bound (or the max flow of G without cuts) and its gap."""
+    top = max(bound, greedy.objective)
+    greedy.status, greedy.bound, greedy.seconds = "feasible", top, seconds
+    greedy.gap = _relative_gap(top, greedy.objective)
+    greedy.model, greedy.solver_status = model, f"{raw}; the greedy answer kept"
+    greedy.extra = extra | {"greedy": True}
+    return greedy
 
 
 def _result(

@@ -4,11 +4,14 @@ Where the system can undo its moves (Lemma 4.3), a cut vector is an answer of MI
 (4.14) exactly when it blocks every bypass path S → T of G_by (the bypass region) and leaves
 the max flow S → T at least 1. One such answer is built without a solver:
 
-1. a corridor — a shortest path of G from S to a node of I and on to T; every cut group
-   ((c9), (c14): one wall) that holds none of its edges is cut, so the corridor stays open;
-2. if a bypass survives (through moves the harness cannot restrict), the next corridor is
-   tried, through another node of I;
-3. the walls are then taken down one at a time, the largest first (each saves the most cut
+1. a corridor — a shortest path of G from S through a node of I to T; every cut group ((c9),
+   (c14): one wall) that holds none of its edges is cut, so the corridor stays open;
+2. if a bypass survives, the corridor passed some wall twice (there and back: a shortcut) or
+   used a move the harness cannot restrict; the next corridor avoids those walls, up to
+   REPAIRS times; then a depth-first search for a corridor that passes no place twice;
+3. failing that, the bypasses are blocked one by one, each by the smallest wall on it that
+   keeps a flow;
+4. the walls are then taken down one at a time, the largest first (each saves the most cut
    edges), keeping down every wall whose removal opens no bypass. Removing walls never lowers
    the flow, so the result is an answer whose every wall is needed.
 
@@ -18,12 +21,11 @@ The answer is a warm start for the MILP and its fallback under a time limit; it 
 from __future__ import annotations
 
 import heapq
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Sequence
 
 from avtest.synthesis.product import ProductGraphs, max_flow
 
-CORRIDORS = 8  # corridors tried, through the nearest nodes of I
 SEARCH_BUDGET = 200_000  # expansions of the search for a corridor that passes no place twice
 REPAIRS = 200  # corridors that left a bypass open, each making the next avoid its walls
 
@@ -32,7 +34,7 @@ def greedy_static_cuts(
     pg: ProductGraphs, groups: Sequence[Sequence[int]], region: frozenset[int]
 ) -> list[int] | None:
     """Indices of the cut groups of a greedy MILP-STATIC answer (module docstring), or None
-    when no corridor of the first few leaves every bypass blocked."""
+    when none of its ways finds one."""
     G = pg.G
     if pg.source in pg.I:
         return None
@@ -81,30 +83,28 @@ def greedy_static_cuts(
                 cut_edges = trial
         return sorted({group_of[k] for k in cut_edges})
 
+    def all_but(corridor: list[int]) -> set[int]:
+        """The edges of every wall the corridor does not pass."""
+        keep = {group_of[k] for k in corridor if k in group_of}
+        return {k for gi in range(len(groups)) if gi not in keep for k in groups[gi]}
+
     forbidden: set[int] = set()  # walls a corridor may not pass: they opened a bypass
     for _ in range(REPAIRS):
-        found = False
-        for corridor in _corridors(pg, {k for gi in forbidden for k in groups[gi]}):
-            found = True
-            keep = {group_of[k] for k in corridor if k in group_of}
-            cut_edges = {k for gi in range(len(groups)) if gi not in keep for k in groups[gi]}
-            path = bypass_path(cut_edges)
-            if path is None:
-                return thin(cut_edges)
-            # a corridor that passes a wall twice (there and back) gives the system a shortcut
-            # there: the next corridor avoids such walls, else the bypass's last one
-            used = [group_of[k] for k in corridor if k in group_of]
-            twice = {gi for gi in used if used.count(gi) > 1}
-            forbidden |= twice or {next(group_of[k] for k in reversed(path) if k in group_of)}
+        corridor = _corridor(pg, {k for gi in forbidden for k in groups[gi]})
+        if corridor is None:
             break
-        if not found:
-            break
-    simple = _simple_corridor(pg)
-    if simple is not None:
-        keep = {group_of[k] for k in simple if k in group_of}
-        cut_edges = {k for gi in range(len(groups)) if gi not in keep for k in groups[gi]}
-        if not bypass(cut_edges):
+        cut_edges = all_but(corridor)
+        path = bypass_path(cut_edges)
+        if path is None:
             return thin(cut_edges)
+        # a corridor that passes a wall twice (there and back) gives the system a shortcut
+        # there: the next corridor avoids such walls, else the bypass's last one
+        used = Counter(group_of[k] for k in corridor if k in group_of)
+        twice = {gi for gi, n in used.items() if n > 1}
+        forbidden |= twice or {next(group_of[k] for k in reversed(path) if k in group_of)}
+    simple = _simple_corridor(pg)
+    if simple is not None and not bypass(all_but(simple)):
+        return thin(all_but(simple))
     # no corridor alone blocks every bypass: block the bypasses one by one instead, each by
     # the smallest wall on it that keeps a flow
     cut_edges: set[int] = set()
@@ -122,19 +122,27 @@ def greedy_static_cuts(
             return None
 
 
-def _corridors(pg: ProductGraphs, avoid: set[int]):
-    """Shortest paths S → i → T (edge ids of G carrying flow, none in ``avoid``), through the
-    nodes i of I on the shortest such paths first."""
+def _usable(pg: ProductGraphs, avoid: set[int] = frozenset()) -> list[bool]:
+    """Per edge of G: it can carry flow (no self-loop, not into S or out of T), not avoided."""
     G = pg.G
-    usable = [
+    return [
         k not in pg.no_flow and k not in avoid and G.edges[k][0] != G.edges[k][1]
         for k in range(len(G.edges))
     ]
+
+
+def _corridor(pg: ProductGraphs, avoid: set[int]) -> list[int] | None:
+    """A shortest path S → i → T (edge ids of G carrying flow, none in ``avoid``) over the
+    nodes i of I, or None."""
+    G = pg.G
+    usable = _usable(pg, avoid)
     to_i = _bfs_parents(G, [pg.source], usable, G.out, 1)
     from_t = _bfs_parents(G, sorted(pg.T), usable, G.inc, 0)
-    via = sorted((to_i[i][0] + from_t[i][0], i) for i in pg.I if i in to_i and i in from_t)
-    for _, i in via[:CORRIDORS]:
-        yield _path(G, to_i, i, 0) + _path(G, from_t, i, 1)[::-1]
+    via = [(to_i[i][0] + from_t[i][0], i) for i in pg.I if i in to_i and i in from_t]
+    if not via:
+        return None
+    _, i = min(via)
+    return _path(G, to_i, i, 0) + _path(G, from_t, i, 1)[::-1]
 
 
 def _simple_corridor(pg: ProductGraphs, budget: int = SEARCH_BUDGET) -> list[int] | None:
@@ -143,10 +151,10 @@ def _simple_corridor(pg: ProductGraphs, budget: int = SEARCH_BUDGET) -> list[int
     I (an exact distance in G, which ignores the places already passed). None when ``budget``
     expansions find none."""
     G = pg.G
-    usable = [k not in pg.no_flow and G.edges[k][0] != G.edges[k][1] for k in range(len(G.edges))]
-    after_i = _bfs_parents(G, sorted(pg.T), usable, G.inc, 0)  # distance to T
+    usable = _usable(pg)
+    to_t = {x: d for x, (d, _) in _bfs_parents(G, sorted(pg.T), usable, G.inc, 0).items()}
     # distance to T through I: to a node of I, then on to T (Dijkstra from I, by backward edges)
-    through = {i: after_i[i][0] for i in pg.I if i in after_i}
+    through = {i: to_t[i] for i in pg.I if i in to_t}
     heap = [(d, i) for i, d in through.items()]
     heapq.heapify(heap)
     while heap:
@@ -187,7 +195,7 @@ def _simple_corridor(pg: ProductGraphs, budget: int = SEARCH_BUDGET) -> list[int
             if reached_i:
                 return path + [k]
             continue
-        table = after_i if reached_i else through
+        table = to_t if reached_i else through
         if y not in table:
             continue
         path.append(k)
@@ -197,12 +205,11 @@ def _simple_corridor(pg: ProductGraphs, budget: int = SEARCH_BUDGET) -> list[int
     return None
 
 
-def _ranked(G, node: int, usable: list[bool], table: dict) -> list[int]:
-    def cost(k: int) -> int:
-        v = table.get(G.edges[k][1])
-        return (v[0] if isinstance(v, tuple) else v) if v is not None else 1 << 30
-
-    return sorted((k for k in G.out[node] if usable[k]), key=lambda k: (cost(k), k))
+def _ranked(G, node: int, usable: list[bool], distance: dict[int, int]) -> list[int]:
+    """The usable moves out of ``node``, the one whose head is nearest (``distance``) first."""
+    far = 1 << 30
+    moves = (k for k in G.out[node] if usable[k])
+    return sorted(moves, key=lambda k: (distance.get(G.edges[k][1], far), k))
 
 
 def _bfs_parents(
