@@ -19,8 +19,9 @@ from dataclasses import dataclass
 
 from avtest.bench.agent import problems_dir
 from avtest.bench.table import format_table, progress_bar
-from avtest.errors import AvtestError
+from avtest.errors import AvtestError, Infeasible
 from avtest.synthesis.problem import load_problem, synthesize
+from avtest.synthesis.product import build_product_graphs
 
 TIME_LIMIT = 120.0  # seconds per MILP, the issue's bound per experiment on 2 cores
 
@@ -46,6 +47,20 @@ class Experiment:
     note: str = ""  # why our figures differ, where they do
     flow_differs_because: str = ""  # a flow other than the thesis's, explained (else a defect)
 
+
+# Exp. 4.6's figures (Tables A.1-A.3), beside both wall variants
+_MARS: dict = dict(
+    B_pi=(36, 354),
+    T=(376, 1146),
+    G=(4073, 17251),
+    graph=77.6323,
+    opt=0.1716,
+    flow=2,
+    cuts=1641,
+    binary=13178,
+    continuous=17251,
+    constraints=1647774,
+)
 
 EXPERIMENTS: tuple[Experiment, ...] = (
     Experiment(
@@ -98,26 +113,26 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         binary=1014,
         continuous=1346,
         constraints=19989,
-        note="T and G: we count the refuel station at every fuel level and the stay moves",
-        flow_differs_because="the thesis cut each fuel level apart, so a move was blocked at "
-        "some fuel levels and open at others; as walls (one decision per move at every fuel "
-        "level) no static test has flow 2",
+        note="T and G: we count the refuel station at every fuel level and the stay moves; "
+        "cuts: walls (one decision per move, at every fuel level, both ways), found with the "
+        "SAT search of static_walls.py and proven optimal with the exact liveness network",
     ),
     Experiment(
         "Exp. 4.6 (Mars exploration)",
         "exp-4-6-mars-exploration",
-        B_pi=(36, 354),
-        T=(376, 1146),
-        G=(4073, 17251),
-        graph=77.6323,
-        opt=0.1716,
-        flow=2,
-        cuts=1641,
-        binary=13178,
-        continuous=17251,
-        constraints=1647774,
+        **_MARS,
         note="T counts the refuel stations at every fuel level and the stay moves; G only the "
         "nodes the rover can reach",
+        flow_differs_because="with walls that block a move both ways at every fuel level there "
+        "is no static test (proven by the SAT search of static_walls.py); the thesis's cuts "
+        "block a move at some fuel levels only, without system-feasibility constraints (c6)-(c8)"
+        "; with one-way walls the thesis's flow 2 (next row)",
+    ),
+    Experiment(
+        "Exp. 4.6, one-way walls",
+        "exp-4-6-mars-one-way",
+        **_MARS,
+        note="as the row above, a wall blocking one direction of a move at every fuel level",
     ),
     Experiment(
         "Example 4.2",
@@ -229,13 +244,19 @@ def bench_experiment(exp: Experiment, time_limit: float) -> dict:
     try:
         out = synthesize(problem, time_limit=time_limit, method="levels")
     except AvtestError as e:
-        return row | {
-            "status": "no answer",
-            "answer": False,
-            "reason": e.one_line(),
-            "seconds": time.perf_counter() - start,
-            "mode": problem.mode,
-        }
+        seconds = time.perf_counter() - start
+        proven = isinstance(e, Infeasible) and not getattr(e, "timed_out", False)
+        row |= {"reason": e.one_line(), "seconds": seconds, "mode": problem.mode}
+        if not proven:
+            return row | {"status": "no answer", "answer": False}
+        # a proof that no test exists is an answer too: flow 0, with the problem's sizes
+        pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
+        sizes = pg.sizes()
+        row |= {"status": "no test (proven)", "answer": True, "proven_none": True, "flow": 0}
+        row |= {"B_pi": sizes["B_pi"], "T": sizes["T"], "G": sizes["G"], "opt": seconds}
+        row["flow_as_thesis"] = exp.flow is None or exp.flow == 0
+        row["flow_differs_because"] = exp.flow_differs_because if not row["flow_as_thesis"] else ""
+        return row
     seconds = time.perf_counter() - start
     sizes = out["sizes"]
     row |= {

@@ -373,7 +373,7 @@ def one_place_at_a_time(pg: ProductGraphs, static: frozenset[tuple[str, str]]) -
     system path, so dropping it gives an answer at least as good. That last step needs each cut
     decision to be a cut at that node only, so a move tied to other nodes (the same move at
     another fuel level, :func:`~avtest.synthesis.flow.cut_key`) takes no part."""
-    from avtest.synthesis.flow import cut_key
+    from avtest.synthesis.cut_decisions import cut_key
 
     G = pg.G
     key_of = {k: cut_key(pg, k, static) for k in sorted(pg.harness_edges)}

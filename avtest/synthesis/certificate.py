@@ -13,13 +13,24 @@ A :class:`Certificate` re-derives, from the product graphs and the cut edges alo
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Protocol
 
+from avtest.synthesis.cut_decisions import cut_key, physical_move
 from avtest.synthesis.product import ProductGraphs, coreachable, max_flow
 
-if TYPE_CHECKING:
-    from avtest.synthesis.flow import FlowResult
+
+class CutAnswer(Protocol):
+    """What the certificate reads of an answer (a :class:`avtest.synthesis.flow.FlowResult`;
+    named by its fields so that the certificate depends on no solver)."""
+
+    mode: str
+    flow: int
+    cuts: list[int]
+    static_transitions: frozenset[tuple[str, str]]
+    static_obstacles: Collection[tuple[str, str]]
+    bidirectional: bool
 
 
 @dataclass
@@ -114,7 +125,6 @@ def certify(
     every history too. ``mode`` ``static`` makes every transition static (default: those in
     ``static_transitions``).
     """
-    from avtest.synthesis.flow import cut_key, physical_move
 
     G = pg.G
     static = frozenset(pg.Gr_static) if mode == "static" else frozenset(static_transitions)
@@ -220,7 +230,7 @@ def certify(
     )
 
 
-def certify_result(pg: ProductGraphs, res: FlowResult) -> Certificate:
+def certify_result(pg: ProductGraphs, res: CutAnswer) -> Certificate:
     """:func:`certify` a solver's answer as its mode promises (static, reactive or mixed
     grouping, bidirectional walls)."""
     return certify(

@@ -40,6 +40,12 @@ Where MILP-STATIC needs no (c6)–(c8) (Lemma 4.3), a greedy answer by graph sea
 answer is never worse than it: the 10×10 sequencing grid of Exp. 4.1, where HiGHS alone found
 no answer in 540 s, has a certified one at once.
 
+Where the system cannot undo its moves, static walls can trap it: one flow network on G_sys
+(:func:`_static_liveness`) keeps a way to T_sys from every state the test can reach, exactly,
+and a SAT search over the walls (:mod:`avtest.synthesis.static_walls`) decides each flow level
+first — a proof that no static test exists, or the solver's starting solution with the levels
+above it proven empty.
+
 Without a time limit the model is solved flow level by level (:func:`_solve_by_levels`): the objective
 ranks cut sets by flow first, so for L = U, U − 1, … (U the max flow of G without cuts) the same
 model is solved with F ≥ L and the fewest cuts as objective, and the first level with an answer
@@ -63,6 +69,8 @@ from collections.abc import Container, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from avtest.errors import Inconsistent, Infeasible, SynthesisError
+from avtest.synthesis import static_walls
+from avtest.synthesis.cut_decisions import cut_key, physical_move
 from avtest.synthesis.product import ProductGraphs, max_flow
 
 MODES = ("static", "reactive", "mixed")
@@ -203,29 +211,12 @@ def reversible(ts) -> bool:
     return all((t, s) in ts.transitions for s, t in ts.transitions if t not in goals)
 
 
-def physical_move(pg: ProductGraphs, tr: tuple[str, str]) -> tuple[str, str]:
-    """The place-to-place move of a transition of T: its states' positions (a state variable
-    such as a fuel level is no place, so every fuel level's move between two cells is the
-    same move)."""
-    return pg.ts.position(tr[0]), pg.ts.position(tr[1])
-
-
-def cut_key(
-    pg: ProductGraphs, k: int, static_transitions: frozenset[tuple[str, str]]
-) -> tuple[object, tuple[str, str]]:
-    """The decision a cut on edge k of G is: its physical move, in every history for a static
-    transition (c9: an obstacle that is there from the start), in the history of its source
-    node otherwise (a reactive obstacle reacts to the history variable, not to fuel)."""
-    tr = pg.G.transition(k)
-    where = "static" if tr in static_transitions else pg.history(pg.G.edges[k][0])
-    return where, physical_move(pg, tr)
-
-
 def cut_groups(
     pg: ProductGraphs,
     mode: str,
     static_transitions: frozenset[tuple[str, str]] = frozenset(),
     bidirectional: bool = False,
+    keep_inner: bool = False,
 ) -> list[list[int]]:
     """Edges of G that share one cut variable: (c9) for static transitions, (c14) if asked.
 
@@ -236,7 +227,8 @@ def cut_groups(
     grouping for ``static_transitions``, reactive otherwise. (c14), bidirectional: a move and
     its reverse are tied — within one history in the reactive setting, across all of them for
     static moves. Groups of E(I) edges only are dropped (cutting them never helps: it only
-    removes flow), sorted by first edge.
+    removes flow) unless ``keep_inner`` (a wall that keeps the test from a trap may stand
+    where the test objective is already seen); sorted by first edge.
     """
     if mode not in MODES:
         raise SynthesisError(f"unknown mode {mode!r}: use static, reactive or mixed")
@@ -267,7 +259,7 @@ def cut_groups(
     out = [
         g
         for g in groups.values()
-        if any(k not in EI for k in g)
+        if (keep_inner or any(k not in EI for k in g))
         and not any(physical_move(pg, G.transition(k)) in blocked for k in g)
     ]
     return sorted(out, key=lambda g: g[0])
@@ -429,7 +421,9 @@ def solve_flow(
     G = pg.G
     nE = len(G.edges)
     weight = 1.0 / (nE + 1)
-    groups = cut_groups(pg, mode, static, bidirectional)
+    # walls that can trap the system (Lemma 4.3 fails): one exact network for every dead end
+    static_liveness = mode == "static" and not undoable
+    groups = cut_groups(pg, mode, static, bidirectional, keep_inner=static_liveness)
     group_of: dict[int, int] = {}
     for gi, g in enumerate(groups):
         for k in g:
@@ -520,8 +514,9 @@ def solve_flow(
             # An optimal answer has no redundant cut: a cut on an edge alone in its group
             # leaves a node S reaches (μ = 1) for one it does not (μ = 0).
             # For a group (c9), (c14) some edge of it must do so, or uncutting the whole group
-            # keeps every bypass blocked.
-            for gi, g in enumerate(groups):
+            # keeps every bypass blocked. Not where a wall can trap the system: there a wall
+            # may be needed to keep the test away from a trap, on no bypass at all.
+            for gi, g in enumerate(groups if not static_liveness else ()):
                 ends = [G.edges[k] for k in g if k in region]
                 if not ends:  # on no bypass path: a cut here only removes flow
                     d[gi].upBound = 0
@@ -554,9 +549,14 @@ def solve_flow(
     # the system cannot undo its moves, where Lemma 4.3 does not hold: fuel, one-way roads)
     n_sys_flows = 0
     live = {q: frozenset(v) for q, v in (keep_live or {}).items() if v}
-    reached = _reachability(prob, pg, d, group_of, live) if live else {}
+    reached = _reachability(prob, pg, d, group_of, live) if live and not static_liveness else {}
     n_cont += len(reached)
-    if mode in ("reactive", "mixed") or not undoable or live:
+    if static_liveness:
+        cons, conts = _static_liveness(prob, pg, d, group_of, walls)
+        n_cons += cons
+        n_cont += conts
+        n_sys_flows = 1
+    elif mode in ("reactive", "mixed") or not undoable or live:
         potential = mu if (classes and src not in In) else None
         cons, conts, nets = _feasibility(
             prob, pg, d, group_of, per_source, walls, live, reached, potential, region
@@ -584,24 +584,47 @@ def solve_flow(
         zeros = sorted({group_of[k] for k in uncut if k in group_of} - set(ones))
         prob += pulp.lpSum(1 - d[gi] for gi in ones) + pulp.lpSum(d[gi] for gi in zeros) >= 1
         n_cons += 1
-    greedy = None
+    # a starting answer found without the MILP: the solver's warm start, and the answer under
+    # a time limit when the solver has found nothing better
+    heuristic: FlowResult | None = None
+    chosen: list[int] | None = None
     start: dict[str, float] = {}
-    eligible = mode == "static" and undoable and not live and not state_penalty
-    if eligible and fix_cuts is None and not exclude and not nogoods:
-        # a greedy answer (greedy.py): the solver's warm start, and the answer under a time
-        # limit when the solver has found nothing better
+    plain = fix_cuts is None and not exclude and not nogoods and not state_penalty and not live
+    sat_seconds = 0.0
+    if plain and mode == "static" and undoable:
         from avtest.synthesis.greedy import greedy_static_cuts
 
-        chosen = greedy_static_cuts(pg, groups, region)
-        if chosen is not None:
-            on = set(chosen)
-            greedy_values = [1.0 if gi in on else 0.0 for gi in range(len(groups))]
-            greedy = _result(
-                pg, mode, groups, greedy_values, static, bidirectional, weight,
-                state_penalty=False, status="feasible", solver_name="greedy", bound=None,
-                gap=None, model={}, seconds=0.0, raw="greedy", extra={},
-            )  # fmt: skip
-            start = {x.name: v for x, v in zip(d, greedy_values)}
+        chosen, source = greedy_static_cuts(pg, groups, region), "greedy"
+    elif plain and mode == "static" and static_walls.available():
+        # walls that can trap the system: decided exactly by SAT (static_walls.py), the
+        # levels above its answer proven empty
+        budget = None if time_limit is None else time_limit / 2
+        t_sat = time.perf_counter()
+        try:
+            walls_answer = static_walls.search_static_walls(
+                pg, groups, region, budget, bidirectional
+            )
+        except static_walls.NoStaticTest as proof:
+            raise Infeasible(
+                f"no static test exists (proven): no set of the {proof.n_walls} possible walls "
+                "routes every run through the test objective while every state the test can "
+                "reach keeps a way to the system's goal (the SAT formula of static_walls.py, "
+                f"paths of up to {proof.path_bound} moves, is unsatisfiable; "
+                f"{proof.seconds:.1f} s)"
+            ) from None
+        sat_seconds = time.perf_counter() - t_sat
+        if walls_answer is not None:
+            chosen, source = walls_answer.groups, "walls-sat"
+            flow_at_most = min(flow_at_most or walls_answer.flow_bound, walls_answer.flow_bound)
+    if chosen is not None:
+        on = set(chosen)
+        start_values = [1.0 if gi in on else 0.0 for gi in range(len(groups))]
+        heuristic = _result(
+            pg, mode, groups, start_values, static, bidirectional, weight,
+            state_penalty=False, status="feasible", solver_name=source, bound=None,
+            gap=None, model={}, seconds=0.0, raw=source, extra={},
+        )  # fmt: skip
+        start = {x.name: v for x, v in zip(d, start_values)}
     build = time.perf_counter() - t0
 
     # an absolute gap below the smallest objective difference between two cut sets
@@ -615,6 +638,8 @@ def solve_flow(
     t1 = time.perf_counter()
     if method == "auto":
         method = "levels" if time_limit is None else "direct"
+    if time_limit is not None:  # what the SAT search took is the MILP's no more
+        time_limit = max(time_limit - sat_seconds, 1.0)
     if method == "levels":
         solver_name, (status, bound, gap, raw, values, levels) = _solve_by_levels(
             prob,
@@ -628,7 +653,7 @@ def solve_flow(
             threads,
             flow_at_most,
             start,
-            greedy.flow if greedy is not None else 0,
+            heuristic.flow if heuristic is not None else 0,
         )
     else:
         solver_name, (status, bound, gap, raw) = _run_solver(
@@ -643,7 +668,7 @@ def solve_flow(
             "objective leaves some history without a path to the system's goal "
             f"(MILP-{mode.upper()} is infeasible; solver {solver_name}: {raw})"
         )
-    if status == "none" and greedy is None:
+    if status == "none" and heuristic is None:
         err = Infeasible(
             f"no {mode} test found within the time limit of {time_limit} s "
             f"(solver {solver_name}: {raw})"
@@ -654,8 +679,8 @@ def solve_flow(
     if bound is None and status in ("feasible", "none"):
         # cut short before the solver had a bound: the max flow of G without cuts is one
         bound = float(max_flow(len(G.nodes), G.edges, {src}, set(Tn), set(range(nE))))
-    if status == "none":  # nothing from the solver, but a greedy answer (checked above)
-        return _kept(greedy, bound, seconds, model, raw, extra)
+    if status == "none":  # nothing from the solver, but a starting answer (checked above)
+        return _kept(heuristic, bound, seconds, model, raw, extra)
     result = _result(
         pg,
         mode,
@@ -676,8 +701,8 @@ def solve_flow(
     )
     if status == "feasible" and gap is None:
         result.gap = _relative_gap(bound, result.objective)
-    if greedy is not None and result.objective < greedy.objective - 1e-9:
-        return _kept(greedy, bound, seconds, model, raw, extra)
+    if heuristic is not None and result.objective < heuristic.objective - 1e-9:
+        return _kept(heuristic, bound, seconds, model, raw, extra)
     return result
 
 
@@ -686,16 +711,17 @@ def _relative_gap(bound: float, objective: float) -> float:
 
 
 def _kept(
-    greedy: FlowResult, bound: float, seconds: float, model: dict, raw: str, extra: dict
+    start: FlowResult, bound: float, seconds: float, model: dict, raw: str, extra: dict
 ) -> FlowResult:
-    """The greedy answer, where the solver, cut short, has nothing better: with the solver's
+    """The starting answer (greedy.py, static_walls.py), where the solver, cut short, has
+    nothing better: with the solver's
     bound (or the max flow of G without cuts) and its gap."""
-    top = max(bound, greedy.objective)
-    greedy.status, greedy.bound, greedy.seconds = "feasible", top, seconds
-    greedy.gap = _relative_gap(top, greedy.objective)
-    greedy.model, greedy.solver_status = model, f"{raw}; the greedy answer kept"
-    greedy.extra = extra | {"greedy": True}
-    return greedy
+    top = max(bound, start.objective)
+    start.status, start.bound, start.seconds = "feasible", top, seconds
+    start.gap = _relative_gap(top, start.objective)
+    start.model, start.solver_status = model, f"{raw}; the {start.solver} answer kept"
+    start.extra = extra | {"greedy": start.solver == "greedy", "start": start.solver}
+    return start
 
 
 def _result(
@@ -911,6 +937,84 @@ def _reachability(
             prob += x >= r[u]
         out[key] = x
     return out
+
+
+def _static_liveness(prob, pg: ProductGraphs, d, group_of: dict[int, int], walls: frozenset):
+    """No new dead ends behind static walls, exactly, in one network (Theorem 4.5 and
+    Corollary 4.6 where Lemma 4.3 does not hold: fuel, one-way roads).
+
+    A static wall stands in every history, so the places of G_sys that keep a path to T_sys
+    under the walls are the same in every history: one flow on G_sys proves them all. Whether
+    the test can reach a node u of G is r_u (:func:`_reachability`: r_S = 1, r_v ≥ r_u − d on
+    every edge that carries flow, so r_u = 1 wherever the test gets without crossing a wall);
+    each G_sys node p that could reach T_sys before the walls gets a demand δ_p ≥ r_u over the
+    nodes u of G (outside T) projecting to p, δ_p = 1 at every s ∈ S_Gsys(q) (4.11); a flow g on
+    G_sys with supply δ at each node, absorbed at T_sys, and capacity M·(1 − d) on a walled move
+    (M the number of demands) exists iff every demanded node keeps a path to T_sys. A
+    fractional δ needs as much flow, so δ and r stay continuous. Returns (constraints,
+    continuous variables)."""
+    import pulp
+
+    G, Gs = pg.G, pg.G_sys
+    live = pg.sys_live
+    r = [_var(prob, f"r{u}", 0, 1) for u in range(len(G.nodes))]
+    prob += r[pg.source] >= 1
+    n_cons, n_cont = 1, len(r)
+    for k, (u, v) in enumerate(G.edges):
+        if k in pg.no_flow or u == v:
+            continue
+        prob += r[v] >= r[u] - (d[group_of[k]] if k in group_of else 0)
+        n_cons += 1
+    over: dict[int, list[int]] = {}
+    for u in range(len(G.nodes)):
+        p = pg.project(u)
+        if u not in pg.T and p is not None and p in live:
+            over.setdefault(p, []).append(u)
+    sources = {s for ss in pg.S_Gsys.values() for s in ss if s in live}
+    demand: dict[int, object] = {}
+    for p in sorted(set(over) | sources):
+        if p in pg.T_sys:
+            continue
+        if p in sources:
+            demand[p] = 1
+            continue
+        demand[p] = x = _var(prob, f"live{p}", 0, 1)
+        n_cont += 1
+        for u in over[p]:
+            prob += x >= r[u]
+            n_cons += 1
+    if not demand:
+        return n_cons, n_cont
+    # the cut decision of a G_sys move: its static wall (a G edge of the same move)
+    wall_of: dict[tuple[str, str], int] = {}
+    for k, gi in group_of.items():
+        wall_of.setdefault(cut_key(pg, k, walls)[1], gi)
+    harness = pg.ts.harness
+    cap = len(demand)
+    g: dict[int, object] = {}
+    inc: dict[int, list[int]] = {}
+    out: dict[int, list[int]] = {}
+    for k, (a, b) in enumerate(Gs.edges):
+        if a == b or a not in live or b not in live or a in pg.T_sys:
+            continue
+        g[k] = _var(prob, f"gl{k}", 0, cap)
+        out.setdefault(a, []).append(k)
+        inc.setdefault(b, []).append(k)
+        tr = (Gs.nodes[a][0], Gs.nodes[b][0])
+        gi = wall_of.get(physical_move(pg, tr)) if tr in harness else None
+        if gi is not None:
+            prob += g[k] <= cap * (1 - d[gi])
+            n_cons += 1
+    n_cont += len(g)
+    for x in live:
+        if x in pg.T_sys or (x not in out and x not in inc and x not in demand):
+            continue
+        balance = pulp.lpSum(g[k] for k in out.get(x, ())) - pulp.lpSum(
+            g[k] for k in inc.get(x, ())
+        )
+        prob += balance == demand.get(x, 0)
+        n_cons += 1
+    return n_cons, n_cont
 
 
 def _feasibility(

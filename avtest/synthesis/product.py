@@ -315,8 +315,22 @@ def max_flow(
 
     Edges into a source or out of a target carry no flow (2.4).
     """
+    return max_flow_and_cut(n, edges, sources, targets, usable)[0]
+
+
+def max_flow_and_cut(
+    n: int,
+    edges: list[tuple[int, int]],
+    sources: set[int],
+    targets: set[int],
+    usable: set[int],
+    limit: int | None = None,
+) -> tuple[int, set[int]]:
+    """:func:`max_flow`, stopped once it reaches ``limit``, and the nodes the residual graph
+    reaches from the sources: below the limit, the source side of a minimum cut (its edges to
+    the other side are all saturated)."""
     if sources & targets:
-        return 0
+        return 0, set(sources)
     cap: dict[tuple[int, int], int] = {}
     adj: list[set[int]] = [set() for _ in range(n + 2)]
     S, T = n, n + 1
@@ -349,8 +363,8 @@ def max_flow(
                 if y not in parent and cap.get((x, y), 0) > 0:
                     parent[y] = x
                     queue.append(y)
-        if T not in parent:
-            return flow
+        if T not in parent or (limit is not None and flow >= limit):
+            return flow, set(parent) - {S, T}
         y = T
         while y != S:
             x = parent[y]

@@ -12,8 +12,9 @@ def _experiment(stem: str) -> bench.Experiment:
 
 
 def test_every_experiment_of_section_4_9_has_a_row():
-    labels = [e.label.split(" (")[0] for e in bench.EXPERIMENTS]
-    assert [f"Exp. 4.{i}" for i in range(1, 12)] == [x for x in labels if x.startswith("Exp.")]
+    labels = [e.label.split(" (")[0].split(",")[0] for e in bench.EXPERIMENTS]
+    experiments = [x for x in dict.fromkeys(labels) if x.startswith("Exp.")]
+    assert [f"Exp. 4.{i}" for i in range(1, 12)] == experiments
     assert "Example 4.2" in labels  # Table A.1's row beside Exp. 4.2 (= Example 4.1)
     for e in bench.EXPERIMENTS:  # a shipped problem file for every stem named
         assert not e.stem or (bench.problems_dir() / f"{e.stem}.toml").is_file(), e.stem
@@ -40,8 +41,11 @@ def test_a_flow_other_than_the_thesis_needs_a_reason():
     explained = bench.Experiment(other.label, shipped.stem, flow=3, flow_differs_because="why")
     row = bench.bench_experiment(explained, time_limit=60)
     assert row["flow_differs_because"] == "why" and bench._problems([row]) == []
-    # Exp. 4.5 is the one shipped difference, and says why: walls, not cuts per fuel level
-    assert "fuel level" in _experiment("exp-4-5-refueling").flow_differs_because
+    # Exp. 4.6 is the one shipped difference, and says why: walls, not cuts per fuel level
+    assert "fuel level" in _experiment("exp-4-6-mars-exploration").flow_differs_because
+    assert [e.stem for e in bench.EXPERIMENTS if e.flow_differs_because] == [
+        "exp-4-6-mars-exploration"
+    ]
 
 
 def test_rows_without_an_answer_are_said_and_fail_the_bench(capsys, monkeypatch):
@@ -75,3 +79,15 @@ def test_mars_from_its_original_definition_has_table_a1_b_pi():
     sizes = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test).sizes()
     assert sizes["B_pi"] == [36, 354] == list(_experiment("exp-4-6-mars-exploration").B_pi)
     assert sizes["T"][0] == 376 + 2 * 10
+
+
+def test_a_proof_that_no_test_exists_is_a_row_with_its_reason():
+    """Exp. 4.6 with walls both ways: no static test, proven; the row says so, has the sizes of
+    Table A.1 beside the thesis's, and counts as met because the row states why the flow
+    differs."""
+    row = bench.bench_experiment(_experiment("exp-4-6-mars-exploration"), time_limit=120)
+    assert row["answer"] and row["proven_none"] and row["status"] == "no test (proven)"
+    assert row["flow"] == 0 and not row["flow_as_thesis"] and row["flow_differs_because"]
+    assert "no static test exists (proven)" in row["reason"]
+    assert row["B_pi"] == [36, 354] and bench._problems([row]) == []
+    assert bench._table_row(row)[8] == "0 (2)"
