@@ -123,10 +123,10 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         **_MARS,
         note="T counts the refuel stations at every fuel level and the stay moves; G only the "
         "nodes the rover can reach",
-        flow_differs_because="with walls that block a move both ways at every fuel level there "
-        "is no static test (proven by the SAT search of static_walls.py); the thesis's cuts "
-        "block a move at some fuel levels only, without system-feasibility constraints (c6)-(c8)"
-        "; with one-way walls the thesis's flow 2 (next row)",
+        flow_differs_because="walls block a move both ways at every fuel level; the thesis's "
+        "cuts block a move at some fuel levels only, without system-feasibility constraints "
+        "(c6)-(c8), so its answer strands the rover; with one-way walls the thesis's flow 2 "
+        "(next row)",
     ),
     Experiment(
         "Exp. 4.6, one-way walls",
@@ -253,7 +253,8 @@ def bench_experiment(exp: Experiment, time_limit: float) -> dict:
         pg = build_product_graphs(problem.ts, problem.phi_sys, problem.phi_test)
         sizes = pg.sizes()
         row |= {"status": "no test (proven)", "answer": True, "proven_none": True, "flow": 0}
-        row |= {"B_pi": sizes["B_pi"], "T": sizes["T"], "G": sizes["G"], "opt": seconds}
+        row |= {"B_pi": sizes["B_pi"], "T": sizes["T"], "G": sizes["G"], "graph": pg.seconds}
+        row["opt"] = seconds - pg.seconds
         row["flow_as_thesis"] = exp.flow is None or exp.flow == 0
         row["flow_differs_because"] = exp.flow_differs_because if not row["flow_as_thesis"] else ""
         return row
