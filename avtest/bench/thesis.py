@@ -6,8 +6,9 @@ Algorithm 4.2 in agent mode), with a time limit per MILP (levels: the flow level
 answer proven empty within a quarter of it each, the answer's level given what is left): sizes of B_pi, T and G, graph and solve seconds, the
 answer's status, flow, cuts, static obstacles, |C_ex| and the model's variables and constraints.
 Every answer printed is certified (:func:`avtest.synthesis.problem.synthesize` refuses an
-uncertified one); an experiment with no certified answer in time, or with no problem file yet,
-is a row that says so. Where our figures differ from the thesis's by a counting convention or by
+uncertified one); a proof that no test exists (an unsatisfiable wall formula, static_walls.py)
+is a row with flow 0 and the proof's reason; an experiment with neither in time, or with no
+problem file yet, is a row that says so. Where our figures differ from the thesis's by a counting convention or by
 what an obstacle is, the row's note says why (README, "Flow-based test synthesis").
 """
 
