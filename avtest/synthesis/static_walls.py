@@ -73,7 +73,8 @@ def path_length_bound(pg: ProductGraphs) -> int:
     it. Sharper where a state variable v (fuel) drops by at least one on every move except
     into a set Z of nodes (a refuel station fills the tank): a path passes each node of Z at
     most once, and between two of them v drops on every move, so it has at most
-    (|Z| + 1)·(max v − min v + 1) moves (Exp. 4.6: 11·11 = 121 instead of 367)."""
+    (|Z| + 1)·(max v − min v + 1) moves (Exp. 4.6: the stations at full tank in the states
+    the rover can be in, 5·10 = 50 instead of 367)."""
     Gs = pg.G_sys
     live = pg.sys_live
     bound = len(live)
