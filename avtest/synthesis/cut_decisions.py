@@ -26,3 +26,21 @@ def cut_key(
     tr = pg.G.transition(k)
     where = "static" if tr in static_transitions else pg.history(pg.G.edges[k][0])
     return where, physical_move(pg, tr)
+
+
+def sys_move_walls(
+    pg: ProductGraphs, group_of: dict[int, int], static_transitions: frozenset[tuple[str, str]]
+) -> list[int | None]:
+    """Per edge of G_sys, the static wall (cut group index, ``group_of`` maps G edges to
+    groups) that blocks its move, or None: a harness move whose physical move is the move of
+    some cut group's G edge (c9: a wall stands at every fuel level, also where G has no edge
+    of that level)."""
+    wall_of: dict[tuple[str, str], int] = {}
+    for k, gi in group_of.items():
+        wall_of.setdefault(cut_key(pg, k, static_transitions)[1], gi)
+    Gs, harness = pg.G_sys, pg.ts.harness
+    out: list[int | None] = []
+    for a, b in Gs.edges:
+        tr = (Gs.nodes[a][0], Gs.nodes[b][0])
+        out.append(wall_of.get(physical_move(pg, tr)) if tr in harness else None)
+    return out

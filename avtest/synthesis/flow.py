@@ -70,7 +70,7 @@ from dataclasses import dataclass, field
 
 from avtest.errors import Inconsistent, Infeasible, SynthesisError
 from avtest.synthesis import static_walls
-from avtest.synthesis.cut_decisions import cut_key, physical_move
+from avtest.synthesis.cut_decisions import cut_key, physical_move, sys_move_walls
 from avtest.synthesis.product import ProductGraphs, max_flow
 
 MODES = ("static", "reactive", "mixed")
@@ -595,7 +595,7 @@ def solve_flow(
         from avtest.synthesis.greedy import greedy_static_cuts
 
         chosen, source = greedy_static_cuts(pg, groups, region), "greedy"
-    elif plain and mode == "static" and static_walls.available():
+    elif plain and mode == "static":
         # walls that can trap the system: decided exactly by SAT (static_walls.py), the
         # levels above its answer proven empty
         budget = None if time_limit is None else time_limit / 2
@@ -714,8 +714,7 @@ def _kept(
     start: FlowResult, bound: float, seconds: float, model: dict, raw: str, extra: dict
 ) -> FlowResult:
     """The starting answer (greedy.py, static_walls.py), where the solver, cut short, has
-    nothing better: with the solver's
-    bound (or the max flow of G without cuts) and its gap."""
+    nothing better: with the solver's bound (or the max flow of G without cuts) and its gap."""
     top = max(bound, start.objective)
     start.status, start.bound, start.seconds = "feasible", top, seconds
     start.gap = _relative_gap(top, start.objective)
@@ -910,6 +909,22 @@ def _solve_by_levels(
     return name, ("none", None, None, "time limit: no level solved", [], levels)
 
 
+def _reach_vars(prob, pg: ProductGraphs, d, group_of: dict[int, int]) -> tuple[list, int]:
+    """r_u in [0, 1] per node of G with r_S = 1 and r_v ≥ r_u − d_k on every edge k = (u, v)
+    that carries flow: r_u = 1 wherever the test gets without crossing a cut (and may be 0
+    elsewhere). Returns (r, constraints added)."""
+    G = pg.G
+    r = [_var(prob, f"r{u}", 0, 1) for u in range(len(G.nodes))]
+    prob += r[pg.source] >= 1
+    n_cons = 1
+    for k, (u, v) in enumerate(G.edges):
+        if k in pg.no_flow or u == v:
+            continue
+        prob += r[v] >= r[u] - (d[group_of[k]] if k in group_of else 0)
+        n_cons += 1
+    return r, n_cons
+
+
 def _reachability(
     prob, pg: ProductGraphs, d, group_of: dict[int, int], keep_live: Mapping[int, frozenset[int]]
 ) -> dict[tuple[int, int], object]:
@@ -924,12 +939,7 @@ def _reachability(
         key = (pg.history(u), pg.project(u))
         if key in wanted:
             over.setdefault(key, []).append(u)
-    r = [_var(prob, f"r{u}", 0, 1) for u in range(len(G.nodes))]
-    prob += r[pg.source] >= 1
-    for k, (u, v) in enumerate(G.edges):
-        if k in pg.no_flow or u == v:
-            continue
-        prob += r[v] >= r[u] - (d[group_of[k]] if k in group_of else 0)
+    r, _ = _reach_vars(prob, pg, d, group_of)
     out: dict[tuple[int, int], object] = {}
     for key in sorted(wanted):
         x = _var(prob, f"r_live{key[0]}_{key[1]}", 0, 1)
@@ -957,14 +967,8 @@ def _static_liveness(prob, pg: ProductGraphs, d, group_of: dict[int, int], walls
 
     G, Gs = pg.G, pg.G_sys
     live = pg.sys_live
-    r = [_var(prob, f"r{u}", 0, 1) for u in range(len(G.nodes))]
-    prob += r[pg.source] >= 1
-    n_cons, n_cont = 1, len(r)
-    for k, (u, v) in enumerate(G.edges):
-        if k in pg.no_flow or u == v:
-            continue
-        prob += r[v] >= r[u] - (d[group_of[k]] if k in group_of else 0)
-        n_cons += 1
+    r, n_cons = _reach_vars(prob, pg, d, group_of)
+    n_cont = len(r)
     over: dict[int, list[int]] = {}
     for u in range(len(G.nodes)):
         p = pg.project(u)
@@ -985,11 +989,7 @@ def _static_liveness(prob, pg: ProductGraphs, d, group_of: dict[int, int], walls
             n_cons += 1
     if not demand:
         return n_cons, n_cont
-    # the cut decision of a G_sys move: its static wall (a G edge of the same move)
-    wall_of: dict[tuple[str, str], int] = {}
-    for k, gi in group_of.items():
-        wall_of.setdefault(cut_key(pg, k, walls)[1], gi)
-    harness = pg.ts.harness
+    wall_of = sys_move_walls(pg, group_of, walls)
     cap = len(demand)
     g: dict[int, object] = {}
     inc: dict[int, list[int]] = {}
@@ -1000,8 +1000,7 @@ def _static_liveness(prob, pg: ProductGraphs, d, group_of: dict[int, int], walls
         g[k] = _var(prob, f"gl{k}", 0, cap)
         out.setdefault(a, []).append(k)
         inc.setdefault(b, []).append(k)
-        tr = (Gs.nodes[a][0], Gs.nodes[b][0])
-        gi = wall_of.get(physical_move(pg, tr)) if tr in harness else None
+        gi = wall_of[k]
         if gi is not None:
             prob += g[k] <= cap * (1 - d[gi])
             n_cons += 1

@@ -33,7 +33,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from avtest.synthesis.cut_decisions import cut_key, physical_move
+from avtest.synthesis.cut_decisions import sys_move_walls
 from avtest.synthesis.product import ProductGraphs, max_flow, max_flow_and_cut
 
 
@@ -55,15 +55,6 @@ class NoStaticTest(Exception):
     def __init__(self, n_walls: int, path_bound: int, seconds: float):
         super().__init__(n_walls, path_bound, seconds)
         self.n_walls, self.path_bound, self.seconds = n_walls, path_bound, seconds
-
-
-def available() -> bool:
-    """Whether python-sat imports (it is a dependency; this guards a broken install)."""
-    try:
-        import pysat.solvers  # noqa: F401
-    except ImportError:
-        return False
-    return True
 
 
 def path_length_bound(pg: ProductGraphs) -> int:
@@ -101,22 +92,13 @@ class _Formula:
     """The clauses of the module docstring, with variable numbering."""
 
     def __init__(self, pg: ProductGraphs, groups: Sequence[Sequence[int]], region, K: int):
-        self.pg, self.groups, self.K = pg, groups, K
         G, Gs = pg.G, pg.G_sys
         self.n = 0
         self.clauses: list[list[int]] = []
         self.x = [self.var() for _ in groups]
         group_of = {k: gi for gi, g in enumerate(groups) for k in g}
         self.group_of = group_of
-        static = frozenset(pg.Gr_static)
-        wall_of: dict[tuple[str, str], int] = {}
-        for k, gi in group_of.items():
-            wall_of.setdefault(cut_key(pg, k, static)[1], gi)
-        harness = pg.ts.harness
-        self.sys_wall: list[int | None] = []
-        for a, b in Gs.edges:
-            tr = (Gs.nodes[a][0], Gs.nodes[b][0])
-            self.sys_wall.append(wall_of.get(physical_move(pg, tr)) if tr in harness else None)
+        self.sys_wall = sys_move_walls(pg, group_of, frozenset(pg.Gr_static))
 
         def edge_clause(head_lit: int, tail_lit: int, k: int) -> None:
             c = [-tail_lit, head_lit]
@@ -144,7 +126,6 @@ class _Formula:
             if k not in pg.no_flow and u != v:
                 edge_clause(reach[v], reach[u], k)
         # no new dead ends: the test reaching u needs a path of at most K moves from P(u)
-        self.levels = 0
         level: dict[tuple[int, int], int] = {}
         live, goal = pg.sys_live, pg.T_sys
         todo: list[tuple[int, int]] = []
@@ -194,7 +175,6 @@ class _Formula:
                     options.append(both)
             else:
                 self.clauses.append([-level[(p, k)]] + options)
-        self.levels = len(level)
 
     def var(self) -> int:
         self.n += 1
