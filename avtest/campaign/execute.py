@@ -16,7 +16,7 @@ from avtest.campaign.plan import HIGHWAY, PlannedRun
 from avtest.campaign.report import render_run_figures
 from avtest.campaign.verdict import judge
 from avtest.errors import AvtestError, Infeasible
-from avtest.logs.mcap_log import RunLogWriter
+from avtest.logs.mcap_log import RunLogWriter, TaggedWriter
 from avtest.sim.engine import RunSetup, run_grounding
 from avtest.sim.groundings import grounding_class
 from avtest.sim.sut import SystemUnderTest
@@ -60,11 +60,12 @@ def run_record(pr: PlannedRun, verdict: str, reason: str) -> dict:
     }
 
 
-class RunTagger:
+class RunTagger(TaggedWriter):
     """The log writer, with the campaign, test and run data added to the meta message."""
 
     def __init__(self, writer: RunLogWriter, campaign: str, run: dict):
-        self.writer, self.campaign, self.run = writer, campaign, run
+        super().__init__(writer)
+        self.campaign, self.run = campaign, run
         self.meta_written = False
 
     def meta(self, data: dict) -> None:
@@ -82,12 +83,6 @@ class RunTagger:
                 "system": self.run["system"],
             }
         )
-
-    def step(self, data: dict) -> None:
-        self.writer.step(data)
-
-    def component(self, name: str, data: dict) -> None:
-        self.writer.component(name, data)
 
 
 def build_sut(pr: PlannedRun, base: Path) -> SystemUnderTest:

@@ -274,7 +274,7 @@ class GR1StepOnStrategy:
     def _solve(self) -> None:
         from avtest.errors import Infeasible
 
-        self.game, self.solution = _tester_game(
+        self.game, self.solution, self.step_on = _tester_game(
             self.geometry, speed_limit(self.visibility), self.goals, self.never
         )
         self.win = self.solution.winning
@@ -285,28 +285,16 @@ class GR1StepOnStrategy:
                 "it step on so that the objective holds"
             )
 
-    def _winning(self, x: int, v: int, ped: str, ok: bool) -> bool:
-        return bool(self.win[self.game.index({"x_car": x, "v": v, "ped": ped, "ok": ok})])
-
     def decide(self, state: dict) -> dict:
         """Commanded tester state for the coming step: {"ped": "off" | "cw"}."""
         if self.stepped or self.never:
             return {"ped": "cw" if self.stepped else "off"}
         limit = speed_limit(self.visibility)
         x, v = min(int(state["x_car"]), self.geometry.road_end), min(int(state["v"]), limit)
-        waiting = {"x_car": x, "v": v, "ped": "off", "ok": False}
-        moves = self._env_moves(waiting)
-        wait_ok = all(self._winning(e["x_car"], e["v"], "off", False) for e in moves)
-        step_ok = all((e["x_car"], e["v"]) in self.goals for e in moves)
-        if step_ok and not wait_ok:
+        if (x, v) in self.step_on:
             self.stepped = True
             self.trigger = {"x_car": x, "v": v}
         return {"ped": "cw" if self.stepped else "off"}
-
-    def _env_moves(self, st: dict) -> list[dict]:
-        s = self.game.index(st)
-        lo, hi = self.game.half_start[s], self.game.half_start[s + 1]
-        return [self.game.xs[int(i)] for i in self.game.half_x[lo:hi]]
 
     def summary(self) -> dict:
         """What /avtest/meta records about the strategy."""
@@ -357,7 +345,32 @@ def _tester_game(g: Geometry, limit: int, goals: frozenset, never: bool):
         env_justice=[lambda st: st["x_car"] == g.road_end],  # the car makes progress
         sys_justice=[lambda st: bool(st["ok"])],
     )
-    return game, solve_gr1(game)
+    solution = solve_gr1(game)
+    return game, solution, _step_on_states(game, solution.winning, g, limit, goals)
+
+
+def _step_on_states(game, win, g: Geometry, limit: int, goals: frozenset) -> frozenset:
+    """The car states (cell, level) at which the waiting tester steps on: where only stepping
+    on keeps every car move in the winning region W (and waiting does not). One set per game,
+    so a run's decisions are look-ups."""
+
+    def winning(x: int, v: int) -> bool:
+        return bool(win[game.index({"x_car": x, "v": v, "ped": "off", "ok": False})])
+
+    def car_moves(x: int, v: int) -> list[dict]:
+        s = game.index({"x_car": x, "v": v, "ped": "off", "ok": False})
+        lo, hi = game.half_start[s], game.half_start[s + 1]
+        return [game.xs[int(i)] for i in game.half_x[lo:hi]]
+
+    states = set()
+    for x in range(g.road_end + 1):
+        for v in range(limit + 1):
+            moves = car_moves(x, v)
+            wait_ok = all(winning(e["x_car"], e["v"]) for e in moves)
+            step_ok = all((e["x_car"], e["v"]) in goals for e in moves)
+            if step_ok and not wait_ok:
+                states.add((x, v))
+    return frozenset(states)
 
 
 @functools.lru_cache(maxsize=64)

@@ -177,8 +177,7 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
                 }
             )
             if command is not None:
-                for name, io in sut.components().items():
-                    writer.component(name, {"k": k, "time": stamp, **io})
+                writer.components(k, stamp, sut.components())
             trace.append(step.labels)
             if grounding.finished(step):
                 break

@@ -125,6 +125,34 @@ def test_same_messages_give_identical_bytes(tmp_path):
     assert (tmp_path / "c.mcap").read_bytes() == (tmp_path / "a.mcap").read_bytes()
 
 
+def test_a_steps_components_at_once_are_the_messages_one_by_one(tmp_path):
+    write(tmp_path / "one_by_one.mcap")
+    with RunLogWriter(tmp_path / "at_once.mcap") as log:
+        log.meta(META)
+        for s in steps():
+            log.step(s)
+            ios = {
+                name: {key: v for key, v in data.items() if key not in ("k", "time")}
+                for name, data in components(s).items()
+            }
+            log.components(s["k"], s["time"], ios)
+        log.verdict(VERDICT)
+    assert (tmp_path / "at_once.mcap").read_bytes() == (tmp_path / "one_by_one.mcap").read_bytes()
+    for bad, message in [((-1, 0.0), "non-negative int"), ((0, -2.0), "non-negative seconds")]:
+        with pytest.raises(LogError, match=message):
+            with RunLogWriter(tmp_path / "bad.mcap") as log:
+                log.meta(META)
+                log.components(*bad, {"planner": {"inputs": {}}})
+    with pytest.raises(LogError, match="before /avtest/meta"):
+        with RunLogWriter(tmp_path / "bad.mcap") as log:
+            log.components(0, 0.0, {"planner": {"inputs": {}}})
+    with pytest.raises(LogError, match="component name"):
+        with RunLogWriter(tmp_path / "bad.mcap") as log:
+            log.meta(META)
+            log.components(0, 0.0, {"a/b": {"inputs": {}}})
+    assert not (tmp_path / "bad.mcap").exists()
+
+
 def test_crash_inside_the_context_manager_leaves_no_file(tmp_path):
     path = tmp_path / "run.mcap"
     with pytest.raises(RuntimeError, match="simulator crashed"):

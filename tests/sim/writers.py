@@ -26,6 +26,9 @@ class Recorder:
     def component(self, name: str, data: dict) -> None:
         pass
 
+    def components(self, k: int, time: float, ios: dict) -> None:
+        pass
+
 
 def round_starts(steps: list[dict], round_steps: int) -> list[int]:
     """The steps a left-turn game round starts at, from the logged labels: step 0, a change of
