@@ -208,9 +208,15 @@ def register(c: Case) -> Case:
     return c
 
 
+_library_loaded = False
+
+
 def _load_library() -> dict[str, Case]:
-    for module in LIBRARY:
-        import_module(f"avtest.scenarios.{module}")
+    global _library_loaded
+    if not _library_loaded:  # once: a case is looked up at every run's start and end
+        for module in LIBRARY:
+            import_module(f"avtest.scenarios.{module}")
+        _library_loaded = True
     return _REGISTRY
 
 

@@ -42,6 +42,7 @@ class Geometry:
 CHAPTER_3 = Geometry()
 
 
+@functools.lru_cache(maxsize=64)
 def _car_dynamics(g: Geometry) -> str:
     rules = []
     for x in range(g.road_end + 1):
@@ -52,6 +53,7 @@ def _car_dynamics(g: Geometry) -> str:
     return " & ".join(rules)
 
 
+@functools.lru_cache(maxsize=64)
 def _braking(g: Geometry) -> str:
     cases = [
         f"x_car = {k} & F(v = 0 & x_car <= {min(k + BRAKING, g.road_end)})"
