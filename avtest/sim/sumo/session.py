@@ -126,15 +126,17 @@ class SumoSession:
     def step(self, n: int = 1) -> None:
         """Advance n simulation steps, one ``simulationStep`` call each, collecting SUMO's
         collision reports of every step (:meth:`collisions`)."""
+        step, collisions, seen = self.ts.simulationStep, self.ts.simulation.getCollisions, []
         try:
             for _ in range(n):
-                self.ts.simulationStep()
-                for c in self.ts.simulation.getCollisions():
-                    pair = (c.collider, c.victim)
-                    if pair not in self._collisions:
-                        self._collisions.append(pair)
+                step()
+                seen.extend(collisions())
         except Exception as e:
             raise SimulationError(f"SUMO stopped at t={self.time:.2f} s: {_message(e)}") from None
+        for c in seen:
+            pair = (c.collider, c.victim)
+            if pair not in self._collisions:
+                self._collisions.append(pair)
 
     # --- actors ---------------------------------------------------------------------------------
 
