@@ -72,6 +72,7 @@ from avtest.errors import Inconsistent, Infeasible, SynthesisError
 from avtest.synthesis import static_walls
 from avtest.synthesis.cut_decisions import cut_key, physical_move, sys_move_walls
 from avtest.synthesis.product import ProductGraphs, max_flow
+from avtest.synthesis.static_region import flow_after_i_outside_region
 
 MODES = ("static", "reactive", "mixed")
 SOLVERS = ("auto", "highs", "cbc", "gurobi")
@@ -437,6 +438,15 @@ def solve_flow(
     n_cons = 0
     src, Tn, In = pg.source, pg.T, pg.I
     F = pulp.lpSum(f[k] for k in G.out[src] if k in f)
+    if not state_penalty:
+        # the flow's value as an integer: every cut vector's max flow is one (unit capacities),
+        # and the solver may round a fractional bound on F down (1.5 proves no flow 2). Not in
+        # MILP-AGENT: there it changes which of the optimal cut sets comes first, measured
+        # to cost Algorithm 4.2 rounds (Exp. 4.9: 1 → 3)
+        F_value = _var(prob, "F_value", 0, len(G.out[src]), "Integer")
+        prob += F_value == F
+        n_cons += 1
+        F = F_value
     penalty = weight * pulp.lpSum(len(g) * d[gi] for gi, g in enumerate(groups))
     d_state: dict[int, object] = {}
     if state_penalty:
@@ -524,6 +534,18 @@ def solve_flow(
                 prob += d[gi] <= pulp.lpSum(mu[u] for u, _ in ends)
                 prob += d[gi] <= pulp.lpSum(1 - mu[v] for _, v in ends)
                 n_cons += 2
+    if strengthen and mode == "static" and src not in In:
+        # behind static walls the flow never needs to come back into R after I (Thm. 4.4's
+        # region read at places; static_region.py): f ≤ 1 − μ on edges inside I into R
+        for k, z in flow_after_i_outside_region(pg, region, mu):
+            if k in f:
+                m = mu[z]
+                if isinstance(m, int):
+                    if m == 1:
+                        f[k].upBound = 0
+                    continue
+                prob += f[k] <= 1 - m
+                n_cons += 1
     walls = frozenset(pg.Gr_static) if mode == "static" else static
     harness = pg.ts.harness
     if wall_classes and src not in In and mode != "reactive" and walls & harness:
