@@ -13,8 +13,9 @@ node z of G_by at y's place (Theorem 4.4's region, read at places).
 The relaxation is weakest exactly there: half walls (μ = ½ around the node where I is entered)
 let a fractional flow in on one side and out on the same side, so a flow level the walls
 cannot have (p's neighbours must split between S's side and T's side) was never proven empty.
-On the static 10×10 rows of ``bench flow`` (single visits) 5 of 6 instances are proven optimal
-in 60 s with these rows and an integer flow value, none without.
+On the 10×10 rows of ``bench flow`` with one visit (families 0, 2, 4, 5; 5 instances each, 60 s)
+all 20 static instances are proven optimal with these rows and an integer flow value; of 6 of
+them tried without, none was.
 
 The argument needs, and :func:`flow_after_i_outside_region` checks, that on every move inside I
 out of a place of R the node of R at that place has the same move, either into i* (then the
