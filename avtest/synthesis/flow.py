@@ -438,11 +438,13 @@ def solve_flow(
     n_cons = 0
     src, Tn, In = pg.source, pg.T, pg.I
     F = pulp.lpSum(f[k] for k in G.out[src] if k in f)
-    if not state_penalty:
+    one_shot = method == "direct" or (method == "auto" and time_limit is not None)
+    if one_shot and not state_penalty:
         # the flow's value as an integer: every cut vector's max flow is one (unit capacities),
-        # and the solver may round a fractional bound on F down (1.5 proves no flow 2). Not in
-        # MILP-AGENT: there it changes which of the optimal cut sets comes first, measured
-        # to cost Algorithm 4.2 rounds (Exp. 4.9: 1 → 3)
+        # and the solver may round a fractional bound on F down (1.5 proves no flow 2). Solved
+        # level by level the flow is fixed anyway (and the variable measured to slow Exp. 4.5
+        # from 17 s to 37 s); not in MILP-AGENT: there it changes which of the optimal cut sets
+        # comes first, measured to cost Algorithm 4.2 cut-set exclusions (Exp. 4.9: 1 → 3)
         F_value = _var(prob, "F_value", 0, len(G.out[src]), "Integer")
         prob += F_value == F
         n_cons += 1
