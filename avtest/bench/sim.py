@@ -60,16 +60,23 @@ def busy_street(meta: dict, horizon: float = 40.0) -> Setup:
     return setup
 
 
-def _avtest_run(net_dir: Path, seed: int, setup: Setup | None = None) -> tuple[float, int]:
-    with tempfile.TemporaryDirectory() as tmp:
-        writer = RunLogWriter(Path(tmp) / "bench.mcap")
-        t0 = time.perf_counter()
-        sut = make_sut("component-av", {}, [])
-        log = TaggedWriter(writer, campaign="bench", test="t2 ‖ t3")
-        trace = run_case("pedestrian", sut, seed, log, network=net_dir, setup=setup).trace
-        writer.verdict({"verdict": "pass"})
-        writer.close()
-        return time.perf_counter() - t0, len(trace)
+def _avtest_run(
+    net_dir: Path, seed: int, folder: Path, setup: Setup | None = None
+) -> tuple[float, int]:
+    """One avtest run, timed from making the system under test to the log's rename into
+    ``folder`` (the bench's folder is made once; the log is deleted after the timing, as a
+    campaign keeps its logs)."""
+    path = folder / f"bench-{seed}.mcap"
+    t0 = time.perf_counter()
+    writer = RunLogWriter(path)
+    sut = make_sut("component-av", {}, [])
+    log = TaggedWriter(writer, campaign="bench", test="t2 ‖ t3")
+    trace = run_case("pedestrian", sut, seed, log, network=net_dir, setup=setup).trace
+    writer.verdict({"verdict": "pass"})
+    writer.close()
+    seconds = time.perf_counter() - t0
+    path.unlink()
+    return seconds, len(trace)
 
 
 def _bare_run(net_dir: Path, seed: int, steps: int, setup: Setup | None = None) -> float:
@@ -101,13 +108,14 @@ def _scene(net_dir: Path, name: str, setup: Setup | None, repeats: int, advance)
     the seed's scenario and the first imports are one-off costs (cached), not stepping costs
     (measured: 650 and 240 ms for the first two runs, 19 ms after)."""
     avtest_times, bare_times, steps = [], [], 0
-    for seed in range(1, repeats + 1):
-        _avtest_run(net_dir, seed, setup)  # warm-up
-        seconds, steps = _avtest_run(net_dir, seed, setup)
-        avtest_times.append(seconds)
-        advance()
-        bare_times.append(_bare_run(net_dir, seed, steps, setup))
-        advance()
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in range(1, repeats + 1):
+            _avtest_run(net_dir, seed, Path(tmp), setup)  # warm-up
+            seconds, steps = _avtest_run(net_dir, seed, Path(tmp), setup)
+            avtest_times.append(seconds)
+            advance()
+            bare_times.append(_bare_run(net_dir, seed, steps, setup))
+            advance()
     a, b = statistics.median(avtest_times), statistics.median(bare_times)
     return {
         "scene": name,

@@ -95,15 +95,21 @@ _ORJSON_OPTIONS = (
     | orjson.OPT_PASSTHROUGH_DATACLASS
     | orjson.OPT_PASSTHROUGH_DATETIME
 )
-_EXPONENT = re.compile(rb"e[-+0-9]")  # orjson's exponents: 1e16, 1e-7, 1e+21 (a literal
-# first byte: each test below takes a fraction of a microsecond, an alternation several)
+_PLUS = ord("+")
 
 
 def _maybe_not_json_dumps(payload: bytes) -> bool:
-    """Whether orjson's bytes could differ from json.dumps's: an exponent, a float below 1e-4
-    (orjson: 0.00001, json: 1e-05), or null (None, or orjson's NaN); false alarms (such text
-    in a string or a longer number) only cost the slower encoder."""
-    return b"null" in payload or b"0.0000" in payload or _EXPONENT.search(payload) is not None
+    """Whether orjson's bytes could differ from json.dumps's: an exponent (orjson writes its
+    sign: 1e+16, 1e-7), a float below 1e-4 (orjson: 0.00001, json: 1e-05), or null (None, or
+    orjson's NaN); false alarms (such text in a string or a longer number) only cost the slower
+    encoder. ``bytes.find`` and a byte's ``in`` (memchr) are the fastest tests in CPython: a
+    regular expression or ``b"…" in`` costs twice as much on a run log's messages."""
+    return (
+        _PLUS in payload
+        or payload.find(b"e-") >= 0
+        or payload.find(b"0.0000") >= 0
+        or payload.find(b"null") >= 0
+    )
 
 
 def encode(data: dict) -> bytes:
