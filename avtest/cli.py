@@ -214,6 +214,17 @@ def _cmd_structure(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from avtest.commands import plan as planner
+
+    result = planner.plan(args.campaign, args.out, args.solver)
+    if args.json:
+        print(json.dumps(result, indent=2, ensure_ascii=False))
+    else:
+        print(planner.render(result))
+    return 1 if result["uncovered"] else 0
+
+
 def _cmd_networks(args: argparse.Namespace) -> int:
     from avtest.sim import networks
 
@@ -293,6 +304,11 @@ def _print_runs(summary: dict) -> None:
         print(f"animation: {animation}")
     counts = ", ".join(f"{n} {v}" for v, n in summary["counts"].items() if n)
     print(counts)
+    coverage = summary.get("coverage") or {}
+    if coverage.get("units"):
+        n, missing = len(coverage["units"]), coverage.get("unobserved", [])
+        line = f"unit tests established by a passing run: {n - len(missing)} of {n}"
+        print(line + (f" (not observed: {', '.join(missing)})" if missing else ""))
     print(f"results: {summary['out']} (summary.json, report.html, runs/)")
 
 
@@ -576,6 +592,39 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_structure)
+
+    p = sub.add_parser(
+        "plan",
+        help="the fewest runs that cover a campaign's unit tests, written as a campaign",
+        description=(
+            "Read the unit tests of a campaign file ([tests]: library units and inline "
+            "contracts; its compositions, splits and [[run]] entries are not read), compose "
+            "every subset of the units over one arena (Def. 3.9, with Proposition 3.3's "
+            "temporal constraint where it applies), check each for validity (Section 3.4), "
+            "drop units refined by others (Def. 3.7), and pick the cheapest set of runs that "
+            "covers every unit: an exact set cover (MILP, HiGHS). A run costs [plan] cost of "
+            "its case (default 1) plus [plan] unit_cost of each unit in it (default 0) plus "
+            "[plan] merge_cost for each unit beyond the first (default 0). "
+            "Prints the runs, which runs observe each unit, and why each pair of units was "
+            "not merged; writes a campaign file that `avtest run` takes (checked before it "
+            "is written). Exit status: 0, 1 when some unit cannot be covered (it is not a "
+            "valid test), 2 on a usage error (nothing is written)."
+        ),
+    )
+    p.add_argument("campaign", help="campaign file (TOML) with the unit tests in [tests]")
+    p.add_argument(
+        "--out",
+        metavar="FILE",
+        help="where to write the planned campaign (default: beside the input, NAME-plan.toml)",
+    )
+    p.add_argument(
+        "--solver",
+        choices=["auto", "highs", "cbc", "gurobi"],
+        default="auto",
+        help="MILP solver of the cover (default auto: HiGHS)",
+    )
+    p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
+    p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser(
         "bench",

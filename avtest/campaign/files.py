@@ -24,7 +24,8 @@ from avtest.tomlfile import read_toml
 __all__ = ["CampaignFile", "LoadedTest", "RunSpec", "load_campaign", "STRATEGIES"]
 
 STRATEGIES = ("rule", "flow", "agent", "mcts")
-_TOP_KEYS = {"campaign", "sut", "tests", "run", "scenario"}
+_TOP_KEYS = {"campaign", "sut", "tests", "run", "scenario", "plan"}
+_PLAN_KEYS = {"cost", "unit_cost", "merge_cost"}  # what `avtest plan` reads (costs of a run)
 _CAMPAIGN_KEYS = {"name", "network", "seeds", "description", "quick"}
 _SUT_KEYS = {"kind", "faults", "params", "system"}
 _RUN_KEYS = {
@@ -52,6 +53,8 @@ class LoadedTest:
     notes: list[str] = field(default_factory=list)
     unrefined: TestStructure | None = None  # before Proposition 3.3, for compose
     line: int | None = None
+    parts: tuple[str, ...] = ()  # the tests it is made of (compose, split)
+    temporal_constraints: bool = True  # compose: Proposition 3.3 applied where it must be
 
 
 @dataclass
@@ -182,6 +185,8 @@ def load_campaign(path: str | Path) -> CampaignFile:
         tid = sorted(pending)[0]
         raise fail(f"test {tid!r} is part of a cycle of derived tests", "tests", tid)
 
+    settings["plan"] = _plan_costs(data.get("plan", {}), tests, fail)
+
     runs_raw = data.get("run", [])
     if not isinstance(runs_raw, list):
         raise fail("[[run]] entries must be an array of tables", "run")
@@ -213,6 +218,55 @@ def _seeds_problem(seeds: Any) -> str | None:
         if not 0 <= s <= MAX_SEED:
             return f"must be between 0 and {MAX_SEED}, not {s}"
     return None
+
+
+def _plan_costs(plan: Any, tests: dict[str, LoadedTest], fail) -> dict[str, Any]:
+    """``[plan]``: ``cost`` (a run's cost per case, default 1), ``unit_cost`` (what each unit
+    test adds to the run it is in, default 0), numbers ≥ 0 keyed by case names and test ids, and
+    ``merge_cost`` (a number ≥ 0, default 0: what each unit beyond the first adds to a run, the
+    price of a harder composed test)."""
+    if not isinstance(plan, dict):
+        raise fail("[plan] must be a table", "plan")
+    for key in plan:
+        if key not in _PLAN_KEYS:
+            raise fail(
+                f"unknown key {key!r} in [plan]: use {', '.join(sorted(_PLAN_KEYS))}", "plan", key
+            )
+    out: dict[str, Any] = {}
+    merge = plan.get("merge_cost", 0.0)
+    if (
+        isinstance(merge, bool)
+        or not isinstance(merge, (int, float))
+        or not 0 <= merge < float("inf")
+    ):
+        raise fail(
+            f"[plan] merge_cost must be a finite number >= 0, not {merge!r}", "plan", "merge_cost"
+        )
+    out["merge_cost"] = float(merge)
+    for key, known, what in (
+        ("cost", set(case_names()), "case"),
+        ("unit_cost", set(tests), "test"),
+    ):
+        table = plan.get(key, {})
+        if not isinstance(table, dict):
+            raise fail(f"[plan] {key} must be a table of {what} = number", "plan", key)
+        for name, value in table.items():
+            if name not in known:
+                raise fail(
+                    f"[plan] {key}: unknown {what} {name!r} ({what}s: {', '.join(sorted(known))})",
+                    "plan",
+                    key,
+                )
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not 0 <= value < float("inf")
+            ):
+                raise fail(
+                    f"[plan] {key} {name} must be a finite number >= 0, not {value!r}", "plan", key
+                )
+        out[key] = {name: float(v) for name, v in table.items()}
+    return out
 
 
 def _dependencies(spec: dict) -> list[str]:
@@ -290,7 +344,17 @@ def _load_test(tid: str, spec: dict, done: dict[str, LoadedTest], line: int | No
                     composed,
                     TestStructure(refined.objective, refined.system, tid),
                 )
-        return LoadedTest(tid, composed, arena, "compose", notes, unrefined, line)
+        return LoadedTest(
+            tid,
+            composed,
+            arena,
+            "compose",
+            notes,
+            unrefined,
+            line,
+            tuple(ids),
+            bool(spec.get("temporal_constraints", True)),
+        )
     _only(spec, {"split", "kind", "refine"})
     _flag(spec, "refine")
     ids = spec["split"]
@@ -305,7 +369,9 @@ def _load_test(tid: str, spec: dict, done: dict[str, LoadedTest], line: int | No
         q = whole.structure.refined_split(unit.structure, k)
     else:
         q = whole.structure.split(unit.structure, k)
-    return LoadedTest(tid, TestStructure(q.objective, q.system, tid), arena, "split", line=line)
+    return LoadedTest(
+        tid, TestStructure(q.objective, q.system, tid), arena, "split", line=line, parts=tuple(ids)
+    )
 
 
 def _same_arena(parts: list[LoadedTest]) -> Arena:

@@ -216,6 +216,49 @@ def _overview_html(summary: dict) -> str:
     )
 
 
+def _coverage_html(summary: dict) -> str:
+    """Unit test → the passing runs that established it (with their system under test), or
+    not observed; a run's pass establishes its units only where the thesis's conditions hold
+    (:func:`avtest.campaign.cover.campaign_coverage`)."""
+    coverage = summary.get("coverage")
+    if not coverage or not coverage.get("units"):
+        return ""
+    rows = []
+    for u in coverage["units"]:
+        by = u["established_by"]
+        if by:
+            cell = "; ".join(
+                html.escape(
+                    f"{b['test']} (seed {b['seed']}, {b.get('sut', '')}"
+                    + (f" +{','.join(b['faults'])}" if b.get("faults") else "")
+                    + ")"
+                )
+                for b in by
+            )
+        else:
+            held = ", ".join(
+                sorted({html.escape(f"{h['test']}: {h['verdict']}") for h in u["runs"]})
+            )
+            cell = "<b style='color:#9a6700'>not observed</b>" + (
+                f" (runs: {held})" if held else ""
+            )
+        rows.append(
+            f"<tr><td>{html.escape(u['id'])}</td><td>{html.escape(u['arena'])}</td><td>{cell}</td></tr>"
+        )
+    missing = coverage.get("unobserved", [])
+    line = (
+        f"{len(coverage['units']) - len(missing)} of {len(coverage['units'])} unit tests "
+        "established by a passing run"
+        + (f"; not observed: {html.escape(', '.join(missing))}" if missing else "")
+    )
+    notes = "".join(f"<li>{html.escape(n)}</li>" for n in coverage.get("notes", []))
+    return (
+        f"<h2>Coverage</h2><p>{line}.</p><table><tr><th>unit test</th><th>arena</th>"
+        f"<th>established by</th></tr>{''.join(rows)}</table>"
+        + (f"<ul>{notes}</ul>" if notes else "")
+    )
+
+
 def _blamed(r: dict) -> str:
     d = r.get("diagnosis")
     if not d or "error" in d:
@@ -315,6 +358,7 @@ def write_report(summary: dict, folder: Path) -> Path:
 td,th{{border:1px solid #d0d7de;padding:.3em .6em;vertical-align:top}} table.c td{{font-family:monospace;font-size:90%}}
 code{{font-size:90%}}</style></head><body>
 <h1>Campaign {html.escape(summary["campaign"])}</h1><p>{html.escape(counts)}</p>{overview}
+{_coverage_html(summary)}
 {_notes_html(summary)}
 <table><tr><th>#</th><th>test</th><th>seed</th><th>system under test</th><th>faults</th><th>verdict</th><th>reason</th><th>blamed</th><th>log</th></tr>
 {"".join(rows)}</table>

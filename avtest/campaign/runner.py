@@ -22,13 +22,14 @@ import time
 from pathlib import Path
 
 from avtest import __version__
+from avtest.campaign.cover import campaign_coverage
 from avtest.campaign.execute import CampaignRef, run_record
 from avtest.campaign.executors import Executor, run_all
 from avtest.campaign.files import CampaignFile, load_campaign
 from avtest.campaign.plan import HIGHWAY, campaign_simulator, plan_campaign
 from avtest.campaign.processes import CampaignInterrupted, interruptible
 from avtest.campaign.report import write_report
-from avtest.errors import CampaignError
+from avtest.errors import AvtestError, CampaignError
 from avtest.progress import progress_bar
 
 __all__ = ["run_campaign", "run_quick", "results_folder", "finish_results", "phase_times"]
@@ -254,6 +255,10 @@ def finish_results(
 ) -> dict:
     """summary.json and report.html into the working copy, renamed to the results folder; the
     summary returned has ``out`` and absolute log paths. ``extra``: more summary keys."""
+    try:  # which unit tests the passing runs established (adds each run's "establishes")
+        coverage = campaign_coverage(cf, runs)
+    except AvtestError as e:  # pragma: no cover - the tests were checked when planning
+        coverage = {"units": [], "unobserved": [], "notes": [f"not computed: {e.one_line()}"]}
     summary = {
         "campaign": cf.name,
         "file": str(cf.path),
@@ -261,6 +266,7 @@ def finish_results(
         **(extra or {}),
         "runs": runs,
         "counts": {v: sum(r["verdict"] == v for r in runs) for v in VERDICTS},
+        "coverage": coverage,
     }
     # summary.json is the same for the same campaign and seeds (whatever the executor); the
     # wall times of each run's phases go to times.json beside it

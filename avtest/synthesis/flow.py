@@ -303,7 +303,7 @@ def _quiet_stdout():
         os.close(devnull)
 
 
-def _make_solver(
+def make_solver(
     name: str,
     time_limit: float | None,
     gap_abs: float,
@@ -835,7 +835,7 @@ def _run_solver(prob, solver: str, time_limit, gap_abs: float, threads, start=No
     """Solve prob once: (the solver's name, :func:`_status`)."""
     import pulp
 
-    name, solver_obj = _make_solver(solver, time_limit, gap_abs, threads, start)
+    name, solver_obj = make_solver(solver, time_limit, gap_abs, threads, start)
     try:
         with _quiet_stdout():
             prob.solve(solver_obj)

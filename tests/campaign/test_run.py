@@ -76,6 +76,29 @@ def test_the_demo_runs_every_case_fault_free(tmp_path):
     assert [r["verdict"] for r in summary["runs"]] == ["pass"] * 5
     strategies = [RunLog.open(r["log"]).meta.get("strategy") for r in summary["runs"]]
     assert all(s for s in strategies)  # every tester strategy is recorded in /avtest/meta
+    # coverage (#20): every unit test of the demo established by its passing run
+    coverage = stable["coverage"]
+    assert [u["id"] for u in coverage["units"]] == [
+        "t2",
+        "t3",
+        "merge_front",
+        "merge_behind",
+        "wait_car",
+        "wait_ped",
+        "give_way",
+        "turn",
+    ]
+    assert coverage["unobserved"] == [] and stable["runs"][0]["establishes"] == ["t2", "t3"]
+    report = (tmp_path / "out" / "report.html").read_text()
+    assert "<h2>Coverage</h2>" in report and "8 of 8 unit tests established" in report
+
+
+def test_the_terminal_says_which_units_remain_unobserved(demo, capsys):
+    from avtest.cli import _print_runs
+
+    _print_runs(demo)
+    out = capsys.readouterr().out
+    assert "unit tests established by a passing run: 3 of 3" in out
 
 
 def test_report_tester_decisions_from_the_log(demo):
