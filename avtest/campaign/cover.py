@@ -18,7 +18,7 @@ run together, and which runs cover them all at least cost?
    (``[plan] cost``, per case, default 1) plus the cost of each unit it runs
    (``[plan] unit_cost``, default 0) plus ``[plan] merge_cost`` for each unit beyond the first
    (default 0: merging is never dearer than running apart); among covers of equal cost the one
-   with fewer units per run is taken.
+   with fewer runs is taken, and no unit is run twice where once covers it.
 
 A combination covers its members and every unit a member refines; units over different arenas
 never compose (they describe different systems and roads).
@@ -29,6 +29,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from avtest.campaign.files import CampaignFile, LoadedTest
 from avtest.contracts.structure import TestStructure, temporal_constraint_refinement
@@ -53,7 +54,8 @@ __all__ = [
 
 UNIT_SOURCES = ("case", "inline")  # a campaign's unit tests; compose and split are derived
 MAX_UNITS_PER_ARENA = 12  # 4095 subsets: every one is a validity check
-TIE_BREAK = 1e-3  # cost of a unit in a run, against equal covers (below any cost difference)
+TIE_BREAK = 1e-3  # added per run, and a hundredth of it per unit in a run: of equal covers the
+# one with fewer runs, then without a unit run twice (far below any cost a user gives)
 
 
 @dataclass(frozen=True)
@@ -145,20 +147,25 @@ def combinations(
     units: Mapping[str, LoadedTest],
     refines: Mapping[str, Sequence[str]],
     advance: Callable[[int], None] | None = None,
+    path: Path | None = None,
 ) -> list[Combination]:
     """Every subset of the units over one arena, smallest first, checked: a subset holding a
     unit and one it refines is skipped (the refining unit alone covers both), a subset holding
     an invalid subset is invalid without a check (its reason names that subset), the rest are
-    composed and checked. ``advance(n)`` is told of each subset done."""
+    composed and checked. ``advance(n)`` is told of each subset done; ``path``: the campaign
+    file, for errors."""
     by_arena: dict[str, list[str]] = {}
     for tid, t in units.items():
         by_arena.setdefault(t.arena.name, []).append(tid)
     out: list[Combination] = []
     for arena_name, ids in by_arena.items():
         if len(ids) > MAX_UNITS_PER_ARENA:
+            first = units[ids[0]]
             raise CampaignError(
                 f"{len(ids)} unit tests over arena {arena_name}: planning checks every "
-                f"combination, at most {MAX_UNITS_PER_ARENA} per arena"
+                f"combination, at most {MAX_UNITS_PER_ARENA} per arena",
+                path,
+                first.line,
             )
         invalid: dict[frozenset[str], str] = {}
         for size in range(1, len(ids) + 1):
@@ -219,7 +226,8 @@ def cheapest_cover(
     model = pulp.LpProblem("campaign_cover", pulp.LpMinimize)
     x = [pulp.LpVariable(f"x{i}", cat="Binary") for i in range(len(candidates))]
     model += pulp.lpSum(
-        (cost(c) + TIE_BREAK * len(c.units)) * xi for c, xi in zip(candidates, x, strict=True)
+        (cost(c) + TIE_BREAK + TIE_BREAK / 100 * len(c.units)) * xi
+        for c, xi in zip(candidates, x, strict=True)
     )
     for u in unit_ids:
         model += pulp.lpSum(xi for c, xi in zip(candidates, x, strict=True) if u in c.covers) >= 1
@@ -253,7 +261,7 @@ def plan_cover(
     case_cost = dict(case_cost or {})
     unit_cost = dict(unit_cost or {})
     refines = unit_refinements(units)
-    combos = combinations(units, refines, advance)
+    combos = combinations(units, refines, advance, cf.path)
 
     def cost(c: Combination) -> float:
         units_cost = sum(float(unit_cost.get(u, 0.0)) for u in c.units)
@@ -319,6 +327,18 @@ def _pair_notes(
             notes.append(PairNote(a, b, "invalid", _pair_reason(pair.reason or "")))
             continue
         runs = [str(i + 1) for i, c in enumerate(chosen) if a in c.units or b in c.units]
+        if not runs:  # both covered through units that refine them
+            by = [str(i + 1) for i, c in enumerate(chosen) if a in c.covers or b in c.covers]
+            notes.append(
+                PairNote(
+                    a,
+                    b,
+                    "apart",
+                    "a valid pair, not run: both are covered by refining units in runs "
+                    + (", ".join(by) or "none"),
+                )
+            )
+            continue
         notes.append(
             PairNote(
                 a,

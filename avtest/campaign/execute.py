@@ -137,7 +137,8 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
         return run_record(pr, "invalid", pr.invalid)
     base = run_base(pr)
     safe = re.sub(r"[^A-Za-z0-9]+", "_", pr.test).strip("_")
-    log_name = f"runs/{n:03d}_{safe}_seed{pr.seed}.mcap"
+    number = n if pr.number is None else pr.number
+    log_name = f"runs/{number:03d}_{safe}_seed{pr.seed}.mcap"
     writer = RunLogWriter(folder / log_name)
     tagged = RunTagger(writer, campaign.name, base)
     times = {"synthesis": 0.0, "simulation": 0.0, "judging": 0.0, "diagnosis": 0.0}
@@ -153,8 +154,10 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
         reason = e.one_line() if isinstance(e, AvtestError) else f"{type(e).__name__}: {e}"
         result = {"verdict": "error", "reason": reason, "monitors": [], "steps": 0}
     log = _close(writer, tagged, pr, result, log_name)
+    measures: dict[str, Any] = {}
     if log is not None:
         render_run_figures(folder / log)
+        measures = run_measures(pr, folder / log)
     diagnosis = None
     if result["verdict"] == "fail" and pr.system_file is not None and log is not None:
         t2 = time.perf_counter()
@@ -177,8 +180,30 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
     }
     if result.get("scenario"):
         out["scenario"] = result["scenario"]
+    out.update(measures)
     if "animation" in result:
         out["animation"] = result["animation"]
+    return out
+
+
+def run_measures(pr: PlannedRun, log_path: Path) -> dict[str, Any]:
+    """The run's ``robustness`` (how close the system came to violating a guarantee, from the
+    logged geometry) and ``difficulty`` (Def. 3.18), where its case's grounding measures them
+    (:meth:`avtest.sim.engine.Grounding.robustness`)."""
+    from avtest.logs.mcap_log import RunLog
+
+    cls = grounding_class(pr.case, pr.simulator)
+    try:
+        log = RunLog.open(log_path)
+        robustness = cls.robustness(log.meta, log.steps) if log.steps else None
+        difficulty = cls.difficulty(log.meta, log.steps) if log.steps else None
+    except (AvtestError, KeyError, TypeError, ValueError):  # a log its grounding did not write
+        return {}
+    out: dict[str, Any] = {}
+    if robustness is not None:
+        out["robustness"] = robustness
+    if difficulty is not None:
+        out["difficulty"] = difficulty
     return out
 
 

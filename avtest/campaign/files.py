@@ -24,7 +24,10 @@ from avtest.tomlfile import read_toml
 __all__ = ["CampaignFile", "LoadedTest", "RunSpec", "load_campaign", "STRATEGIES"]
 
 STRATEGIES = ("rule", "flow", "agent", "mcts")
-_TOP_KEYS = {"campaign", "sut", "tests", "run", "scenario", "plan"}
+_TOP_KEYS = {"campaign", "sut", "tests", "run", "scenario", "plan", "search"}
+_SEARCH_KEYS = {"method", "budget", "batch", "seed", "objective", "parameters"}
+SEARCH_METHODS = ("random", "cross-entropy", "bayes")  # avtest.campaign.samplers
+MAX_BUDGET = 10_000
 _PLAN_KEYS = {"cost", "unit_cost", "merge_cost"}  # what `avtest plan` reads (costs of a run)
 _CAMPAIGN_KEYS = {"name", "network", "seeds", "description", "quick"}
 _SUT_KEYS = {"kind", "faults", "params", "system"}
@@ -186,6 +189,8 @@ def load_campaign(path: str | Path) -> CampaignFile:
         raise fail(f"test {tid!r} is part of a cycle of derived tests", "tests", tid)
 
     settings["plan"] = _plan_costs(data.get("plan", {}), tests, fail)
+    if "search" in data:
+        settings["search"] = _search(data["search"], fail)
 
     runs_raw = data.get("run", [])
     if not isinstance(runs_raw, list):
@@ -267,6 +272,77 @@ def _plan_costs(plan: Any, tests: dict[str, LoadedTest], fail) -> dict[str, Any]
                 )
         out[key] = {name: float(v) for name, v in table.items()}
     return out
+
+
+def _search(search: Any, fail) -> dict[str, Any]:
+    """``[search]`` (avtest.campaign.search): its keys, types and ranges; the case-dependent
+    checks (parameter names, their ranges, the objective) come when the run is planned."""
+    if not isinstance(search, dict):
+        raise fail("[search] must be a table", "search")
+    for key in search:
+        if key not in _SEARCH_KEYS:
+            raise fail(
+                f"unknown key {key!r} in [search]: use {', '.join(sorted(_SEARCH_KEYS))}",
+                "search",
+                key,
+            )
+    method = search.get("method", "cross-entropy")
+    if method not in SEARCH_METHODS:
+        raise fail(
+            f"[search] method {method!r}: use {', '.join(SEARCH_METHODS)}", "search", "method"
+        )
+
+    def whole(key: str, default: int, low: int, high: int) -> int:
+        v = search.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= high:
+            raise fail(
+                f"[search] {key} must be a whole number from {low} to {high}, not {v!r}",
+                "search",
+                key,
+            )
+        return v
+
+    budget = whole("budget", 20, 1, MAX_BUDGET)
+    batch = whole("batch", 4, 1, budget)
+    seed = whole("seed", 1, 0, (MAX_SEED - budget) // 1000)
+    objective = search.get("objective", "robustness")
+    if objective not in ("robustness", "difficulty"):
+        raise fail(
+            f"[search] objective {objective!r}: use robustness or difficulty",
+            "search",
+            "objective",
+        )
+    parameters = search.get("parameters")
+    if not isinstance(parameters, dict) or not parameters:
+        raise fail(
+            "[search] parameters must be a table of name = [low, high], e.g. "
+            "{ cruise = [6.0, 7.5] }",
+            *(("search", "parameters") if "parameters" in search else ("search",)),
+        )
+    ranges: dict[str, tuple[float, float]] = {}
+    for name, r in parameters.items():
+        ok = (
+            isinstance(r, list)
+            and len(r) == 2
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in r)
+            and all(float("-inf") < x < float("inf") for x in r)
+        )
+        if not ok or not r[0] < r[1]:
+            raise fail(
+                f"[search] parameters {name}: a range [low, high] of numbers with low < high, "
+                f"not {r!r}",
+                "search",
+                "parameters",
+            )
+        ranges[name] = (float(r[0]), float(r[1]))
+    return {
+        "method": method,
+        "budget": budget,
+        "batch": batch,
+        "seed": seed,
+        "objective": objective,
+        "parameters": ranges,
+    }
 
 
 def _dependencies(spec: dict) -> list[str]:

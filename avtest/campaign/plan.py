@@ -47,6 +47,7 @@ class PlannedRun:
     network: Path | None = None  # the network folder (SUMO)
     render: str | None = None  # write an animation of this run there (highway-env)
     scenario: dict[str, Any] = field(default_factory=dict)  # parameters fixed or narrowed
+    number: int | None = None  # its number in the campaign (its log's prefix); None: its place
 
 
 def campaign_simulator(cf: CampaignFile, simulator: str | None = None) -> str:

@@ -29,6 +29,7 @@ from avtest.campaign.files import CampaignFile, load_campaign
 from avtest.campaign.plan import HIGHWAY, campaign_simulator, plan_campaign
 from avtest.campaign.processes import CampaignInterrupted, interruptible
 from avtest.campaign.report import write_report
+from avtest.campaign.search import check_search, run_search
 from avtest.errors import AvtestError, CampaignError
 from avtest.progress import progress_bar
 
@@ -56,22 +57,35 @@ def run_campaign(
     simulator = campaign_simulator(cf, simulator)
     policy_name = _policy_name(policy) if simulator == HIGHWAY else None
     notes: list[str] = []
-    planned = plan_campaign(cf, seed, simulator, policy_name or "rule", notes)
+    search = cf.settings.get("search")
+    # a search varies its one run's scenario; --seed then is the search's own seed
+    planned = plan_campaign(cf, None if search else seed, simulator, policy_name or "rule", notes)
+    template = check_search(cf, planned) if search else None
     if render is not None:
         first = next((pr for pr in planned if pr.invalid is None), None)
         if first is not None:
             first.render = str(render)
-    executor = _capped(executor, len(planned))
+    total = search["budget"] if search else len(planned)
+    executor = _capped(executor, min(total, search["batch"]) if search else total)
     final, partial = results_folder(cf, out)
     extra = {"simulator": simulator, **({"notes": notes} if simulator == HIGHWAY else {})}
     try:
         with interruptible():
             try:
-                with progress_bar("running", len(planned)) as advance:
-                    runs = run_all(
-                        executor, CampaignRef(cf.name, cf.path), planned, partial, advance
-                    )
+                with progress_bar("searching" if search else "running", total) as advance:
+                    if template is not None:
+                        runs, extra["search"] = run_search(
+                            cf, template, executor, partial, advance, seed
+                        )
+                    else:
+                        runs = run_all(
+                            executor, CampaignRef(cf.name, cf.path), planned, partial, advance
+                        )
             except CampaignInterrupted as e:
+                if template is not None:
+                    planned = getattr(e, "planned", [])
+                    if hasattr(e, "search"):
+                        extra["search"] = e.search
                 runs = _interrupted_runs(planned, e, partial)
                 e.summary = finish_results(
                     cf, runs, partial, final, {**extra, "interrupted": e.name}
@@ -114,9 +128,13 @@ def _interrupted_runs(planned: list, e: CampaignInterrupted, partial: Path) -> l
         )
         for n, pr in enumerate(planned)
     ]
-    unfinished = {f"{n:03d}_" for n in range(len(planned)) if n not in e.results}
+    unfinished = {
+        f"{n if pr.number is None else pr.number:03d}_"
+        for n, pr in enumerate(planned)
+        if n not in e.results
+    }
     for path in (partial / "runs").iterdir():
-        if path.name.startswith(".") or path.name[:4] in unfinished:
+        if path.name.startswith(".") or path.name[: path.name.find("_") + 1] in unfinished:
             path.unlink(missing_ok=True)
     return runs
 

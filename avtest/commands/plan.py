@@ -33,8 +33,8 @@ def default_out(path: Path) -> Path:
 
 def plan(path: str | Path, out: str | Path | None = None, solver: str = "auto") -> dict:
     """Plan the campaign at ``path`` and write the planned campaign to ``out`` (default
-    :func:`default_out`); the plan as a JSON-ready dict (``runs``, ``coverage``, ``pairs``,
-    ``uncovered``, ``out``)."""
+    :func:`default_out`); the plan as a JSON-ready dict (``runs``, ``units`` with the runs
+    that observe each, ``pairs``, ``uncovered``, ``out``)."""
     path = Path(path)
     cf = load_campaign(path)
     out_path = Path(out) if out is not None else default_out(path)
@@ -142,14 +142,16 @@ def campaign_text(path: Path, out: Path, cover: CoverPlan, result: dict) -> str:
     settings = dict(data.get("campaign", {}))
     settings["name"] = f"{settings.get('name', path.stem)}-plan"
     sut = dict(data.get("sut", {}))
-    if "system" in sut:  # relative to the campaign file: keep it pointing at the same file
+    if "system" in sut:  # found as `avtest run` finds it: keep it pointing at the same file
         system = Path(sut["system"])
         if not system.is_absolute():
-            target = (path.resolve().parent / system).resolve()
-            sut["system"] = os.path.relpath(target, out.resolve().parent)
+            beside = path.resolve().parent / system
+            target = beside if beside.exists() else system.resolve()
+            sut["system"] = os.path.relpath(target.resolve(), out.resolve().parent)
     n_units, n_runs = len(cover.units), len(cover.chosen)
     lines = [
-        f"# Planned by `avtest plan {path}`: {n_runs} run{'s' * (n_runs != 1)} cover "
+        f"# Planned by `avtest plan {path}`: {n_runs} run{'s' * (n_runs != 1)} "
+        f"cover{'s' * (n_runs == 1)} "
         f"{n_units - len(cover.uncovered)} of {n_units} unit tests "
         f"(cost {result['total_cost']:g} per seed; {result['checked']} combinations checked, "
         f"{result['valid']} valid).",

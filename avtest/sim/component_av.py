@@ -31,12 +31,29 @@ __all__ = ["ComponentAV", "ConflictPlanner", "overshoot", "FAULTS_BY_CASE"]
 # tests/sim/test_faults.py checks that each listed fault changes the run.
 FAULTS_BY_CASE: dict[str, tuple[str, ...]] = {
     "pedestrian": ("perception_dropout", "planner_ignores_pedestrians", "tracker_overshoot"),
-    "lane_change": ("tracker_overshoot",),
+    "lane_change": ("tracker_overshoot", "merge_lift_off"),
     "left_turn": ("sensor_straight_ahead", "planner_ignores_pedestrians", "tracker_overshoot"),
     "alice_four_way": ("perception_dropout",),
     "alice_t_junction": ("sensor_straight_ahead",),
     "stop_sign": ("tracker_overshoot",),
 }
+
+
+# merge_lift_off: merging in front of a follower predicted closer than LIFT_OFF_GAP behind, below
+# LIFT_OFF_SPEED, the tracker lifts off (LIFT_OFF_FACTOR of the commanded speed over the merge
+# step): a timid lane change in front of a close car, which then cuts in. It shows only in a
+# corner of the lane change's scenarios (slow merge zones, tester 1 close behind).
+LIFT_OFF_GAP, LIFT_OFF_SPEED, LIFT_OFF_FACTOR = 1.6, 6.3, 0.5
+
+
+def lift_off(command: float, plan: dict, speed: float, faults: list[str]) -> float:
+    """The tracker's speed for a merge (``merge_lift_off``: see LIFT_OFF_GAP)."""
+    if "merge_lift_off" not in faults or plan["move"] != "merge":
+        return command
+    gap = plan["gap_behind"]
+    if gap is not None and gap < LIFT_OFF_GAP and speed < LIFT_OFF_SPEED:
+        return command * LIFT_OFF_FACTOR
+    return command
 
 
 def overshoot(command: float, faults: list[str]) -> float:
@@ -260,7 +277,7 @@ class _MergePlanner:
         view: MergeView = obs.view
         plan = plan_merge(view, obs.position, obs.speed, obs.dt, self.av.min_gap)
         command = plan["target_speed"]
-        sent = overshoot(command, self.av.faults)
+        sent = overshoot(lift_off(command, plan, obs.speed, self.av.faults), self.av.faults)
         components = {
             "perception": {
                 "inputs": {"cell": view.cell, "lane": view.lane},

@@ -141,6 +141,20 @@ class Grounding(ABC):
         """The discretization the case's trace arena needs (default: none)."""
         return None
 
+    @classmethod
+    def robustness(cls, meta: dict, steps: list[dict]) -> dict | None:
+        """How close a run came to violating a guarantee of the system, from its logged
+        geometry (``meta``: the log's meta message, ``steps``: its step messages): ``value``
+        (metres; negative: violated), the ``guarantee`` it measures, ``step`` where the
+        minimum is; None when the case has no such measure or the run never tested it."""
+        return None
+
+    @classmethod
+    def difficulty(cls, meta: dict, steps: list[dict]) -> float | None:
+        """The case's difficulty metric (Def. 3.18) of the logged run's discrete execution
+        (higher: harder); None when the case has none."""
+        return None
+
 
 def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
     """One run (the loop of the module docstring): every step logged to ``writer`` (``meta``,

@@ -12,7 +12,9 @@ Faults of ``component-av`` (each accepted only in the cases where it acts:
 * ``sensor_straight_ahead``: the obstacle sensor measures along the heading, not along the
   planned path (Alice's T-junction);
 * ``planner_ignores_pedestrians``: the planner does not react to pedestrians;
-* ``tracker_overshoot``: the tracker drives faster than commanded.
+* ``tracker_overshoot``: the tracker drives faster than commanded;
+* ``merge_lift_off``: merging slowly in front of a close follower, the tracker lifts off and
+  the car cuts in (the lane change; a fault only a corner of its scenarios shows).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ FAULTS = (
     "sensor_straight_ahead",
     "planner_ignores_pedestrians",
     "tracker_overshoot",
+    "merge_lift_off",
 )
 
 

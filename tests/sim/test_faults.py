@@ -16,20 +16,23 @@ from avtest.sim.systems import FAULTS, check_sut_spec, make_sut
 from .writers import Recorder
 
 SEED = 1
+# a fault that acts only in a corner of its case's scenarios is tried there
+CORNERS = {"merge_lift_off": {"cruise": 6.0, "t1_lag": 0.5}}
 
 
-def _run(case: str, faults: list[str]) -> tuple[list[dict], list[str]]:
+def _run(case: str, faults: list[str], scenario=None) -> tuple[list[dict], list[str]]:
     writer = Recorder()
-    result = run_case(case, make_sut("component-av", {}, faults), SEED, writer)
+    sut = make_sut("component-av", {}, faults)
+    result = run_case(case, sut, SEED, writer, scenario=scenario)
     commands = [json.dumps(s["command"], sort_keys=True) for s in writer.steps]
     return result.trace, commands
 
 
 @pytest.mark.parametrize("case", sorted(FAULTS_BY_CASE))
 def test_every_accepted_fault_changes_the_run(case):
-    trace, commands = _run(case, [])
     for fault in FAULTS_BY_CASE[case]:
-        faulty_trace, faulty_commands = _run(case, [fault])
+        trace, commands = _run(case, [], CORNERS.get(fault))
+        faulty_trace, faulty_commands = _run(case, [fault], CORNERS.get(fault))
         assert (faulty_trace, faulty_commands) != (trace, commands), (case, fault)
 
 

@@ -52,6 +52,7 @@ per decision, ROLLOUTS). :meth:`LaneChangeGrounding.model` is the track, as a
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from avtest.errors import AvtestError, SimulationError
@@ -359,6 +360,38 @@ class LaneChangeGrounding(SumoGrounding):
         state = {"k": k, "s": s, "t": t, "next": nxt, "speed": ego["speed"]}
         return Step(labels, obs, record, sim.time, state)
 
+    @classmethod
+    def difficulty(cls, meta: dict, steps: list[dict]) -> float | None:
+        """The cell where the system merged (Def. 3.18, :func:`merge_cell`: later is harder)."""
+        cell = steps[-1]["game"]["merge_cell"] if steps else None
+        return None if cell is None else float(cell)
+
+    @classmethod
+    def robustness(cls, meta: dict, steps: list[dict]) -> dict | None:
+        """How far the system stayed from cutting in or hitting a tester once on the target
+        lane (dyn_sys's ``!(blame = sys)`` and safe_sys, on geometry): the least of the bumper
+        gap its merge leaves minus MIN_GAP, and of every later bumper gap to a tester on its
+        lane (negative: overlapping); None if it never merged."""
+        values: list[tuple[float, int]] = []
+        merged = False
+        for s in steps:
+            if s["sut"]["lane_y"] != TARGET:
+                continue
+            gap = _bumper_gap(s["sut"], s["testers"].values())
+            if gap is not None:
+                values.append((gap - (0.0 if merged else MIN_GAP), s["k"]))
+            merged = True
+        if not values:
+            return None
+        value, k = min(values)
+        return {
+            "value": round(value, 6),
+            "guarantee": (
+                f"the merge leaves at least {MIN_GAP} m to the testers and no tester is hit"
+            ),
+            "step": k,
+        }
+
     def _observation(
         self, sim: SumoSession, k: int, ego: dict, s: Cell, states: dict, t: Cell, nxt: Cell
     ) -> Observation:
@@ -511,6 +544,24 @@ class LaneChangeGrounding(SumoGrounding):
             sim.ts.vehicle.setLaneChangeMode("ego", SUMO_LANE_CHANGES)
             sim.ts.vehicle.changeLane("ego", LANE_INDEX[TARGET], 3600.0)
             self.asked_to_merge = True
+
+
+def _bumper_gap(sut: dict, testers: Iterable[dict]) -> float | None:
+    """The least bumper gap (m) between the system and a tester on its lane, negative by the
+    overlap when their footprints overlap; None with no tester on its lane."""
+    front, rear = sut["lane_pos"], sut["lane_pos"] - CAR_LENGTH
+    gaps = []
+    for t in testers:
+        if t["lane"] != sut["lane"]:
+            continue
+        t_front, t_rear = t["lane_pos"], t["lane_pos"] - CAR_LENGTH
+        if t_front <= rear:
+            gaps.append(rear - t_front)
+        elif t_rear >= front:
+            gaps.append(t_rear - front)
+        else:
+            gaps.append(-min(front - t_rear, t_front - rear))
+    return min(gaps) if gaps else None
 
 
 def _round(x: float | None) -> float | None:

@@ -207,6 +207,22 @@ class PedestrianGrounding(SumoGrounding):
         }
         return Step(labels, obs, record, sim.time, {"speed": car["speed"], "ped": commanded})
 
+    @classmethod
+    def robustness(cls, meta: dict, steps: list[dict]) -> dict | None:
+        """The metres the car's front stays before the crossing while the pedestrian is on it
+        (the least over those steps): how close the car came to violating G(ped_cw -> F
+        stop_cw) with the pedestrian in its way; None if the pedestrian never stepped on."""
+        crossing = meta.get("crossing_position")
+        on = [s for s in steps if s["testers"]["ped"]["state"] == "cw"]
+        if crossing is None or not on:
+            return None
+        closest = min(on, key=lambda s: crossing - s["sut"]["position"])
+        return {
+            "value": round(crossing - closest["sut"]["position"], 6),
+            "guarantee": "the car's front stays before the crossing while the pedestrian is on it",
+            "step": closest["k"],
+        }
+
     def finished(self, step: Step) -> bool:
         """Stopped before the crossing for a while, or past it."""
         labels = step.labels
