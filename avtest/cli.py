@@ -99,8 +99,13 @@ _BENCH_OPTIONS = {
     "agent": ("repeats",),
     "campaign": ("repeats",),
     "thesis": ("time_limit",),
+    "search": ("repeats",),
 }
-_SUITE_DEFAULTS = {"campaign": {"repeats": 3}, "thesis": {"time_limit": 120.0}}
+_SUITE_DEFAULTS = {
+    "campaign": {"repeats": 3},
+    "thesis": {"time_limit": 120.0},
+    "search": {"repeats": 10},
+}
 _BENCH_DEFAULTS = {
     "repeats": 5,
     "max_props": 6,
@@ -164,6 +169,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from avtest.bench.thesis import run_thesis_bench
 
         return run_thesis_bench(time_limit=args.time_limit, as_json=args.json)
+    if args.suite == "search":
+        from avtest.bench.search import run_search_bench
+
+        return run_search_bench(seeds=args.repeats, as_json=args.json)
     if args.suite == "sim":
         from avtest.bench.sim import run_sim_bench
 
@@ -304,6 +313,11 @@ def _print_runs(summary: dict) -> None:
         print(f"animation: {animation}")
     counts = ", ".join(f"{n} {v}" for v, n in summary["counts"].items() if n)
     print(counts)
+    search = summary.get("search")
+    if search and search.get("evaluations"):
+        from avtest.campaign.search import search_lines
+
+        print("\n".join(search_lines(search)))
     coverage = summary.get("coverage") or {}
     if coverage.get("units"):
         n, missing = len(coverage["units"]), coverage.get("unobserved", [])
@@ -505,7 +519,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", metavar="DIR", help="results folder (default results/<campaign>/<time>)"
     )
-    p.add_argument("--seed", type=int, help="run this seed only, instead of the file's seeds")
+    p.add_argument(
+        "--seed",
+        type=int,
+        help="run this seed only, instead of the file's seeds (a [search] campaign: the search's own seed, instead of its seed key)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     _executor_options(p)
     p.set_defaults(func=_cmd_run)
@@ -633,20 +651,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "suite",
-        choices=["logic", "flow", "sim", "strategy", "agent", "campaign", "thesis"],
+        choices=["logic", "flow", "sim", "strategy", "agent", "campaign", "thesis", "search"],
         help="logic: LTL translation of Table 4.1 patterns; flow: random grids of Sec. 4.10; "
         "sim: a pedestrian run in SUMO against bare libsumo stepping; "
         "strategy: the lane-change (track lengths 5-13) and left-turn test strategies; "
         "agent: the test-agent problems of Exp. 4.9-4.11 beside Tables A.4/A.5 and a harder one "
         "of ours (rounds of Algorithm 4.2, total time); "
         "campaign: runs per minute on 1 and 2 local processes and on Dask; "
-        "thesis: every experiment of Sec. 4.9 from its problem file beside Tables A.1-A.6",
+        "thesis: every experiment of Sec. 4.9 from its problem file beside Tables A.1-A.6; "
+        "search: how often random sampling, the cross-entropy method and Bayesian optimisation "
+        "find the failure of campaigns/search.toml within its budget (--repeats: search seeds)",
     )
     p.add_argument(
         "--repeats",
         type=_bounded_int(1, 100),
         help="logic, sim, strategy, agent, campaign: repeats per row, the median reported "
-        "(1-100, default 5; campaign: 3, interleaved)",
+        "(1-100, default 5; campaign: 3, interleaved); search: search seeds per method "
+        "(default 10)",
     )
     p.add_argument(
         "--max-props",

@@ -10,7 +10,14 @@ from pathlib import Path
 from avtest.errors import LogError
 from avtest.logs.mcap_log import RunLog
 
-__all__ = ["write_report", "run_plot_png", "run_map_png", "tester_decisions"]
+__all__ = [
+    "write_report",
+    "run_plot_png",
+    "run_map_png",
+    "tester_decisions",
+    "search_plot_png",
+    "failures_found",
+]
 
 _COLOURS = {
     "pass": "#1a7f37",
@@ -216,6 +223,97 @@ def _overview_html(summary: dict) -> str:
     )
 
 
+def failures_found(search: dict) -> str:
+    """``3 failing runs, the first at run 9`` (or ``no failing run``)."""
+    failures = search["failures"]
+    if not failures:
+        return "no failing run"
+    return (
+        f"{len(failures)} failing run{'s' * (len(failures) != 1)}, the first at run "
+        f"{search['first_failure']}"
+    )
+
+
+def search_plot_png(search: dict) -> bytes:
+    """The search at a glance: the objective of each run in order (verdict colours, the best so
+    far as a line) and the searched parameters' plane (the first two), each run a dot."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ev = search["evaluations"]
+    names = list(search["parameters"])
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    a, b = axes
+    minimise = search["objective"] == "robustness"
+    best, line = None, []
+    for e in ev:
+        v = e["value"]
+        if v is not None and (best is None or (v < best if minimise else v > best)):
+            best = v
+        line.append(best)
+        if v is not None:
+            a.scatter(e["n"], v, color=_COLOURS.get(e["verdict"], "#000"), s=18, zorder=3)
+    a.step([e["n"] for e in ev], line, where="post", color="#6e7781", linewidth=1)
+    if minimise:
+        a.axhline(0.0, color="#cf222e", linewidth=0.8, linestyle="--")
+    a.set_xlabel("run")
+    a.set_ylabel(search["objective"] + (" (m)" if minimise else ""))
+    a.set_title(f"{search['method']}: the best so far (line)", fontsize=9)
+    x = [e["params"][names[0]] for e in ev]
+    y = [e["params"][names[1]] if len(names) > 1 else 0.0 for e in ev]
+    colours = [_COLOURS.get(e["verdict"], "#000") for e in ev]
+    b.scatter(x, y, c=colours, s=18)
+    for e, xi, yi in zip(ev, x, y, strict=True):
+        b.annotate(str(e["n"]), (xi, yi), fontsize=6, xytext=(2, 2), textcoords="offset points")
+    lo, hi = search["parameters"][names[0]]
+    b.set_xlim(lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo))  # the box, dots on its edges seen
+    b.set_xlabel(names[0])
+    if len(names) > 1:
+        lo, hi = search["parameters"][names[1]]
+        b.set_ylim(lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo))
+        b.set_ylabel(names[1])
+    b.set_title("runs in the parameter space (red: fail)", fontsize=9)
+    fig.subplots_adjust(left=0.07, right=0.98, top=0.9, bottom=0.15, wspace=0.25)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _search_html(summary: dict) -> str:
+    """The search's plot, its hardest runs and every failure it found."""
+    search = summary.get("search")
+    if not search or not search.get("evaluations"):
+        return ""
+    png = base64.b64encode(search_plot_png(search)).decode()
+    ev = {e["n"]: e for e in search["evaluations"]}
+
+    def row(n: int) -> str:
+        e = ev[n]
+        params = ", ".join(f"{k} = {v}" for k, v in e["params"].items())
+        colour = _COLOURS.get(e["verdict"], "#000")
+        return (
+            f"<tr><td><a href='#run{n - 1}'>{n}</a></td><td>{html.escape(params)}</td>"
+            f"<td>{e['value']}</td><td style='color:{colour}'>{e['verdict']}</td></tr>"
+        )
+
+    head = "<tr><th>run</th><th>parameters</th><th>objective</th><th>verdict</th></tr>"
+    failures = search["failures"]
+    found = failures_found(search)
+    out = (
+        f"<h2>Search</h2><p>{html.escape(search['method'])}, {search['budget']} runs in batches "
+        f"of {search['batch']}, seed {search['seed']}, objective {search['objective']} "
+        f"({'lower' if search['objective'] == 'robustness' else 'higher'} is harder): "
+        f"{found}.</p><img alt='the search' src='data:image/png;base64,{png}'>"
+        f"<p>Hardest runs:</p><table>{head}{''.join(row(n) for n in search['hardest'])}</table>"
+    )
+    if failures:
+        out += f"<p>Failures:</p><table>{head}{''.join(row(n) for n in failures)}</table>"
+    return out
+
+
 def _coverage_html(summary: dict) -> str:
     """Unit test → the passing runs that established it (with their system under test), or
     not observed; a run's pass establishes its units only where the thesis's conditions hold
@@ -358,6 +456,7 @@ def write_report(summary: dict, folder: Path) -> Path:
 td,th{{border:1px solid #d0d7de;padding:.3em .6em;vertical-align:top}} table.c td{{font-family:monospace;font-size:90%}}
 code{{font-size:90%}}</style></head><body>
 <h1>Campaign {html.escape(summary["campaign"])}</h1><p>{html.escape(counts)}</p>{overview}
+{_search_html(summary)}
 {_coverage_html(summary)}
 {_notes_html(summary)}
 <table><tr><th>#</th><th>test</th><th>seed</th><th>system under test</th><th>faults</th><th>verdict</th><th>reason</th><th>blamed</th><th>log</th></tr>

@@ -25,11 +25,11 @@ from avtest import __version__
 from avtest.campaign.cover import campaign_coverage
 from avtest.campaign.execute import CampaignRef, run_record
 from avtest.campaign.executors import Executor, run_all
-from avtest.campaign.files import CampaignFile, load_campaign
+from avtest.campaign.files import MAX_SEED, CampaignFile, load_campaign
 from avtest.campaign.plan import HIGHWAY, campaign_simulator, plan_campaign
 from avtest.campaign.processes import CampaignInterrupted, interruptible
 from avtest.campaign.report import write_report
-from avtest.campaign.search import check_search, run_search
+from avtest.campaign.search import SEED_STRIDE, check_search, run_search
 from avtest.errors import AvtestError, CampaignError
 from avtest.progress import progress_bar
 
@@ -58,6 +58,7 @@ def run_campaign(
     policy_name = _policy_name(policy) if simulator == HIGHWAY else None
     notes: list[str] = []
     search = cf.settings.get("search")
+    _check_seed(seed, search)
     # a search varies its one run's scenario; --seed then is the search's own seed
     planned = plan_campaign(cf, None if search else seed, simulator, policy_name or "rule", notes)
     template = check_search(cf, planned) if search else None
@@ -100,6 +101,17 @@ def run_campaign(
         shutil.rmtree(partial, ignore_errors=True)
         raise
     return summary
+
+
+def _check_seed(seed: int | None, search: dict | None) -> None:
+    """--seed: a SUMO seed (0 … 2^31 − 1), or a search's own seed (its runs' SUMO seeds are
+    1000·seed + run: 0 … (2^31 − 1 − budget) // 1000)."""
+    if seed is None:
+        return
+    high = MAX_SEED if search is None else (MAX_SEED - search["budget"]) // SEED_STRIDE
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= high:
+        what = "a search's seed" if search is not None else "a seed"
+        raise CampaignError(f"--seed must be {what} from 0 to {high}, not {seed!r}")
 
 
 def _capped(executor: Executor, runs: int) -> Executor:

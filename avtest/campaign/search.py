@@ -34,13 +34,14 @@ from avtest.campaign.executors import Executor, run_all
 from avtest.campaign.files import CampaignFile
 from avtest.campaign.plan import PlannedRun
 from avtest.campaign.processes import CampaignInterrupted
+from avtest.campaign.report import failures_found
 from avtest.campaign.samplers import SAMPLERS
 from avtest.errors import CampaignError, SpecError
 from avtest.scenarios import case as library_case
 from avtest.sim.engine import Grounding
 from avtest.sim.groundings import grounding_class
 
-__all__ = ["OBJECTIVES", "check_search", "run_search"]
+__all__ = ["OBJECTIVES", "SEED_STRIDE", "check_search", "run_search", "search_lines"]
 
 OBJECTIVES = ("robustness", "difficulty")
 SEED_STRIDE = 1000  # run i of search seed s has SUMO seed SEED_STRIDE * s + i
@@ -204,3 +205,14 @@ def _summary(search: dict, seed: int, evaluations: list[dict]) -> dict:
         "first_failure": failures[0] if failures else None,
         "hardest": [e["n"] for e in hardest[:HARDEST]],
     }
+
+
+def search_lines(search: dict) -> list[str]:
+    """What the terminal says of a search: what it found, and its hardest run."""
+    ev = {e["n"]: e for e in search["evaluations"]}
+    lines = [f"search ({search['method']}, {len(ev)} runs): {failures_found(search)}"]
+    if search["hardest"]:
+        e = ev[search["hardest"][0]]
+        params = ", ".join(f"{k} = {v}" for k, v in e["params"].items())
+        lines.append(f"  hardest: {search['objective']} {e['value']} at {params} ({e['verdict']})")
+    return lines

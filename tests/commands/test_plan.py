@@ -54,6 +54,10 @@ def test_plan_the_shipped_units(capsys, tmp_path):
     assert f"wrote {out}" in stdout
     assert files(tmp_path) == {Path("p.toml")}  # no temporary file left behind
 
+    # the shipped plan (campaigns/units-plan.toml) is what `avtest plan` writes today
+    shipped = (REPO / "campaigns" / "units-plan.toml").read_text(encoding="utf-8")
+    assert out.read_text(encoding="utf-8").split("\n", 1)[1] == shipped.split("\n", 1)[1]
+
     cf = load_campaign(out)
     assert cf.name == "units-plan"
     assert list(cf.tests) == list(load_campaign(UNITS).tests)
@@ -283,3 +287,15 @@ def test_too_many_units_over_one_arena(capsys, tmp_path):
     assert code == 2 and err.startswith("error: ") and err.count("\n") == 1
     assert "13 unit tests over arena route_static" in err and "at most 12" in err
     assert files(tmp_path) == {Path("c.toml")}
+
+
+def test_the_planned_campaign_passes_with_the_fault_free_system(tmp_path):
+    """#20: the campaign `avtest plan` writes for the shipped units runs, every run passes
+    with component-av, and every unit test is established."""
+    from avtest.campaign.runner import run_campaign
+
+    out = tmp_path / "p.toml"
+    assert main(["plan", str(UNITS), "--out", str(out)]) == 0
+    summary = run_campaign(out, tmp_path / "results")
+    assert [r["verdict"] for r in summary["runs"]] == ["pass"] * 6
+    assert summary["coverage"]["unobserved"] == []
