@@ -231,7 +231,8 @@ def cheapest_cover(
     )
     for u in unit_ids:
         model += pulp.lpSum(xi for c, xi in zip(candidates, x, strict=True) if u in c.covers) >= 1
-    name, solver_obj = make_solver(solver, None, 0.0, 1)
+    # threads: HiGHS's own (it refuses another thread count once a process has solved a model)
+    name, solver_obj = make_solver(solver, None, 0.0, None)
     model.solve(solver_obj)
     if pulp.LpStatus[model.status] != "Optimal":  # pragma: no cover - every unit has a cover
         raise CampaignError(f"the cover MILP ended {pulp.LpStatus[model.status]}")

@@ -52,6 +52,9 @@ class TurnGame:
     progress: Callable[[Hashable, Hashable], bool] | None = None
     _solution: GR1Solution | None = field(default=None, init=False, repr=False)
     _graph: GR1Game | None = field(default=None, init=False, repr=False)
+    # state -> winning: Monte Carlo search asks about the same states thousands of times
+    _winning_of: dict = field(default_factory=dict, init=False, repr=False)
+    _options_of: dict = field(default_factory=dict, init=False, repr=False)
 
     def graph(self) -> GR1Game:
         """The game as GR(1) (see :meth:`gr1`), built once and cached."""
@@ -117,7 +120,10 @@ class TurnGame:
 
     def winning(self, state: State) -> bool:
         """Whether the testers can force the objective from this state."""
-        return bool(self.solve().winning[self.index(state)])
+        known = self._winning_of.get(state)
+        if known is None:
+            known = self._winning_of[state] = bool(self.solve().winning[self.index(state)])
+        return known
 
     def state_of(self, index: int) -> State:
         """The game state (system state, tester state) of a GR(1) state index."""
@@ -146,8 +152,11 @@ class TurnGame:
 
     def tester_options(self, s2: Hashable, t: Hashable) -> list[Hashable]:
         """Tester moves after the system moved to s2 that stay in the winning set (the filter W)."""
-        return [
-            t2
-            for t2 in self.tester_moves(s2, t)
-            if not self.avoid(s2, t2) and self.winning((s2, t2))
-        ]
+        known = self._options_of.get((s2, t))
+        if known is None:
+            known = self._options_of[(s2, t)] = tuple(
+                t2
+                for t2 in self.tester_moves(s2, t)
+                if not self.avoid(s2, t2) and self.winning((s2, t2))
+            )
+        return list(known)
