@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from avtest.campaign.samplers import SAMPLERS
 from avtest.contracts.algebra import Contract
 from avtest.contracts.arena import Arena
 from avtest.contracts.structure import KINDS, TestStructure, temporal_constraint_refinement
@@ -26,7 +27,7 @@ __all__ = ["CampaignFile", "LoadedTest", "RunSpec", "load_campaign", "STRATEGIES
 STRATEGIES = ("rule", "flow", "agent", "mcts")
 _TOP_KEYS = {"campaign", "sut", "tests", "run", "scenario", "plan", "search"}
 _SEARCH_KEYS = {"method", "budget", "batch", "seed", "objective", "parameters"}
-SEARCH_METHODS = ("random", "cross-entropy", "bayes")  # avtest.campaign.samplers
+SEARCH_METHODS = tuple(SAMPLERS)  # random, cross-entropy, bayes
 MAX_BUDGET = 10_000
 _PLAN_KEYS = {"cost", "unit_cost", "merge_cost"}  # what `avtest plan` reads (costs of a run)
 _CAMPAIGN_KEYS = {"name", "network", "seeds", "description", "quick"}
@@ -211,6 +212,7 @@ def load_campaign(path: str | Path) -> CampaignFile:
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 MAX_SEED = 2**31 - 1  # SUMO's seeds are 32-bit signed integers
+SEED_STRIDE = 1000  # run i of a [search] with seed s has SUMO seed SEED_STRIDE * s + i
 
 
 def _seeds_problem(seeds: Any) -> str | None:
@@ -304,7 +306,7 @@ def _search(search: Any, fail) -> dict[str, Any]:
 
     budget = whole("budget", 20, 1, MAX_BUDGET)
     batch = whole("batch", 4, 1, budget)
-    seed = whole("seed", 1, 0, (MAX_SEED - budget) // 1000)
+    seed = whole("seed", 1, 0, (MAX_SEED - budget) // SEED_STRIDE)
     objective = search.get("objective", "robustness")
     if objective not in ("robustness", "difficulty"):
         raise fail(

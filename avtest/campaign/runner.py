@@ -25,11 +25,11 @@ from avtest import __version__
 from avtest.campaign.cover import campaign_coverage
 from avtest.campaign.execute import CampaignRef, run_record
 from avtest.campaign.executors import Executor, run_all
-from avtest.campaign.files import MAX_SEED, CampaignFile, load_campaign
+from avtest.campaign.files import MAX_SEED, SEED_STRIDE, CampaignFile, load_campaign
 from avtest.campaign.plan import HIGHWAY, campaign_simulator, plan_campaign
 from avtest.campaign.processes import CampaignInterrupted, interruptible
 from avtest.campaign.report import write_report
-from avtest.campaign.search import SEED_STRIDE, check_search, run_search
+from avtest.campaign.search import check_search, run_search
 from avtest.errors import AvtestError, CampaignError
 from avtest.progress import progress_bar
 

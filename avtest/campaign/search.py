@@ -31,7 +31,7 @@ import numpy as np
 
 from avtest.campaign.execute import CampaignRef
 from avtest.campaign.executors import Executor, run_all
-from avtest.campaign.files import CampaignFile
+from avtest.campaign.files import SEED_STRIDE, CampaignFile
 from avtest.campaign.plan import PlannedRun
 from avtest.campaign.processes import CampaignInterrupted
 from avtest.campaign.report import failures_found
@@ -44,7 +44,6 @@ from avtest.sim.groundings import grounding_class
 __all__ = ["OBJECTIVES", "SEED_STRIDE", "check_search", "run_search", "search_lines"]
 
 OBJECTIVES = ("robustness", "difficulty")
-SEED_STRIDE = 1000  # run i of search seed s has SUMO seed SEED_STRIDE * s + i
 HARDEST = 5  # runs listed as the hardest
 
 
