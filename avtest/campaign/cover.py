@@ -385,8 +385,7 @@ def units_of_test(cf: CampaignFile, test_id: str) -> tuple[list[str], list[str]]
     why: list[str] = []
     parts = [cf.test(p) for p in t.parts]
     if not t.temporal_constraints:
-        composed, _ = _compose(parts)
-        _, needed = temporal_constraint_refinement(composed, [p.structure for p in parts], t.arena)
+        _, needed = _compose(parts)  # the refinements Proposition 3.3 would have applied
         if needed:
             return [], [
                 f"{test_id} is composed without Proposition 3.3's temporal constraint, which "

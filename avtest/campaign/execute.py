@@ -15,8 +15,8 @@ from avtest import __version__
 from avtest.campaign.plan import HIGHWAY, PlannedRun
 from avtest.campaign.report import render_run_figures
 from avtest.campaign.verdict import judge
-from avtest.errors import AvtestError, Infeasible
-from avtest.logs.mcap_log import RunLogWriter, TaggedWriter
+from avtest.errors import AvtestError, Infeasible, LogError
+from avtest.logs.mcap_log import RunLog, RunLogWriter, TaggedWriter
 from avtest.sim.engine import RunSetup, run_grounding
 from avtest.sim.groundings import grounding_class
 from avtest.sim.sut import SystemUnderTest
@@ -156,8 +156,13 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
     log = _close(writer, tagged, pr, result, log_name)
     measures: dict[str, Any] = {}
     if log is not None:
-        render_run_figures(folder / log)
-        measures = run_measures(pr, folder / log)
+        try:  # read back once: the figures and the measures both draw on it
+            run_log = RunLog.open(folder / log)
+        except LogError:
+            run_log = None
+        if run_log is not None:
+            render_run_figures(folder / log, run_log)
+            measures = run_measures(pr, run_log)
     diagnosis = None
     if result["verdict"] == "fail" and pr.system_file is not None and log is not None:
         t2 = time.perf_counter()
@@ -186,15 +191,12 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
     return out
 
 
-def run_measures(pr: PlannedRun, log_path: Path) -> dict[str, Any]:
+def run_measures(pr: PlannedRun, log: RunLog) -> dict[str, Any]:
     """The run's ``robustness`` (how close the system came to violating a guarantee, from the
     logged geometry) and ``difficulty`` (Def. 3.18), where its case's grounding measures them
     (:meth:`avtest.sim.engine.Grounding.robustness`)."""
-    from avtest.logs.mcap_log import RunLog
-
     cls = grounding_class(pr.case, pr.simulator)
     try:
-        log = RunLog.open(log_path)
         robustness = cls.robustness(log.meta, log.steps) if log.steps else None
         difficulty = cls.difficulty(log.meta, log.steps) if log.steps else None
     except (AvtestError, KeyError, TypeError, ValueError):  # a log its grounding did not write

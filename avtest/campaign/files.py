@@ -105,16 +105,7 @@ def load_campaign(path: str | Path) -> CampaignFile:
     for key in data:
         if key not in _TOP_KEYS:
             raise fail(f"unknown table [{key}]: a campaign has {', '.join(sorted(_TOP_KEYS))}", key)
-    settings = data.get("campaign", {})
-    if not isinstance(settings, dict):
-        raise fail("[campaign] must be a table", "campaign")
-    for key in settings:
-        if key not in _CAMPAIGN_KEYS:
-            raise fail(
-                f"unknown key {key!r} in [campaign]: use {', '.join(sorted(_CAMPAIGN_KEYS))}",
-                "campaign",
-                key,
-            )
+    settings = _table(data.get("campaign", {}), "campaign", _CAMPAIGN_KEYS, fail)
     name = settings.get("name", p.stem)
     if not isinstance(name, str) or not _NAME.fullmatch(name):
         raise fail(
@@ -130,14 +121,7 @@ def load_campaign(path: str | Path) -> CampaignFile:
         raise fail("[campaign] network must be the name of a network", "campaign", "network")
     if not isinstance(settings.get("quick", False), bool):
         raise fail("[campaign] quick must be true or false", "campaign", "quick")
-    sut = data.get("sut", {})
-    if not isinstance(sut, dict):
-        raise fail("[sut] must be a table", "sut")
-    for key in sut:
-        if key not in _SUT_KEYS:
-            raise fail(
-                f"unknown key {key!r} in [sut]: use {', '.join(sorted(_SUT_KEYS))}", "sut", key
-            )
+    sut = _table(data.get("sut", {}), "sut", _SUT_KEYS, fail)
     if "faults" in sut and not (
         isinstance(sut["faults"], list) and all(isinstance(f, str) for f in sut["faults"])
     ):
@@ -227,18 +211,22 @@ def _seeds_problem(seeds: Any) -> str | None:
     return None
 
 
+def _table(table: Any, name: str, keys: set[str], fail) -> dict[str, Any]:
+    """A top-level table of the file, checked: a table, and only the keys it has."""
+    if not isinstance(table, dict):
+        raise fail(f"[{name}] must be a table", name)
+    for key in table:
+        if key not in keys:
+            raise fail(f"unknown key {key!r} in [{name}]: use {', '.join(sorted(keys))}", name, key)
+    return table
+
+
 def _plan_costs(plan: Any, tests: dict[str, LoadedTest], fail) -> dict[str, Any]:
     """``[plan]``: ``cost`` (a run's cost per case, default 1), ``unit_cost`` (what each unit
     test adds to the run it is in, default 0), numbers ≥ 0 keyed by case names and test ids, and
     ``merge_cost`` (a number ≥ 0, default 0: what each unit beyond the first adds to a run, the
     price of a harder composed test)."""
-    if not isinstance(plan, dict):
-        raise fail("[plan] must be a table", "plan")
-    for key in plan:
-        if key not in _PLAN_KEYS:
-            raise fail(
-                f"unknown key {key!r} in [plan]: use {', '.join(sorted(_PLAN_KEYS))}", "plan", key
-            )
+    _table(plan, "plan", _PLAN_KEYS, fail)
     out: dict[str, Any] = {}
     merge = plan.get("merge_cost", 0.0)
     if (
@@ -279,15 +267,7 @@ def _plan_costs(plan: Any, tests: dict[str, LoadedTest], fail) -> dict[str, Any]
 def _search(search: Any, fail) -> dict[str, Any]:
     """``[search]`` (avtest.campaign.search): its keys, types and ranges; the case-dependent
     checks (parameter names, their ranges, the objective) come when the run is planned."""
-    if not isinstance(search, dict):
-        raise fail("[search] must be a table", "search")
-    for key in search:
-        if key not in _SEARCH_KEYS:
-            raise fail(
-                f"unknown key {key!r} in [search]: use {', '.join(sorted(_SEARCH_KEYS))}",
-                "search",
-                key,
-            )
+    _table(search, "search", _SEARCH_KEYS, fail)
     method = search.get("method", "cross-entropy")
     if method not in SEARCH_METHODS:
         raise fail(

@@ -135,11 +135,12 @@ def figure_paths(log_path: Path) -> tuple[Path, Path]:
     return log_path.with_suffix(".speed.png"), log_path.with_suffix(".map.png")
 
 
-def render_run_figures(log_path: Path) -> None:
+def render_run_figures(log_path: Path, log: RunLog | None = None) -> None:
     """Render a run's report figures next to its log, so a parallel campaign renders them in
-    its workers rather than all at the end; write_report reuses them."""
+    its workers rather than all at the end; write_report reuses them (``log``: the log at
+    ``log_path``, already read)."""
     try:
-        log = RunLog.open(log_path)
+        log = RunLog.open(log_path) if log is None else log
         speed, where = run_plot_png(log), run_map_png(log)
     except (LogError, KeyError, ValueError):
         return

@@ -75,8 +75,10 @@ def check_search(cf: CampaignFile, planned: list[PlannedRun]) -> PlannedRun:
                 where,
             )
         try:
-            p.check(low if not isinstance(p.default, int) else int(low), f"[search] {name} low")
-            p.check(high if not isinstance(p.default, int) else int(high), f"[search] {name} high")
+            for end, value in (("low", low), ("high", high)):
+                p.check(
+                    int(value) if isinstance(p.default, int) else value, f"[search] {name} {end}"
+                )
         except SpecError as e:
             raise CampaignError(e.one_line(), cf.path, where) from None
         if name in template.scenario:

@@ -19,6 +19,7 @@ from avtest.sim.sumo.pedestrian import PedestrianGrounding
 from avtest.sim.sut import Command, Observation
 from avtest.sim.systems import make_sut
 
+from .test_lane_change_sumo import CutIn
 from .writers import Recorder
 
 CAR_LENGTH = 5.0  # every car of both cases
@@ -40,19 +41,6 @@ def _net(name: str):
 
 
 # --- the lane change -------------------------------------------------------------------------
-
-
-class CutIn:
-    """Merges at its first step in the merge zone, whatever the testers do."""
-
-    name = "cut-in"
-
-    def act(self, obs: Observation) -> Command:
-        view = obs.view
-        return Command(view.cruise, False, lane=2 if view.cell >= 0 else view.lane)
-
-    def components(self) -> dict:
-        return {}
 
 
 class StaysLeft:
