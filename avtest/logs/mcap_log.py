@@ -112,6 +112,19 @@ def _maybe_not_json_dumps(payload: bytes) -> bool:
     )
 
 
+def encode_all(messages: list[dict]) -> list[bytes]:
+    """:func:`encode` of each message, with one fallback check over all their bytes (a
+    message's bytes start with ``{`` and end with ``}``, so no test matches across two)."""
+    dumps, options = orjson.dumps, _ORJSON_OPTIONS
+    try:
+        payloads = [dumps(m, default=_default, option=options) for m in messages]
+    except TypeError:
+        return [encode(m) for m in messages]
+    if _maybe_not_json_dumps(b"".join(payloads)):
+        return [encode(m) for m in messages]
+    return payloads
+
+
 def encode(data: dict) -> bytes:
     """A message as canonical JSON bytes (sorted keys, no spaces, UTF-8): the bytes of
     ``json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=False,
@@ -233,8 +246,21 @@ class RunLogWriter:
                 "comes after /avtest/meta and before the verdict",
             )
         log_ns = self._time_ns(COMPONENT_PREFIX + "*", {"k": k, "time": time})
-        for name, io in ios.items():
-            self._add(self._component_topic(name), {"k": k, "time": time, **io}, log_ns)
+        topics, known = self._component_topics, self._channels
+        channels = [known.get(topics.get(name, "")) for name in ios]
+        messages = [{"k": k, "time": time, **io} for io in ios.values()]
+        payloads = None
+        if None not in channels:  # a new topic's channel is registered before its message
+            try:
+                payloads = encode_all(messages)
+            except (TypeError, ValueError):
+                pass  # one by one below: the message that is not JSON says why
+        if payloads is None:
+            for name, message in zip(ios, messages):
+                self._add(self._component_topic(name), message, log_ns)
+            return
+        self._writer.add_messages(channels, log_ns, payloads)
+        self._last_ns = log_ns
 
     def _component_topic(self, name: str) -> str:
         topic = self._component_topics.get(name) if isinstance(name, str) else None
@@ -344,6 +370,14 @@ class RunLogWriter:
             payload = encode(data)
         except (TypeError, ValueError) as e:
             raise LogError(f"{topic}: the message is not JSON ({e})") from None
+        channel = self._channel(topic)
+        self._writer.add_message(channel[0], log_ns, payload, log_ns, channel[1])
+        channel[1] += 1
+        self._last_ns = log_ns
+
+    def _channel(self, topic: str) -> list[int]:
+        """A topic's channel id and next sequence number, registered (with its schema) on
+        first use."""
         channel = self._channels.get(topic)
         if channel is None:
             name, schema = schema_for(topic)
@@ -357,9 +391,7 @@ class RunLogWriter:
                 topic=topic, message_encoding="json", schema_id=schema_id
             )
             channel = self._channels[topic] = [channel_id, 0]
-        self._writer.add_message(channel[0], log_ns, payload, log_ns, channel[1])
-        channel[1] += 1
-        self._last_ns = log_ns
+        return channel
 
 
 class RunLog:

@@ -118,6 +118,25 @@ class McapWriter:
         if len(chunk) > self._chunk_size:
             self._finish_chunk()
 
+    def add_messages(self, channels: list[list[int]], log_time: int, payloads: list[bytes]) -> None:
+        """:meth:`add_message` for each ``[channel id, sequence]`` and payload, all at
+        ``log_time`` (publish time too), each channel's sequence counted on: the same bytes,
+        one call."""
+        chunk, indexes, pack = self._chunk, self._indexes, _MESSAGE_HEAD.pack
+        for channel, data in zip(channels, payloads):
+            channel_id = channel[0]
+            index = indexes.get(channel_id)
+            if index is None:
+                index = indexes[channel_id] = []
+            index += (log_time, len(chunk))
+            chunk += pack(
+                _MESSAGE, _MESSAGE_HEAD_SIZE + len(data), channel_id, channel[1], log_time, log_time
+            )
+            channel[1] += 1
+            chunk += data
+        if len(chunk) > self._chunk_size:
+            self._finish_chunk()
+
     def _maybe_finish_chunk(self) -> None:
         if len(self._chunk) > self._chunk_size:
             self._finish_chunk()
