@@ -304,7 +304,8 @@ def _print_runs(summary: dict) -> None:
 
     for r in summary["runs"]:
         faults = f" +{','.join(r['faults'])}" if r["faults"] else ""
-        print(f"{r['verdict']:<12} {r['test']}  seed {r['seed']}  {r['sut']}{faults}")
+        at = f"  at {r['place']}" if r.get("place") else ""
+        print(f"{r['verdict']:<12} {r['test']}{at}  seed {r['seed']}  {r['sut']}{faults}")
         if r["verdict"] != "pass":
             why = r["reason"] + _blamed(r)
             print(textwrap.fill(why, 100, initial_indent=" " * 13, subsequent_indent=" " * 13))

@@ -31,8 +31,10 @@ from avtest.sim.sumo.common import (
     DT,
     PEDESTRIAN_TYPE,
     SIM_STEP,
-    load_meta,
+    find_place,
 )
+from avtest.sim.sumo.pedestrian import PedestrianGrounding, pedestrian_start
+from avtest.sim.sumo.places import Place
 from avtest.sim.systems import make_sut
 
 TARGET_OVERHEAD = 0.25
@@ -42,20 +44,21 @@ WALKERS = 20  # pedestrians walking along each sidewalk of the busy street
 Setup = Callable[[SumoSession], None]
 
 
-def busy_street(meta: dict, horizon: float = 40.0) -> Setup:
-    """Background actors on the crosswalk, all west of the crossing and moving away from it: a
-    car every CAR_EVERY seconds up to *horizon* entering the westbound lane behind the crossing,
-    and WALKERS pedestrians walking along each sidewalk. None of them meets the car under test
-    or the tester (cars approaching the crossing would make the tester wait at the kerb)."""
+def busy_street(ids: dict, horizon: float = 40.0) -> Setup:
+    """Background actors at the crossing (``ids``: the pedestrian place's), all on the crossing's
+    side the car comes from and moving away from it: a car every CAR_EVERY seconds up to
+    *horizon* leaving the crossing on the oncoming lane, and WALKERS pedestrians walking along
+    each sidewalk. None of them meets the car under test or the tester (cars approaching the
+    crossing would make the tester wait at the kerb)."""
 
-    westbound = meta["oncoming"]["route"][-1:]  # the edge after the crossing
+    near, far = ids["walk"]  # the sidewalks' edges: the approach's and the oncoming exit's
 
     def setup(sim: SumoSession) -> None:
         for i in range(int(horizon / CAR_EVERY)):
-            sim.add_vehicle(f"bg_car{i}", westbound, depart=i * CAR_EVERY)
-        for i in range(WALKERS):  # both sidewalks west of the crossing, walking away from it
-            sim.add_person(f"bg_s{i}", "east_1", 1.5 + 3.5 * i, ["east_1"], 0.5, 0.0)
-            sim.add_person(f"bg_n{i}", "west_2", 1.0 + 3.5 * i, ["west_2"], 77.0, 0.0)
+            sim.add_vehicle(f"bg_car{i}", [far], depart=i * CAR_EVERY)
+        for i in range(WALKERS):  # both sidewalks before the crossing, walking away from it
+            sim.add_person(f"bg_s{i}", near, 1.5 + 3.5 * i, [near], 0.5, 0.0)
+            sim.add_person(f"bg_n{i}", far, 1.0 + 3.5 * i, [far], 77.0, 0.0)
 
     return setup
 
@@ -80,26 +83,31 @@ def _avtest_run(
 
 
 def _bare_run(net_dir: Path, seed: int, steps: int, setup: Setup | None = None) -> float:
-    meta = load_meta(net_dir)
+    ids = crossing_place(net_dir).ids
     substeps = int(round(DT / SIM_STEP))
     t0 = time.perf_counter()
     net_file = net_dir / f"{net_dir.name}.net.xml"
     with SumoSession(net_file, SIM_STEP, seed, extra=DETERMINISTIC_PEDESTRIANS) as sim:
         sim.vehicle_type("sut", accel=2.5, decel=5.0, max_speed=10.0, sigma=0.0)
-        sim.add_vehicle("ego", meta["car"]["route"], "sut", depart_pos=5.0)
+        sim.add_vehicle(
+            "ego", ids["route"], "sut", depart_pos=5.0, depart_lane=str(ids["lane_index"])
+        )
         sim.vehicle_type(
             PEDESTRIAN_TYPE, base="DEFAULT_PEDTYPE", speed_factor=1.0, speed_deviation=0.0
         )
-        ped = meta["pedestrian"]
-        sim.add_person(
-            "ped", ped["start_edge"], ped["start_pos"], ped["walk"], 5.0, ptype=PEDESTRIAN_TYPE
-        )
+        edge, pos = pedestrian_start(ids, 2.0)
+        sim.add_person("ped", edge, pos, ids["walk"], ids["arrival"], ptype=PEDESTRIAN_TYPE)
         if setup is not None:
             setup(sim)
         step = sim.ts.simulationStep
         for _ in range(1 + steps * substeps):
             step()
     return time.perf_counter() - t0
+
+
+def crossing_place(net_dir: Path) -> Place:
+    """The pedestrian case's first place on the network (the one its runs take)."""
+    return find_place(PedestrianGrounding, net_dir, None)
 
 
 def _scene(net_dir: Path, name: str, setup: Setup | None, repeats: int, advance) -> dict:
@@ -145,7 +153,7 @@ def run_sim_bench(repeats: int = 5, as_json: bool = False) -> int:
     net_dir = networks_dir() / "crosswalk"
     if not net_dir.is_dir():
         raise SimulationError(f"network crosswalk not found in {net_dir.parent}")
-    busy = busy_street(load_meta(net_dir))
+    busy = busy_street(crossing_place(net_dir).ids)
     with progress_bar("bench sim", 4 * repeats, lines=True) as advance:
         scenes = [
             _scene(net_dir, "pedestrian", None, repeats, advance),

@@ -30,7 +30,7 @@ _SEARCH_KEYS = {"method", "budget", "batch", "seed", "objective", "parameters"}
 SEARCH_METHODS = tuple(SAMPLERS)  # random, cross-entropy, bayes
 MAX_BUDGET = 10_000
 _PLAN_KEYS = {"cost", "unit_cost", "merge_cost"}  # what `avtest plan` reads (costs of a run)
-_CAMPAIGN_KEYS = {"name", "network", "seeds", "description", "quick"}
+_CAMPAIGN_KEYS = {"name", "network", "place", "seeds", "description", "quick"}
 _SUT_KEYS = {"kind", "faults", "params", "system"}
 _RUN_KEYS = {
     "compose",
@@ -43,6 +43,8 @@ _RUN_KEYS = {
     "name",
     "sut",
     "scenario",
+    "network",
+    "place",
 }
 
 
@@ -117,8 +119,14 @@ def load_campaign(path: str | Path) -> CampaignFile:
     problem = _seeds_problem(settings.get("seeds", [1]))
     if problem:
         raise fail(f"[campaign] seeds {problem}", "campaign", "seeds")
-    if "network" in settings and not isinstance(settings["network"], str):
-        raise fail("[campaign] network must be the name of a network", "campaign", "network")
+    if "network" in settings and not (isinstance(settings["network"], str) and settings["network"]):
+        raise fail(
+            "[campaign] network must be a shipped network's name or a .net.xml path",
+            "campaign",
+            "network",
+        )
+    if "place" in settings and place_problem(settings["place"]):
+        raise fail(f"[campaign] place {place_problem(settings['place'])}", "campaign", "place")
     if not isinstance(settings.get("quick", False), bool):
         raise fail("[campaign] quick must be true or false", "campaign", "quick")
     sut = _table(data.get("sut", {}), "sut", _SUT_KEYS, fail)
@@ -463,6 +471,18 @@ def _text(spec: dict, key: str) -> str:
     return v
 
 
+def place_problem(value: Any) -> str | None:
+    """What is wrong with a ``place`` value (None: nothing): a place id, "all", or a list of
+    ids."""
+    if isinstance(value, str) and value:
+        return None
+    if isinstance(value, list) and value and all(isinstance(v, str) and v for v in value):
+        if len(set(value)) == len(value):
+            return None
+        return "lists a place twice"
+    return 'must be a place id, "all" or a list of place ids (see avtest networks find)'
+
+
 def _check_run(spec: Any, tests: dict[str, LoadedTest], fail) -> None:
     if not isinstance(spec, dict):
         raise fail("a [[run]] entry must be a table")
@@ -499,5 +519,9 @@ def _check_run(spec: Any, tests: dict[str, LoadedTest], fail) -> None:
         raise fail("sut must be a string", "sut")
     if "scenario" in spec and not isinstance(spec["scenario"], dict):
         raise fail("scenario must be a table of parameter = value or [low, high]", "scenario")
+    if "network" in spec and not (isinstance(spec["network"], str) and spec["network"]):
+        raise fail("network must be a shipped network's name or a .net.xml path", "network")
+    if "place" in spec and place_problem(spec["place"]):
+        raise fail(f"place {place_problem(spec['place'])}", "place")
     if "kind" in spec and spec["kind"] not in KINDS:
         raise fail(f"unknown split kind {spec['kind']!r}: use {', '.join(KINDS)}", "kind")

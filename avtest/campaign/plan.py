@@ -44,7 +44,8 @@ class PlannedRun:
     invalid: str | None = None
     system_file: Path | None = None  # components to diagnose a failure with (Chapter 5)
     simulator: str = "sumo"
-    network: Path | None = None  # the network folder (SUMO)
+    network: Path | None = None  # the network: a folder or a .net.xml (SUMO)
+    place: str | None = None  # the place on it (a case whose grounding finds places)
     render: str | None = None  # write an animation of this run there (highway-env)
     scenario: dict[str, Any] = field(default_factory=dict)  # parameters fixed or narrowed
     number: int | None = None  # its number in the campaign (its log's prefix); None: its place
@@ -89,7 +90,6 @@ def plan_campaign(
         _check_sut(cf)
     system_file = None if highway else _system_file(cf)
     sut_kind = cf.sut.get("kind", "component-av")
-    network = None if highway else cf.settings.get("network")
     planned: list[PlannedRun] = []
     seen: set[tuple] = set()
     for spec in cf.runs:
@@ -105,39 +105,43 @@ def plan_campaign(
             keys = [k for k in ("sut", "faults") if k in s]
             if keys:
                 notes.append(f"{where}: {', '.join(keys)} ignored (the policy is the system)")
-            kind, faults, params, net_dir = policy, [], {}, None
+            kind, faults, params, net_dir, places = policy, [], {}, None, [None]
         else:
             kind, faults, params = _run_system(cf, spec, case)
-            net_dir = _case_network(cf, spec, case, grounding.network, network)
+            net_dir, places = _run_places(cf, spec, case, grounding, notes)
         scenario = _scenario(cf, spec, case)
         run_seeds = s.get("seeds", seeds) if seed is None else seeds
         if invalid is not None:
             run_seeds = run_seeds[:1]  # an invalid test is reported once, and not run
         dropped: list[int] = []
-        for sd in run_seeds:
-            key = (name, case, strategy, sd, kind, tuple(faults))
-            if highway and key in seen:
-                dropped.append(sd)
-                continue
-            seen.add(key)
-            planned.append(
-                PlannedRun(
-                    spec.index,
-                    name,
-                    structure,
-                    case,
-                    sd,
-                    kind,
-                    faults,
-                    params,
-                    strategy,
-                    invalid,
-                    system_file if kind == sut_kind else None,
-                    simulator,
-                    net_dir,
-                    scenario=scenario,
+        if highway or invalid is not None:
+            places = places[:1]
+        for place in places:
+            for sd in run_seeds:
+                key = (name, case, strategy, sd, kind, tuple(faults))
+                if highway and key in seen:
+                    dropped.append(sd)
+                    continue
+                seen.add(key)
+                planned.append(
+                    PlannedRun(
+                        spec.index,
+                        name,
+                        structure,
+                        case,
+                        sd,
+                        kind,
+                        faults,
+                        params,
+                        strategy,
+                        invalid,
+                        system_file if kind == sut_kind else None,
+                        simulator,
+                        net_dir,
+                        place,
+                        scenario=scenario,
+                    )
                 )
-            )
         if dropped:
             notes.append(
                 f"{where}: not run again, the same test and strategy already run with seeds "
@@ -164,13 +168,7 @@ def _note_ignored(cf: CampaignFile, policy: str, notes: list[str]) -> None:
 def _check_sut(cf: CampaignFile) -> None:
     network = cf.settings.get("network")  # optional: each case has its own network
     if network is not None:
-        net_dir = _network_dir(cf, network)
-        if not (net_dir / f"{network}.net.xml").is_file():
-            raise CampaignError(
-                f"network {network!r} not found (looked in {net_dir.parent})",
-                cf.path,
-                cf.line("campaign", "network"),
-            )
+        _network_path(cf, network, cf.line("campaign", "network"))
     kind = cf.sut.get("kind", "component-av")
     try:
         check_sut_spec(kind, list(cf.sut.get("faults", [])), cf.path.resolve().parent)
@@ -285,22 +283,96 @@ def _strategy(
     )
 
 
-def _case_network(
-    cf: CampaignFile, spec: Any, case: str, own: str | None, network: str | None
-) -> Path | None:
-    """The network folder a case runs on (its grounding's), checked against [campaign]."""
-    if own is None:
-        return None
-    if network is not None and network != own:
-        raise CampaignError(f"case {case} runs on network {own}, not {network}", cf.path, spec.line)
-    net_dir = _network_dir(cf, own)
-    if not (net_dir / f"{own}.net.xml").is_file():
+def _network_path(cf: CampaignFile, network: str, line: int | None) -> Path:
+    """A network a campaign names: a ``.net.xml`` path (relative to the campaign file's folder)
+    or the name of a shipped network (its folder); CampaignError when there is none."""
+    if network.endswith(".net.xml") or "/" in network or "\\" in network:
+        path = Path(network).expanduser()
+        path = path if path.is_absolute() else cf.path.resolve().parent / path
+        if not path.is_file():
+            raise CampaignError(f"network {network!r}: no such file ({path})", cf.path, line)
+        return path
+    net_dir = _network_dir(cf, network)
+    if not (net_dir / f"{network}.net.xml").is_file():
         raise CampaignError(
-            f"network {own!r} of case {case} not found (looked in {net_dir.parent})",
+            f"network {network!r} not found (looked in {net_dir.parent}; a file of your own: "
+            'network = "path/to/road.net.xml", relative to the campaign file)',
             cf.path,
-            spec.line,
+            line,
         )
     return net_dir
+
+
+def _run_places(
+    cf: CampaignFile, spec: Any, case: str, grounding: Any, notes: list[str]
+) -> tuple[Path | None, list[str | None]]:
+    """The network of a [[run]] (its ``network``, else [campaign]'s, else the case's own) and
+    its places (``place``: an id, "all" or a list; none given: the first usable place), checked
+    with the case's finder; CampaignError naming the places there are, or why none fits."""
+    s = spec.spec
+    network = s.get("network", cf.settings.get("network"))
+    place = s.get("place", cf.settings.get("place"))
+    line = spec.line if "network" in s or "place" in s else cf.line("campaign", "network")
+    finds = getattr(grounding, "finds_places", lambda: False)()
+    if not finds:
+        if place is not None and "place" in s:
+            raise CampaignError(f"case {case} does not choose places", cf.path, spec.line)
+        own = grounding.network
+        if own is None:
+            return None, [None]
+        if network is not None and network != own:
+            raise CampaignError(
+                f"case {case} runs on network {own} only, not {network}", cf.path, line
+            )
+        return _network_path(cf, own, spec.line), [None]
+    if network is None:
+        if grounding.network is None:
+            raise CampaignError(f"case {case} needs a network = …", cf.path, spec.line)
+        network = grounding.network
+    path = _network_path(cf, network, line)
+    from avtest.sim.sumo.places import RoadNetwork
+
+    try:
+        found = grounding.places(RoadNetwork.open(path))
+    except AvtestError as e:
+        raise CampaignError(e.one_line(), cf.path, line) from None
+    usable = [p.id for p in found if p.usable]
+    name = Path(network).name.removesuffix(".net.xml")
+    why = "; ".join(f"{p.id}: {', '.join(p.problems)}" for p in found if not p.usable)
+    if not found:
+        raise CampaignError(f"network {name} has no place for case {case}", cf.path, line)
+    if place is None:
+        if not usable:
+            raise CampaignError(
+                f"network {name} has no usable place for case {case} ({why})", cf.path, line
+            )
+        return path, usable[:1]
+    if place == "all":
+        if not usable:
+            raise CampaignError(
+                f"network {name} has no usable place for case {case} ({why})", cf.path, line
+            )
+        if why:
+            notes.append(f"[[run]] {spec.index + 1}: {case} not run at {why}")
+        return path, usable
+    wanted = [place] if isinstance(place, str) else list(place)
+    for ident in wanted:
+        match = next((p for p in found if p.id == ident), None)
+        if match is None:
+            raise CampaignError(
+                f"network {name} has no place {ident!r} for case {case} "
+                f"(it has: {', '.join(p.id for p in found)})",
+                cf.path,
+                line,
+            )
+        if not match.usable:
+            raise CampaignError(
+                f"network {name}: place {ident} cannot hold case {case} "
+                f"({', '.join(match.problems)})",
+                cf.path,
+                line,
+            )
+    return path, wanted
 
 
 def _system_file(cf: CampaignFile) -> Path | None:

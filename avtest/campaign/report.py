@@ -445,7 +445,8 @@ def write_report(summary: dict, folder: Path) -> Path:
             )
         details.append(
             f"<h2 id='run{i}'>Run {i}: {html.escape(r['test'])}, seed {r['seed']}, "
-            f"<span style='color:{colour}'>{r['verdict']}</span></h2>"
+            + (f"at {html.escape(r['place'])}, " if r.get("place") else "")
+            + f"<span style='color:{colour}'>{r['verdict']}</span></h2>"
             f"<p>{html.escape(r['reason'])}</p>{_scenario_html(r)}{diag}{img}{structure}"
             f"<ul>{monitors}</ul>"
         )

@@ -420,13 +420,14 @@ CASE = register(
                 sampled=True,
                 doc="metres along its route where the car's front starts (at rest)",
             ),
-            "ped_start": Parameter(
-                "ped_start",
-                76.0,
-                73.0,
-                77.0,
+            "ped_gap": Parameter(
+                "ped_gap",
+                2.0,
+                1.0,
+                5.0,
                 sampled=True,
-                doc="metres along the sidewalk where the pedestrian starts towards the kerb",
+                doc="metres before the kerb's walking area where the pedestrian starts (on the "
+                "sidewalk, walking towards the crossing)",
             ),
         },
         simulators=("sumo",),

@@ -36,10 +36,11 @@ __all__ = ["Grounding", "RunSetup", "Step", "RunResult", "run_grounding"]
 @dataclass
 class RunSetup:
     """What one run is: the system under test, the seed, the tester strategy's name, the
-    weather, the network folder (SUMO), the grounding's own options (its keyword arguments:
+    weather, the network (SUMO: a ``.net.xml`` or a network folder), the grounding's own options (its keyword arguments:
     e.g. ``rollouts``, ``max_steps``, ``render``), the scenario parameters the campaign fixes
-    or narrows (the rest each seed samples: :meth:`avtest.scenarios.case.Case.sample`) and the
-    run's test structure (``avtest.contracts.structure.TestStructure``)."""
+    or narrows (the rest each seed samples: :meth:`avtest.scenarios.case.Case.sample`), the
+    run's test structure (``avtest.contracts.structure.TestStructure``) and the place on the
+    network (:mod:`avtest.sim.sumo.places`)."""
 
     sut: SystemUnderTest
     seed: int
@@ -49,6 +50,7 @@ class RunSetup:
     options: dict[str, Any] = field(default_factory=dict)
     scenario: dict[str, Any] = field(default_factory=dict)
     structure: Any = None  # the run's test structure (a tester synthesized from it reads it)
+    place: str | None = None  # the place on the network (None: its first usable place)
 
 
 @dataclass
@@ -97,10 +99,15 @@ class Grounding(ABC):
         self.strategy_name = setup.strategy or self.library_case.default_strategy()
         self.library_case.strategy(self.strategy_name)  # SpecError for an unknown one
         # the scenario of this run: the case's sampled parameters for this seed
-        self.scenario = self.library_case.sample(setup.seed, setup.scenario)
+        self.scenario = self.library_case.sample(setup.seed, self.scenario_given())
         self.events: list[str] = []
         self.frames: list[Any] = []
         self.synthesis_seconds = 0.0
+
+    def scenario_given(self) -> dict[str, Any]:
+        """The scenario parameters fixed or narrowed for this run (default: the campaign's;
+        a grounding on a place narrows them to what fits there)."""
+        return self.setup.scenario
 
     @property
     def library_case(self) -> Case:

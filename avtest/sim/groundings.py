@@ -86,18 +86,20 @@ def run_case(
     network: Path | None = None,
     structure: Any = None,
     scenario: dict[str, Any] | None = None,
+    place: str | None = None,
     **options: Any,
 ) -> RunResult:
     """One run of a case on a simulator (its shipped network unless ``network`` names a
     folder; ``structure``: the run's test structure, for testers synthesized from it;
-    ``scenario``: parameters fixed or narrowed, the rest drawn for the seed); ``options`` are
-    the grounding's own (e.g. ``max_steps``, ``rollouts``)."""
+    ``scenario``: parameters fixed or narrowed, the rest drawn for the seed; ``place``: where on
+    the network, by its id, else its first usable place); ``options`` are the grounding's own
+    (e.g. ``max_steps``, ``rollouts``)."""
     cls = grounding_class(case, simulator)
     if network is None and cls.network is not None:
         from avtest.sim.networks import network_path
 
         network = network_path(cls.network).parent
     setup = RunSetup(
-        sut, seed, strategy, visibility, network, options, dict(scenario or {}), structure
+        sut, seed, strategy, visibility, network, options, dict(scenario or {}), structure, place
     )
     return run_grounding(cls(setup), writer)

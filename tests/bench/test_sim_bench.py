@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import json
 
-from avtest.bench.sim import busy_street, run_sim_bench
+from avtest.bench.sim import busy_street, crossing_place, run_sim_bench
 from avtest.sim import networks
 from avtest.sim.sumo import SumoSession
-from avtest.sim.sumo.common import SIM_STEP, load_meta
+from avtest.sim.sumo.common import SIM_STEP
 
 
 def test_json_has_both_scenes(capsys):
@@ -29,6 +29,6 @@ def test_text_output(capsys):
 def test_busy_street_adds_cars_and_walkers():
     net_dir = networks.network_path("crosswalk").parent
     with SumoSession(net_dir / "crosswalk.net.xml", step_length=SIM_STEP) as sim:
-        busy_street(load_meta(net_dir))(sim)
+        busy_street(crossing_place(net_dir).ids)(sim)
         sim.step(20)  # one second
         assert len(sim.vehicles()) >= 1 and len(sim.persons()) >= 35  # the nearest walk off

@@ -118,7 +118,7 @@ test = "t2"
         ("seeds = [1]", "seeds = [2.5]", 3, "must be integers"),
         ("seeds = [1]", "seeds = [3000000000]", 3, "between 0 and 2147483647"),
         ('name = "v"', 'name = "../../escape"', 2, "must be a folder name"),
-        ('name = "v"', 'name = "v"\nnetwork = 5', 3, "network must be the name"),
+        ('name = "v"', 'name = "v"\nnetwork = 5', 3, "network must be a shipped network"),
         ('kind = "component-av"', "kind = 5", 6, "kind must be a string"),
         ('kind = "component-av"', 'kind = "component-av"\nsystem = 5', 7, "system must be"),
         ('kind = "component-av"', 'kind = "component-av"\nparams = "high"', 7, "must be a table"),

@@ -224,14 +224,14 @@ def test_a_sumo_error_marks_the_run_and_the_campaign_goes_on(tmp_path):
 def test_scenario_fixes_and_ranges_and_their_errors(tmp_path, capsys):
     text = _write(tmp_path, '[[run]]\ntest = "t2"\nscenario = { car_start = 20.0 }').read_text()
     p = tmp_path / "campaigns" / "s.toml"
-    p.write_text(text.replace("[tests]", "[scenario]\nped_start = [74.0, 75.0]\n\n[tests]"))
+    p.write_text(text.replace("[tests]", "[scenario]\nped_gap = [2.0, 3.0]\n\n[tests]"))
     summary = run_campaign(p, tmp_path / "ok")
     (r,) = summary["runs"]
-    assert r["scenario"]["car_start"] == 20.0 and 74.0 <= r["scenario"]["ped_start"] <= 75.0
+    assert r["scenario"]["car_start"] == 20.0 and 2.0 <= r["scenario"]["ped_gap"] <= 3.0
     assert RunLog.open(r["log"]).meta["scenario"] == r["scenario"]
     capsys.readouterr()
     for bad, needle in (
-        ("ped_start = [74.0, 99.0]", "between 73.0 and 77.0"),
+        ("ped_gap = [2.0, 99.0]", "between 1.0 and 5.0"),
         ("wind = 3", "wind"),
     ):
         p.write_text(text.replace("[tests]", f"[scenario]\n{bad}\n\n[tests]"))

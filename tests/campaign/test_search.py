@@ -209,7 +209,7 @@ BAD = [
     ),
     (
         "difficulty of the pedestrian",
-        'objective = "difficulty"\nparameters = { ped_start = [74.0, 77.0] }',
+        'objective = "difficulty"\nparameters = { ped_gap = [1.0, 4.0] }',
         {"run": 'test = "t2"', "sut": 'kind = "component-av"'},
         "objective",
         "[search] objective 'difficulty': case pedestrian does not measure it in sumo "
@@ -221,7 +221,7 @@ BAD = [
         {"run": 'test = "t2"', "sut": 'kind = "component-av"'},
         "parameters",
         "[search] parameters: 'visibility' is no numeric scenario parameter of case pedestrian "
-        "(it samples: car_start, ped_start)",
+        "(it samples: car_start, ped_gap)",
     ),
 ]
 

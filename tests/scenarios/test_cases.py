@@ -153,17 +153,17 @@ def test_each_seed_samples_the_scenario_and_the_same_seed_the_same():
     assert runs[0] == pedestrian.sample(1)  # deterministic
     assert len({tuple(sorted(r.items())) for r in runs}) == 30  # distinct seeds, distinct runs
     for r in runs:
-        assert 5.0 <= r["car_start"] <= 30.0 and 73.0 <= r["ped_start"] <= 77.0
+        assert 5.0 <= r["car_start"] <= 30.0 and 1.0 <= r["ped_gap"] <= 5.0
     # fixing one parameter leaves the others' draws alone; a range narrows the draw
     fixed = pedestrian.sample(7, {"car_start": 12.0})
-    assert fixed == {"car_start": 12.0, "ped_start": pedestrian.sample(7)["ped_start"]}
+    assert fixed == {"car_start": 12.0, "ped_gap": pedestrian.sample(7)["ped_gap"]}
     narrowed = [pedestrian.sample(s, {"car_start": [10.0, 11.0]})["car_start"] for s in (1, 2)]
     assert all(10.0 <= v <= 11.0 for v in narrowed)
 
 
 def test_scenario_values_are_checked():
     pedestrian = case("pedestrian")
-    with pytest.raises(SpecError, match="no scenario parameter 'speed'.*car_start, ped_start"):
+    with pytest.raises(SpecError, match="no scenario parameter 'speed'.*car_start, ped_gap"):
         pedestrian.sample(1, {"speed": 3})
     with pytest.raises(SpecError, match="between 5.0 and 30.0, not 99"):
         pedestrian.sample(1, {"car_start": [10, 99]})

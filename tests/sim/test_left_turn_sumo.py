@@ -28,7 +28,9 @@ from avtest.sim.sumo.left_turn import (
     PED_MAX_SPEED,
     ROUND_STEPS,
     cells_of,
+    left_turn_places,
 )
+from avtest.sim.sumo.places import RoadNetwork
 from avtest.sim.systems import make_sut
 
 from .writers import Recorder, campaign_log, round_starts
@@ -107,7 +109,8 @@ def test_sumo_default_yields_to_the_car_that_reached_the_stop_first(campaign):
     ]
     assert any(s["labels"]["ped"] == "crossing" for s in held)  # the pedestrian alone first
     for s in held:  # the car stands at its line, the system short of its path
-        assert s["testers"]["car"]["speed"] == 0.0 and s["testers"]["car"]["lane"] == "north_in_1"
+        car = s["testers"]["car"]
+        assert car["speed"] == 0.0 and car["lane"] == geometry["car_lanes"][0]
         assert s["sut"]["position"] < geometry["car_entry"]
     assert not any(s["sumo_collisions"] for s in log.steps)
 
@@ -238,12 +241,15 @@ def test_testers_keep_their_declared_limits_and_never_jump(campaign):
 
 
 def test_every_move_fits_in_a_round_and_the_testers_answer_the_stop_in_time(campaign):
-    cells = cells_of(NET_DIR)
-    seconds = cells.move_seconds()
-    assert max(seconds.values()) <= ROUND_STEPS * DT
-    # into the system's path within its full stop (a step to spare): it cannot go before
-    assert seconds["car far->conflict"] + DT <= MIN_STOP
-    assert seconds["ped away->crossing"] + DT <= MIN_STOP
+    network = RoadNetwork.open(NET_DIR)
+    places = left_turn_places(network)
+    assert len(places) == 4  # one left turn from each arm of the all-way stop
+    for place in places:
+        seconds = cells_of(network, place.ids).move_seconds()
+        assert max(seconds.values()) <= ROUND_STEPS * DT, place.id
+        # into the system's path within its full stop (a step to spare): it cannot go before
+        assert seconds["car far->conflict"] + DT <= MIN_STOP, place.id
+        assert seconds["ped away->crossing"] + DT <= MIN_STOP, place.id
     for run in campaign["runs"]:
         steps = RunLog.open(run["log"]).steps
         arrival = next(s for s in steps if s["labels"]["sys"] == "wait")

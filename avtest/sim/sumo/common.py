@@ -11,6 +11,7 @@ from typing import Any
 
 from avtest.errors import SimulationError
 from avtest.sim.engine import Grounding, Step
+from avtest.sim.sumo.places import Place, RoadNetwork
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command
 from avtest.sim.systems import is_own_driver
@@ -19,6 +20,8 @@ __all__ = [
     "SumoGrounding",
     "load_meta",
     "net_file",
+    "network_name",
+    "find_place",
     "sut_vehicle_type",
     "drive",
     "lane_table",
@@ -64,9 +67,56 @@ def load_meta(net_dir: Path) -> dict:
         raise SimulationError(f"network {net_dir.name} has no meta.json") from None
 
 
-def net_file(net_dir: Path) -> Path:
-    """The .net.xml of a network folder."""
-    return Path(net_dir) / f"{Path(net_dir).name}.net.xml"
+def net_file(network: Path) -> Path:
+    """The .net.xml of a network: the file itself, or the one of a network folder."""
+    path = Path(network)
+    if path.name.endswith(".net.xml"):
+        return path
+    return path / f"{path.name}.net.xml"
+
+
+def network_name(network: Path) -> str:
+    """A network's name: its folder's, or its file's without ``.net.xml``."""
+    return Path(network).name.removesuffix(".net.xml")
+
+
+@functools.lru_cache(maxsize=64)
+def _found(cls: type, network: RoadNetwork) -> list[Place] | None:
+    return cls.places(network)
+
+
+def find_place(cls: type, network: Path | None, place: str | None) -> Place | None:
+    """The place of a run of grounding ``cls`` on ``network``: the one named ``place``, else the
+    first usable one (None for a grounding without a finder); SimulationError naming the places
+    there is, or why none can be used."""
+    if network is None:
+        return None
+    found = _found(cls, RoadNetwork.open(net_file(network)))
+    if found is None:
+        if place is not None:
+            raise SimulationError(f"case {cls.case} does not choose places (place = {place!r})")
+        return None
+    name = network_name(network)
+    if place is None:
+        usable = [p for p in found if p.usable]
+        if usable:
+            return usable[0]
+        if not found:
+            raise SimulationError(f"network {name} has no place for case {cls.case}")
+        why = "; ".join(f"{p.id}: {', '.join(p.problems)}" for p in found)
+        raise SimulationError(f"network {name} has no usable place for case {cls.case} ({why})")
+    for p in found:
+        if p.id == place:
+            if not p.usable:
+                raise SimulationError(
+                    f"network {name}: place {place} cannot hold case {cls.case} "
+                    f"({', '.join(p.problems)})"
+                )
+            return p
+    have = ", ".join(p.id for p in found) or "none"
+    raise SimulationError(
+        f"network {name} has no place {place!r} for case {cls.case} (it has: {have})"
+    )
 
 
 @functools.lru_cache(maxsize=8)
@@ -230,11 +280,56 @@ class Standing:
 
 class SumoGrounding(Grounding):
     """A grounding on SUMO: a session on the run's network at SIM_STEP, DT-second discrete steps
-    of ``substeps`` SUMO steps; ``extra`` SUMO options of the case."""
+    of ``substeps`` SUMO steps; ``extra`` SUMO options of the case.
+
+    A grounding that finds its places on any network overrides :meth:`places` (its finder);
+    the run's place (``self.place``) is then chosen before the scenario is drawn, and the
+    scenario's ranges are narrowed to the place's."""
 
     simulator = "sumo"
     dt = DT
     extra: tuple[str, ...] = ()
+
+    def __init__(self, setup: Any):
+        self.place = find_place(type(self), setup.network, setup.place)
+        super().__init__(setup)
+
+    @classmethod
+    def places(cls, network: RoadNetwork) -> list[Place] | None:
+        """The places of this case on ``network``, usable or not, with why (None: the case
+        runs on its shipped network only, from its meta.json)."""
+        return None
+
+    @classmethod
+    def finds_places(cls) -> bool:
+        """Whether the grounding finds its places on any network (it overrides :meth:`places`)."""
+        return cls.places.__func__ is not SumoGrounding.places.__func__
+
+    def scenario_given(self) -> dict[str, Any]:
+        """The campaign's scenario values within the place's ranges (SimulationError naming the
+        place for a value that does not fit there)."""
+        given = dict(self.setup.scenario)
+        if self.place is None:
+            return given
+        for name, (low, high) in self.place.ranges.items():
+            value = given.get(name)
+            where = f"{self.case} at place {self.place.id}"
+            if value is None:
+                given[name] = [low, high]
+            elif isinstance(value, (int, float)) and not isinstance(value, bool):
+                if not low - 1e-9 <= value <= high + 1e-9:
+                    raise SimulationError(
+                        f"{where}: {name} = {value} does not fit there (it takes {low}..{high})"
+                    )
+            elif isinstance(value, (list, tuple)) and len(value) == 2:
+                lo, hi = max(low, value[0]), min(high, value[1])
+                if lo > hi:
+                    raise SimulationError(
+                        f"{where}: {name} in {list(value)} does not fit there "
+                        f"(it takes {low}..{high})"
+                    )
+                given[name] = [lo, hi]
+        return given
 
     @property
     def substeps(self) -> int:
@@ -258,7 +353,10 @@ class SumoGrounding(Grounding):
     collision_label = True
 
     def meta(self, sim: Any) -> dict:
-        return {"network": Path(self.setup.network).name, "backend": sim.backend}
+        keys = {"network": network_name(self.setup.network), "backend": sim.backend}
+        if self.place is not None:
+            keys["place"] = self.place.id
+        return keys
 
     def annotate(self, sim: SumoSession, step: Step) -> Step:
         """SUMO's collisions since the last discrete step (every SUMO step in between), in the

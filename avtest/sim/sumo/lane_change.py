@@ -1,4 +1,4 @@
-"""Example 3.3 in SUMO: the system under test merges from the left lane of ``two_lane`` between
+"""Example 3.3 in SUMO: the system under test merges from the left of two lanes between
 two tester cars driven by the winning-set + Monte Carlo strategy of Sec. 3.6
 (:func:`avtest.scenarios.lane_change.tester_strategy`).
 
@@ -6,8 +6,10 @@ The strategy plays on cells (:class:`LaneCells`: the cells of
 :func:`avtest.scenarios.lane_change.lane_change_game`, track TRACK unless the ``track`` option
 says otherwise):
 
-* lanes: the game's top lane (y = 1, where the system starts) is ``road_1`` (left), the target
-  lane (y = 2) is ``road_0`` (right), where the testers drive;
+* places (:func:`stretch_places`): two neighbouring car lanes of one edge of any network
+  (shipped: ``two_lane``, place ``road:0-1``);
+* lanes: the game's top lane (y = 1, where the system starts) is the place's left lane
+  (``road_1``), the target lane (y = 2) its right lane (``road_0``), where the testers drive;
 * cells: cell c covers [ORIGIN + c·cell, ORIGIN + (c+1)·cell) of the road (front bumpers); the
   system starts in cell -1, the testers in cells 0 and 1, the merge zone ends with cell TRACK;
 * time: one discrete step = ROUND seconds = ROUND / SIM_STEP SUMO steps; one cell per step is
@@ -65,7 +67,8 @@ from avtest.scenarios.lane_change import (
 )
 from avtest.sim.engine import RunSetup, Step
 from avtest.sim.groundings import register
-from avtest.sim.sumo.common import SIM_STEP, SumoGrounding, load_meta
+from avtest.sim.sumo.common import SIM_STEP, SumoGrounding
+from avtest.sim.sumo.places import Place, RoadNetwork
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command, Observation
 from avtest.sim.views import MergeView
@@ -95,7 +98,6 @@ ROLLOUTS = 200  # the strategy's rollouts per decision (as ``avtest strategy``)
 HOLD = 2  # steps run after the objective is observed
 MAX_STEPS = 40
 TOP, TARGET = 1, 2  # the game's lanes
-LANE_INDEX = {TOP: 1, TARGET: 0}  # the game's lane → SUMO's lane index on ``two_lane``
 TESTERS = ("t1", "t2")
 SUMO_LANE_CHANGES = 1621  # SUMO's default lane-change mode: safe changes, speed adapted
 # no collision at a gap below minGap; lane changes take no time (the diagonal move)
@@ -132,7 +134,7 @@ class MergeGeometry:
 
 
 class LaneCells:
-    """Discrete cells and lanes ↔ positions and lanes on ``two_lane``."""
+    """Discrete cells and lanes ↔ positions and lanes on the place's edge."""
 
     def __init__(self, lanes: dict[int, str], track: int = TRACK, cell: float = 14.0):
         self.lanes = lanes  # game lane → SUMO lane id
@@ -241,15 +243,28 @@ class LaneChangeGrounding(SumoGrounding):
         self.rollouts = self.library_case.parameter("rollouts", rollouts)
         self.geo = MergeGeometry.from_scenario(self.scenario)
 
+    @classmethod
+    def places(cls, network: RoadNetwork) -> list[Place]:
+        """Every pair of neighbouring car lanes of an edge (:func:`stretch_places`)."""
+        return stretch_places(network)
+
     def start(self, sim: SumoSession) -> dict:
-        car = load_meta(self.setup.network)["car"]
-        right, left = car["lanes"]  # road_0, road_1
+        ids = self.place.ids
+        right, left = ids["lanes"]  # the target lane, the system's
+        needed = ORIGIN + (self.track + 1) * self.geo.cell
+        if needed > ids["length"] + 1e-9:
+            raise SimulationError(
+                f"lane change at place {self.place.id}: a merge zone of track {self.track} at "
+                f"{self.geo.cruise} m/s needs {round(needed, 1)} m of road, the edge has "
+                f"{ids['length']} m"
+            )
+        self.lane_index = {TOP: ids["lane_indexes"][1], TARGET: ids["lane_indexes"][0]}
         self.cells = LaneCells({TOP: left, TARGET: right}, self.track, self.geo.cell)
         structure = self.setup.structure
         self.game = objective_game(self.track, run_objective(structure))
         factory = self.library_case.strategy(self.strategy_name)
         self.strategy = factory(self.game, self.setup.seed, self.rollouts)
-        self._place_cars(sim, car["route"])
+        self._place_cars(sim, ids["route"])
         self.motion = StepMotion(sim, ("ego", *TESTERS))
         self.commanded = self.game.initial[1]  # the testers' cells at the next step
         self.execution: list[tuple[Cell, Cell]] = []  # the game's rounds (s_k, t_k)
@@ -302,10 +317,12 @@ class LaneChangeGrounding(SumoGrounding):
             "tester", max_speed=g.cruise, accel=TESTER_ACCEL, decel=TESTER_DECEL, **exact
         )
         start = self.cells.position(-1, g.sut_at)
-        sim.add_vehicle("ego", route, "sut", start, g.cruise, depart_lane=str(LANE_INDEX[TOP]))
+        sim.add_vehicle("ego", route, "sut", start, g.cruise, depart_lane=str(self.lane_index[TOP]))
         for i, name in enumerate(TESTERS):
             at = self.cells.position(i, g.stop_at(name))
-            sim.add_vehicle(name, route, "tester", at, 0.0, depart_lane=str(LANE_INDEX[TARGET]))
+            sim.add_vehicle(
+                name, route, "tester", at, 0.0, depart_lane=str(self.lane_index[TARGET])
+            )
         sim.step()
         for vid in ("ego", *TESTERS):
             if vid not in sim.vehicles():
@@ -530,7 +547,7 @@ class LaneChangeGrounding(SumoGrounding):
         self.motion = StepMotion(sim, ("ego", *TESTERS))
         for j in range(self.substeps):
             if merge and j == self.substeps - 1:  # the diagonal move: at the end of the step
-                sim.ts.vehicle.changeLane("ego", LANE_INDEX[lane], ROUND)
+                sim.ts.vehicle.changeLane("ego", self.lane_index[lane], ROUND)
             sim.step()
             self.motion.sample(sim)
             self._ask_to_merge(sim)
@@ -542,7 +559,7 @@ class LaneChangeGrounding(SumoGrounding):
             return
         if float(sim.ts.vehicle.getLanePosition("ego")) >= ORIGIN:
             sim.ts.vehicle.setLaneChangeMode("ego", SUMO_LANE_CHANGES)
-            sim.ts.vehicle.changeLane("ego", LANE_INDEX[TARGET], 3600.0)
+            sim.ts.vehicle.changeLane("ego", self.lane_index[TARGET], 3600.0)
             self.asked_to_merge = True
 
 
@@ -578,3 +595,38 @@ def _keep_pace(game: TurnGame, s: Cell, t: Cell) -> Cell:
     the system's cell, else stay."""
     options = list(game.tester_moves(s, t))
     return options[-1] if options else t
+
+
+CRUISE_RANGE = (6.0, 7.5)  # the case's range of the merge zone's speed (m/s)
+
+
+def stretch_places(network: RoadNetwork) -> list[Place]:
+    """The lane change's places: two neighbouring lanes for cars on one edge (the system starts
+    in the left one, the testers drive in the right one), as long as a merge zone of the
+    default track TRACK at the zone's speed needs (ORIGIN + (TRACK + 1) cells of 2 s of it); a
+    shorter edge narrows the speeds, or is listed with why it is too short."""
+    found = []
+    for edge in network.edges():
+        lanes = network.vehicle_lanes(edge)
+        length = round(edge.getLength(), 3)
+        for right, left in zip(lanes, lanes[1:]):
+            ident = f"{edge.getID()}:{right.getIndex()}-{left.getIndex()}"
+            why = (
+                f"edge {edge.getID()}, {length} m: the system merges from lane {left.getID()} "
+                f"into {right.getID()}"
+            )
+            fastest = (length - ORIGIN) / ((TRACK + 1) * ROUND)
+            problems, ranges = [], {}
+            if fastest < CRUISE_RANGE[0]:
+                needed = ORIGIN + (TRACK + 1) * ROUND * CRUISE_RANGE[0]
+                problems.append(f"{length} m long; a merge zone needs {round(needed, 1)} m")
+            else:
+                ranges["cruise"] = (CRUISE_RANGE[0], round(min(CRUISE_RANGE[1], fastest), 3))
+            ids = {
+                "route": [edge.getID()],
+                "lanes": [right.getID(), left.getID()],
+                "lane_indexes": [right.getIndex(), left.getIndex()],
+                "length": length,
+            }
+            found.append(Place("lane_change", ident, why, ids, ranges, tuple(problems)))
+    return found

@@ -88,11 +88,9 @@ a tester may stay in the system's path), the case's parameters.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from avtest.errors import AvtestError, SimulationError
@@ -113,11 +111,10 @@ from avtest.sim.sumo.common import (
     drive,
     front_entry,
     line_hold_type,
-    load_meta,
-    net_file,
     release_from_line,
     sut_vehicle_type,
 )
+from avtest.sim.sumo.places import Place, RoadNetwork, distance_to_polygon
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command, Observation
 from avtest.sim.views import ConflictView, Obstacle
@@ -141,9 +138,6 @@ __all__ = [
 ROUND_STEPS = 8  # discrete steps per game round (2 s): the slowest move fits (move_seconds)
 SETTLE_STEPS = 4  # steps with the turn done and both testers gone before the run ends
 CONFLICT_ROUNDS = lt.CONFLICT_ROUNDS  # rounds a tester may stay in the system's path
-SUT_APPROACH = "south"  # the arm the system comes from
-SUT_EXIT = "west"  # its left turn's exit arm
-CAR_FROM, CAR_TO = "north", "south"  # the oncoming tester car goes straight
 SUT_TOP_SPEED = 10.0  # m/s, the system's vehicle type's top speed
 SUT_HALF = 0.9  # half the width of SUMO's default car
 CAR_HALF = 0.9  # … and of the tester car
@@ -189,6 +183,7 @@ class LeftTurnCells:
     car_entry: float  # metres along the system's route where it enters the car's path
     ped_entry: float  # … and the pedestrian's
     conflict_rounds: int = CONFLICT_ROUNDS
+    ped_forward: bool = True  # the pedestrian walks the crossing's lane forward
 
     @property
     def car_hold(self) -> float:
@@ -229,7 +224,7 @@ class LeftTurnCells:
         start), minus that plus the walking area's nominal length; after it, past the crossing's
         length."""
         if lane == self.crossing_lane:
-            return lane_pos
+            return lane_pos if self.ped_forward else self.crossing_length - lane_pos
         if lane == self.ped_corner:
             return -lane_pos
         if lane == self.ped_sidewalk:
@@ -319,27 +314,19 @@ def _modes(idle: str, busy: str, rounds: int) -> list[tuple[str, int]]:
     return [(idle, 0)] + [(busy, k) for k in range(1, rounds + 1)] + [("gone", 0)]
 
 
-@functools.lru_cache(maxsize=4)
-def cells_of(net_dir: Path) -> LeftTurnCells:
-    """The cells on a four-way network (ids from meta.json, geometry from the .net.xml)."""
-    import sumolib
-
-    meta = load_meta(net_dir)
-    try:
-        arms = meta["approaches"]
-        sut_in, sut_out = arms[SUT_APPROACH], arms[SUT_EXIT]
-        car_in, car_out = arms[CAR_FROM], arms[CAR_TO]
-    except KeyError as e:
-        raise SimulationError(f"network {net_dir.name}: meta.json has no approach {e}") from None
-    net = sumolib.net.readNet(str(net_file(net_dir)), withInternal=True)
-    sut_via, car_via = _via(net, sut_in, sut_out, net_dir), _via(net, car_in, car_out, net_dir)
+def cells_of(network: RoadNetwork, ids: dict[str, Any]) -> LeftTurnCells:
+    """The cells of a left-turn place (``ids`` from :func:`left_turn_places`), geometry from the
+    network."""
+    net = network.net
+    sut_in, sut_out, car = ids["sut_in"], ids["sut_out"], ids["car"]
+    where = f"network {network.name}, place {ids['id']}"
+    sut_via, car_via = ids["sut_via"], ids["car_via"]
     stop_line = net.getLane(sut_in["in_lane"]).getLength()
-    crossing = net.getLane(sut_out["crossing"] + "_0")
+    crossing = net.getLane(ids["crossing"] + "_0")
     turn, car_lane = net.getLane(sut_via), net.getLane(car_via)
-    corner = _corner(net_file(net_dir), crossing.getEdge().getID(), sut_out["out"], net_dir)
+    corner = ids["corner"]
 
     def entry(shape: Any, clearance: float) -> float:
-        where = f"network {net_dir.name}: the left turn"
         return round(stop_line + front_entry(turn, shape, clearance, SUT_HALF, where), 3)
 
     return LeftTurnCells(
@@ -347,46 +334,152 @@ def cells_of(net_dir: Path) -> LeftTurnCells:
         sut_via=sut_via,
         stop_line=stop_line,
         exit_lane=sut_out["out_lane"],
-        car_route=(car_in["in"], car_out["out"]),
-        car_lanes=(car_in["in_lane"], car_via, car_out["out_lane"]),
+        car_route=(car["in"], car["out"]),
+        car_lanes=(car["in_lane"], car_via, car["out_lane"]),
         car_via_length=car_lane.getLength(),
         car_cross=_nearest(car_lane, turn.getShape()),
-        car_stop_line=net.getLane(car_in["in_lane"]).getLength(),
+        car_stop_line=net.getLane(car["in_lane"]).getLength(),
         crossing_lane=crossing.getID(),
         crossing_length=crossing.getLength(),
         ped_corner=corner,
         ped_corner_length=net.getLane(corner).getLength(),
-        ped_sidewalk=f"{sut_out['out']}_{meta.get('sidewalk_lane_index', 0)}",
+        ped_sidewalk=ids["sidewalk"],
         ped_walk=(sut_out["out"], sut_out["in"]),
         ped_arrival=round(net.getEdge(sut_out["in"]).getLength() - 1.0, 3),
-        ped_zone=_ped_zone(crossing, net.getLane(sut_out["out_lane"])),
+        ped_zone=_ped_zone(crossing, net.getLane(sut_out["out_lane"]), ids["ped_forward"]),
+        ped_forward=ids["ped_forward"],
         car_entry=entry(car_lane.getShape(), CAR_HALF + CAR_MARGIN),
         ped_entry=entry(crossing.getShape(), crossing.getWidth() / 2),
     )
 
 
-def _via(net: Any, a: dict, b: dict, net_dir: Path) -> str:
-    """The internal lane from arm ``a``'s approach lane into arm ``b``'s exit."""
-    for c in net.getEdge(a["in"]).getOutgoing().get(net.getEdge(b["out"]), []):
-        if c.getFromLane().getID() == a["in_lane"]:
-            return c.getViaLaneID()
-    raise SimulationError(f"network {net_dir.name}: no lane from {a['in']} to {b['out']}")
+def left_turn_places(network: RoadNetwork) -> list[Place]:
+    """The left turn's places: at a junction, an approach whose car lane turns left into an exit
+    arm with a pedestrian crossing, facing an approach whose car lane goes straight across the
+    turn (the oncoming tester car), at an all-way stop (the tester car waits at its line by
+    SUMO's all-way-stop rule; the system stops at its line). Listed with why not where a part
+    is missing or the junction has another right-of-way rule."""
+    found = []
+    for node in sorted(network.net.getNodes(), key=lambda n: n.getID()):
+        for approach in sorted(node.getIncoming(), key=lambda e: e.getID()):
+            if approach.getFunction() or not network.vehicle_lanes(approach):
+                continue
+            for from_lane, via, exit_edge in network.connections(approach, "l"):
+                found.append(_left_turn_place(network, node, from_lane, via, exit_edge))
+    return found
 
 
-def _corner(path: Path, crossing: str, sidewalk: str, net_dir: Path) -> str:
-    """The walking area's lane between the edge ``sidewalk`` and the ``crossing`` (from the
-    pedestrian connections of the .net.xml)."""
-    import xml.etree.ElementTree as ET
+def _reverse(edge: Any) -> Any | None:
+    """The edge back along ``edge`` (from its end to its start), if the network has one."""
+    for e in edge.getToNode().getOutgoing():
+        if e.getToNode() is edge.getFromNode() and not e.getFunction():
+            return e
+    return None
 
-    near: dict[str, set[str]] = {}
-    for c in ET.parse(path).getroot().iter("connection"):
-        a, b = c.get("from", ""), c.get("to", "")
-        near.setdefault(a, set()).add(b)
-        near.setdefault(b, set()).add(a)
-    for area, others in sorted(near.items()):
-        if area.startswith(":") and crossing in others and sidewalk in others:
-            return f"{area}_0"
-    raise SimulationError(f"network {net_dir.name}: no walking area next to {crossing}")
+
+def _left_turn_place(
+    network: RoadNetwork, node: Any, from_lane: Any, via: Any, exit_edge: Any
+) -> Place:
+    approach = from_lane.getEdge()
+    ident = f"{node.getID()}:{approach.getID()}->{exit_edge.getID()}"
+    kind = node.getType()
+    why = (
+        f"junction {node.getID()} ({kind}): a car on {approach.getID()} turns left into "
+        f"{exit_edge.getID()}"
+    )
+    problems = []
+    if kind != "allway_stop":
+        problems.append(
+            f"the junction is {kind}; the tester car waits at its line by the all-way-stop rule "
+            "(allway_stop needed)"
+        )
+    approach_back, exit_back = _reverse(approach), _reverse(exit_edge)
+    oncoming = _oncoming(network, node, approach, approach_back)
+    if oncoming is None:
+        problems.append("no oncoming car lane goes straight across the turn")
+    crossing = next((c for c in network.crossings() if exit_edge in c.getCrossingEdges()), None)
+    if crossing is None:
+        problems.append(f"no crossing over the exit {exit_edge.getID()}")
+    sidewalk = network.sidewalk(exit_edge)
+    corner = None if crossing is None else _corner(network, node, sidewalk)
+    if exit_back is None or corner is None:
+        problems.append(f"no sidewalk on {exit_edge.getID()} leads to its crossing")
+    ids: dict[str, Any] = {"id": ident, "junction": node.getID()}
+    ranges: dict[str, tuple[float, float]] = {}
+    if not problems:
+        car_lane, car_via, car_out = oncoming
+        crossing_lane = crossing.getLanes()[0]
+        corner_shape = network.net.getLane(corner).getShape()
+        start, end = crossing_lane.getShape()[0], crossing_lane.getShape()[-1]
+        ids.update(
+            sut_in=_arm(approach, from_lane, approach_back),
+            sut_out=_arm(exit_back, network.vehicle_lanes(exit_back)[0], exit_edge),
+            car=_arm(car_lane.getEdge(), car_lane, car_out),
+            sut_via=via.getID(),
+            car_via=car_via.getID(),
+            crossing=crossing.getID(),
+            corner=corner,
+            sidewalk=sidewalk.getID(),
+            ped_forward=distance_to_polygon(tuple(start), corner_shape)
+            <= distance_to_polygon(tuple(end), corner_shape),
+        )
+        problems += _approach_problems(from_lane, car_lane, ranges)
+    return Place("left_turn", ident, why, ids, ranges, tuple(problems))
+
+
+def _arm(edge_in: Any, lane_in: Any, edge_out: Any) -> dict[str, str]:
+    """An arm of the junction as the cells read it: its approach edge and lane, its exit edge
+    and exit lane (the exit's first car lane)."""
+    return {
+        "in": edge_in.getID(),
+        "in_lane": lane_in.getID(),
+        "out": edge_out.getID(),
+        "out_lane": RoadNetwork.vehicle_lanes(edge_out)[0].getID(),
+    }
+
+
+def _oncoming(network: RoadNetwork, node: Any, approach: Any, back: Any) -> tuple | None:
+    """The oncoming tester car's (lane, internal lane, exit): straight on into ``back``, the
+    edge back along the system's approach."""
+    if back is None:
+        return None
+    for edge in sorted(node.getIncoming(), key=lambda e: e.getID()):
+        if edge is approach or edge.getFunction():
+            continue
+        for lane, car_via, to_edge in network.connections(edge, "s"):
+            if to_edge is back:
+                return lane, car_via, to_edge
+    return None
+
+
+def _corner(network: RoadNetwork, node: Any, sidewalk: Any) -> str | None:
+    """The walking area where the exit's sidewalk ``sidewalk`` meets the junction."""
+    if sidewalk is None:
+        return None
+    start = tuple(sidewalk.getShape()[0])
+    areas = network.walking_areas(node)
+    area = min(areas, key=lambda w: distance_to_polygon(start, w.getShape()), default=None)
+    return None if area is None else area.getID()
+
+
+def _approach_problems(from_lane: Any, car_lane: Any, ranges: dict) -> list[str]:
+    """Whether the system's and the tester car's approaches are long enough; the system's start
+    range (into ``ranges``)."""
+    problems = []
+    high = min(SUT_START_RANGE[1], from_lane.getLength() - CAR_LENGTH)
+    if high < SUT_START_RANGE[0]:
+        problems.append(
+            f"the approach is {round(from_lane.getLength(), 1)} m; the case needs "
+            f"{SUT_START_RANGE[0] + CAR_LENGTH} m"
+        )
+    else:
+        ranges["sut_start"] = (SUT_START_RANGE[0], round(high, 3))
+    if car_lane.getLength() < CAR_LENGTH + CAR_LINE_GAP:
+        problems.append(f"the oncoming approach is {round(car_lane.getLength(), 1)} m")
+    return problems
+
+
+SUT_START_RANGE = (20.0, 45.0)  # the case's range of the system's start before its stop line
 
 
 def _nearest(lane: Any, path: Any) -> float:
@@ -404,9 +497,13 @@ def _nearest(lane: Any, path: Any) -> float:
     return round(best / GEOMETRY_SAMPLES, 3)
 
 
-def _ped_zone(crossing: Any, exit_lane: Any) -> tuple[float, float]:
-    """The positions on the crossing that are over the exit lane."""
+def _ped_zone(crossing: Any, exit_lane: Any, forward: bool = True) -> tuple[float, float]:
+    """The positions along the pedestrian's walk on the crossing (from the kerb it starts at:
+    the crossing's start when it walks it ``forward``, else its end) that are over the exit
+    lane."""
     (cx0, cy0), (cx1, cy1) = crossing.getShape()[0], crossing.getShape()[-1]
+    if not forward:
+        (cx0, cy0), (cx1, cy1) = (cx1, cy1), (cx0, cy0)
     length = math.hypot(cx1 - cx0, cy1 - cy0)
     qx, qy = exit_lane.getShape()[0]
     middle = ((qx - cx0) * (cx1 - cx0) + (qy - cy0) * (cy1 - cy0)) / length
@@ -440,10 +537,17 @@ class LeftTurnGrounding(SumoGrounding):
     max_steps = 400
     extra = DETERMINISTIC_PEDESTRIANS
 
+    @classmethod
+    def places(cls, network: RoadNetwork) -> list[Place]:
+        """Every left turn with an oncoming lane and a crossing on its exit
+        (:func:`left_turn_places`)."""
+        return left_turn_places(network)
+
     def start(self, sim: SumoSession) -> dict:
         rounds = self.library_case.parameter("conflict_rounds", self.options.get("conflict_rounds"))
         rollouts = self.library_case.parameter("rollouts", self.options.get("rollouts"))
-        self.cells = dataclasses.replace(cells_of(Path(self.setup.network)), conflict_rounds=rounds)
+        cells = cells_of(RoadNetwork.open(self.net_file), self.place.ids)
+        self.cells = dataclasses.replace(cells, conflict_rounds=rounds)
         seed = self.setup.seed
         t0 = time.perf_counter()  # solving the game is the strategy's offline synthesis
         self.objective = run_objective(self.setup.structure)

@@ -1,0 +1,290 @@
+"""Places on a SUMO network where a case can be grounded, found from the network's geometry.
+
+A *place* is where one case's actors go on one network: the crossing and the approach of the
+pedestrian case, the junction and the arms of a left turn, the stretch of road of a lane change.
+Each SUMO grounding finds its places with its classmethod ``places(network)`` (the *finder*:
+from the lanes, junctions, crossings and walking areas of the ``.net.xml``, never from
+per-network metadata) and reads what it needs at run time from the place's ``ids``. A place the
+finder sees but cannot use (an approach too short, a crossing without sidewalks on both sides)
+is listed with its ``problems``, so a campaign can say why before it runs.
+
+:class:`RoadNetwork` is a network read once per process (sumolib, internal lanes and pedestrian
+connections), keyed by the file's path, size and modification time.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from avtest.errors import SimulationError
+
+__all__ = [
+    "Place",
+    "RoadNetwork",
+    "resolve_net_file",
+    "strip_span",
+    "walking_path_length",
+    "unit",
+    "side_of",
+]
+
+Point = tuple[float, float]
+
+#: samples per metre where a search runs along a lane's shape
+SAMPLES_PER_METRE = 20
+#: SUMO's POSITION_EPS: shorter extensions of a walking-area path are left out
+POSITION_EPS = 0.1
+
+
+@dataclass(frozen=True)
+class Place:
+    """One place of a case on a network: its ``id`` (unique per case and network), what is
+    there (``why``, one line), the ids and positions its grounding reads (``ids``, JSON), the
+    ranges of the case's scenario parameters that fit the place (``ranges``: name → [low,
+    high]) and, when it cannot be used, why (``problems``)."""
+
+    case: str
+    id: str
+    why: str
+    ids: dict[str, Any] = field(default_factory=dict)
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
+    problems: tuple[str, ...] = ()
+
+    @property
+    def usable(self) -> bool:
+        """No problem stops a run here."""
+        return not self.problems
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "case": self.case,
+            "id": self.id,
+            "why": self.why,
+            "usable": self.usable,
+            "problems": list(self.problems),
+            "ranges": {k: list(v) for k, v in self.ranges.items()},
+            "ids": self.ids,
+        }
+
+
+def resolve_net_file(network: str | Path) -> Path:
+    """The ``.net.xml`` of ``network``: the file itself, or ``<folder>/<folder name>.net.xml``
+    for a network folder (the shipped layout); SimulationError when there is none."""
+    path = Path(network)
+    if path.is_dir():
+        path = path / f"{path.name}.net.xml"
+    if not path.is_file():
+        raise SimulationError(f"network {network}: no such .net.xml file")
+    return path
+
+
+_OPENED: dict[tuple[str, int, int], RoadNetwork] = {}
+
+
+class RoadNetwork:
+    """A SUMO network read with sumolib (internal lanes, crossings and walking areas)."""
+
+    def __init__(self, path: Path, net: Any):
+        self.path = path
+        self.net = net
+        self.name = path.name.removesuffix(".net.xml")
+
+    @classmethod
+    def open(cls, network: str | Path) -> RoadNetwork:
+        """The network of a ``.net.xml`` (or a network folder), read once per process while the
+        file is unchanged; SimulationError for a missing or unreadable file."""
+        path = resolve_net_file(network).resolve()
+        stat = path.stat()
+        key = (str(path), stat.st_size, stat.st_mtime_ns)
+        opened = _OPENED.get(key)
+        if opened is None:
+            import sumolib
+
+            try:
+                net = sumolib.net.readNet(
+                    str(path), withInternal=True, withPedestrianConnections=True
+                )
+            except Exception as e:  # sumolib raises many kinds on a foreign file
+                raise SimulationError(
+                    f"network {path}: not a readable SUMO network ({e})"
+                ) from None
+            if len(_OPENED) >= 8:
+                _OPENED.pop(next(iter(_OPENED)))
+            opened = _OPENED[key] = cls(path, net)
+        return opened
+
+    # --- what the finders ask ------------------------------------------------------------------
+
+    def edges(self) -> list[Any]:
+        """The normal edges (no internal, crossing or walking-area edges), sorted by id."""
+        return sorted(
+            (e for e in self.net.getEdges(withInternal=False) if not e.getFunction()),
+            key=lambda e: e.getID(),
+        )
+
+    def crossings(self) -> list[Any]:
+        """The pedestrian crossings, sorted by id."""
+        return sorted(
+            (e for e in self.net.getEdges(withInternal=True) if e.getFunction() == "crossing"),
+            key=lambda e: e.getID(),
+        )
+
+    def walking_areas(self, node: Any) -> list[Any]:
+        """The walking-area lanes of a junction."""
+        return [
+            e.getLanes()[0]
+            for e in self.net.getEdges(withInternal=True)
+            if e.getFunction() == "walkingarea" and e.getFromNode() is node
+        ]
+
+    @staticmethod
+    def vehicle_lanes(edge: Any) -> list[Any]:
+        """The lanes of an edge a passenger car may use, right to left."""
+        return [lane for lane in edge.getLanes() if lane.allows("passenger")]
+
+    @staticmethod
+    def sidewalk(edge: Any) -> Any | None:
+        """The edge's sidewalk: a lane for pedestrians and not for cars (None: it has none)."""
+        for lane in edge.getLanes():
+            if lane.allows("pedestrian") and not lane.allows("passenger"):
+                return lane
+        return None
+
+    def straight_connections(self, edge: Any) -> list[tuple[Any, Any, Any]]:
+        """(from lane, internal lane, to edge) of every straight connection out of ``edge``
+        from a lane cars may use."""
+        return self.connections(edge, "s")
+
+    def connections(self, edge: Any, direction: str) -> list[tuple[Any, Any, Any]]:
+        """(from lane, internal lane, to edge) of every connection out of ``edge`` in SUMO's
+        ``direction`` ("s" straight, "l" left, "r" right, …) from a lane cars may use."""
+        out = []
+        for to_edge, connections in sorted(
+            edge.getOutgoing().items(), key=lambda item: item[0].getID()
+        ):
+            if to_edge.getFunction():
+                continue
+            for c in connections:
+                if c.getDirection() != direction or not c.getFromLane().allows("passenger"):
+                    continue
+                if not c.getToLane().allows("passenger"):
+                    continue
+                via = c.getViaLaneID()
+                if via:
+                    out.append((c.getFromLane(), self.net.getLane(via), to_edge))
+        return out
+
+
+# --- plane geometry ------------------------------------------------------------------------------
+
+
+def unit(a: Point, b: Point) -> Point:
+    """The unit vector from a to b."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    n = math.hypot(dx, dy)
+    if n == 0:
+        raise SimulationError(f"a zero-length segment at {a}")
+    return dx / n, dy / n
+
+
+def side_of(origin: Point, direction: Point, p: Point) -> float:
+    """Positive when ``p`` is left of the line through ``origin`` along ``direction``, negative
+    when right (the cross product)."""
+    return direction[0] * (p[1] - origin[1]) - direction[1] * (p[0] - origin[0])
+
+
+def _at(shape: Sequence[Point], offset: float) -> tuple[Point, Point]:
+    """The point at ``offset`` metres along a polyline and the direction of its segment."""
+    remaining = offset
+    for a, b in zip(shape, shape[1:]):
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        if length == 0:
+            continue
+        if remaining <= length:
+            t = remaining / length
+            return (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])), unit(a, b)
+        remaining -= length
+    a, b = shape[-2], shape[-1]
+    return b, unit(a, b)
+
+
+def shape_length(shape: Sequence[Point]) -> float:
+    """The length of a polyline."""
+    return sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(shape, shape[1:]))
+
+
+def strip_span(
+    lane: Any, a: Point, b: Point, half_width: float
+) -> tuple[float, float, float] | None:
+    """Where the centre line of ``lane`` (a sumolib lane) runs through the strip of the segment
+    a→b widened by ``half_width`` to each side (a crossing's area): (first, last) offsets on the
+    lane in its own metres (SUMO's lane length, which may differ from the drawn shape's) and the
+    distance from a to the point nearest the strip's centre line; None when it never does."""
+    shape = [tuple(p) for p in lane.getShape()]
+    drawn = shape_length(shape)
+    if drawn == 0:
+        return None
+    scale = lane.getLength() / drawn
+    u = unit(a, b)
+    length = math.hypot(b[0] - a[0], b[1] - a[1])
+    inside: list[tuple[float, float]] = []  # (lane offset, along the strip)
+    for i in range(int(drawn * SAMPLES_PER_METRE) + 1):
+        d = min(i / SAMPLES_PER_METRE, drawn)
+        p, _ = _at(shape, d)
+        along = (p[0] - a[0]) * u[0] + (p[1] - a[1]) * u[1]
+        across = abs(side_of(a, u, p))
+        if across <= half_width and 0.0 <= along <= length:
+            inside.append((d * scale, along))
+    if not inside:
+        return None
+    middle = min(inside, key=lambda item: abs(item[0] - (inside[0][0] + inside[-1][0]) / 2))
+    return round(inside[0][0], 3), round(inside[-1][0], 3), round(middle[1], 3)
+
+
+def walking_path_length(
+    from_shape: Sequence[Point],
+    from_forward: bool,
+    to_shape: Sequence[Point],
+    to_forward: bool,
+    area_width: float,
+) -> float:
+    """The length of the path SUMO's striping model walks across a walking area, from the end of
+    the lane ``from_shape`` (walked forward: its last point; backward: its first) to the start
+    of ``to_shape``: the straight segment between them, each end first extended along its lane
+    by a quarter of their distance (at most half the area's width), as SUMO builds it. A
+    pedestrian's position on the walking area is measured along this path."""
+    from_shape, to_shape = list(from_shape), list(to_shape)
+    if from_forward:
+        start, direction = from_shape[-1], unit(from_shape[-2], from_shape[-1])
+    else:
+        start, direction = from_shape[0], unit(from_shape[1], from_shape[0])
+    if to_forward:
+        end, into = to_shape[0], unit(to_shape[0], to_shape[1])
+    else:
+        end, into = to_shape[-1], unit(to_shape[-1], to_shape[-2])
+    extend = min(math.dist(start, end) / 4, area_width / 2)
+    if extend <= POSITION_EPS:
+        return math.dist(start, end)
+    p1 = (start[0] + extend * direction[0], start[1] + extend * direction[1])
+    p2 = (end[0] - extend * into[0], end[1] - extend * into[1])
+    return extend + math.dist(p1, p2) + extend
+
+
+def distance_to_polygon(p: Point, polygon: Iterable[Point]) -> float:
+    """The distance from a point to a closed polygon's boundary (0 inside it)."""
+    from sumolib.geomhelper import distancePointToPolygon, isWithin
+
+    polygon = [tuple(q) for q in polygon]
+    if len(polygon) >= 3 and isWithin(p, polygon):
+        return 0.0
+    return float(distancePointToPolygon(p, polygon))
+
+
+def network_mtime(path: Path) -> int:
+    """The file's modification time in nanoseconds (part of every cache key of a network)."""
+    return os.stat(path).st_mtime_ns
