@@ -242,8 +242,17 @@ def _cmd_networks(args: argparse.Namespace) -> int:
             print(path)
         return 0
     if args.name is None:
-        raise _UsageError("networks show needs a network name")
-    print(networks.show(args.name, plot_png=args.plot, as_json=args.json))
+        raise _UsageError(f"networks {args.action} needs a network: a shipped name or a .net.xml")
+    if args.action == "find":
+        if args.place is not None or args.plot is not None:
+            raise _UsageError("networks find lists places; draw one with networks show --place")
+        print(networks.find(args.name, case=args.case, as_json=args.json))
+        return 0
+    print(
+        networks.show(
+            args.name, plot_png=args.plot, as_json=args.json, place=args.place, case=args.case
+        )
+    )
     return 0
 
 
@@ -763,17 +772,25 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "networks",
-        help="build and show the SUMO road networks that ship in avtest/networks/",
+        help="find where each case can run on a SUMO network; build and show networks",
         description=(
-            "build: run the netconvert of the eclipse-sumo wheel on a network's plain-XML "
-            "sources (all networks without NAME); show: its edges, lanes, junctions and "
-            "crossings, and with --plot a drawing."
+            "find: list the places of each case on a network (a shipped name or any "
+            ".net.xml), usable or not, and why: crossings for the pedestrian, all-way-stop "
+            "left turns with an oncoming lane and an exit crossing for the left turn, two "
+            "neighbouring car lanes for the lane change. show: a network's edges, lanes, "
+            "junctions and crossings (with --place: one place's ids), and with --plot a "
+            "drawing (the place highlighted). build: run the netconvert of the eclipse-sumo "
+            "wheel on a shipped network's plain-XML sources (all networks without NAME)."
         ),
     )
-    p.add_argument("action", choices=["build", "show"])
-    p.add_argument("name", nargs="?", metavar="NAME", help="network, e.g. crosswalk")
+    p.add_argument("action", choices=["find", "show", "build"])
+    p.add_argument(
+        "name", nargs="?", metavar="NET", help="a shipped network (e.g. crosswalk) or a .net.xml"
+    )
+    p.add_argument("--case", metavar="CASE", help="find/show: only this case's places")
+    p.add_argument("--place", metavar="ID", help="show: this place (ids from networks find)")
     p.add_argument("--plot", metavar="PNG", help="show: draw the network to this PNG file")
-    p.add_argument("--json", action="store_true", help="show: print one JSON object")
+    p.add_argument("--json", action="store_true", help="find/show: print one JSON object")
     p.set_defaults(func=_cmd_networks)
 
     p = sub.add_parser(

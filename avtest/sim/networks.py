@@ -169,18 +169,33 @@ def build(name: str | None = None, out_dir: str | Path | None = None) -> list[Pa
     return written
 
 
-def _read_net(name: str) -> Any:
-    import sumolib
+def network_file(network: str | Path) -> Path:
+    """The ``.net.xml`` a user names: a path to one (or to a network folder), else the name of a
+    shipped network; SimulationError naming the shipped ones when it is neither."""
+    path = Path(network)
+    if str(network).endswith(".net.xml") or path.is_dir() or os.sep in str(network):
+        if path.is_dir():
+            path = path / f"{path.name}.net.xml"
+        if not path.is_file():
+            raise SimulationError(f"network {network}: no such file")
+        return path
+    return network_path(str(network))
 
-    path = network_path(name)
-    try:
-        return sumolib.net.readNet(str(path), withInternal=True, withPedestrianConnections=True)
-    except Exception as e:  # sumolib raises plain exceptions on broken XML
-        raise SimulationError(f"{path}: cannot read the network ({e})") from None
+
+def _read_net(name: str | Path) -> Any:
+    from avtest.sim.sumo.places import RoadNetwork
+
+    return RoadNetwork.open(network_file(name)).net
+
+
+def _display_name(network: str | Path) -> str:
+    return Path(network).name.removesuffix(".net.xml")
 
 
 def meta(name: str) -> dict:
     """The ids a simulator needs (``networks/<name>/meta.json``), or ``{}`` if there is none."""
+    if str(name).endswith(".net.xml") or os.sep in str(name):
+        return {}
     path = _check_name(name) / "meta.json"
     if not path.is_file():
         return {}
@@ -230,7 +245,7 @@ def _bbox(net) -> list[float]:
     return [_r(min(xs)), _r(min(ys)), _r(max(xs)), _r(max(ys))]
 
 
-def info(name: str) -> dict:
+def info(name: str | Path) -> dict:
     """Edges (with lanes, lengths, permissions), junctions, crossings and bounding box of a network.
 
     Internal (junction) edges are listed apart from the normal edges; walking areas are left out
@@ -262,8 +277,8 @@ def info(name: str) -> dict:
         for n in sorted(net.getNodes(), key=lambda n: n.getID())
     ]
     return {
-        "name": name,
-        "path": str(network_path(name)),
+        "name": _display_name(name),
+        "path": str(network_file(name)),
         "bbox": _bbox(net),
         "edges": edges,
         "internal_edges": internal,
@@ -304,7 +319,7 @@ def format_info(data: dict) -> str:
     return "\n".join(lines)
 
 
-def draw_network(ax, name: str, labels: bool = True) -> None:
+def draw_network(ax, name: str | Path, labels: bool = True) -> None:
     """Draw a network's lanes, sidewalks, crossings and junctions on a matplotlib axis."""
     from matplotlib.patches import Polygon
 
@@ -367,8 +382,10 @@ def draw_network(ax, name: str, labels: bool = True) -> None:
             )
 
 
-def plot(name: str, out_png: str | Path) -> Path:
-    """Draw a network (lanes, sidewalks, crossings, junctions, edge ids) to a PNG; its path."""
+def plot(name: str | Path, out_png: str | Path, place: Any = None) -> Path:
+    """Draw a network (lanes, sidewalks, crossings, junctions, edge ids) to a PNG, with one
+    place's edges and lanes highlighted (``place``: a :class:`~avtest.sim.sumo.places.Place`);
+    its path."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -381,10 +398,12 @@ def plot(name: str, out_png: str | Path) -> Path:
     fig, ax = plt.subplots(figsize=(10, 7))
     try:
         draw_network(ax, name)
+        title = "lanes (black), sidewalks (green), crossings (blue), junctions (grey)"
+        if place is not None:
+            _draw_place(ax, _read_net(name), place)
+            title = f"{place.case} at {place.id} (orange)\n{title}"
         ax.set_aspect("equal")
-        ax.set_title(
-            f"{name}: lanes (black), sidewalks (green), crossings (blue), junctions (grey)"
-        )
+        ax.set_title(f"{_display_name(name)}: {title}")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         tmp = temporary_path(out_png)
@@ -399,15 +418,127 @@ def plot(name: str, out_png: str | Path) -> Path:
     return out_png
 
 
-def show(name: str, plot_png: str | Path | None = None, as_json: bool = False) -> str:
-    """What ``avtest networks show`` prints: :func:`info` as text or JSON; draws *plot_png*."""
-    data = info(name)
-    if plot_png is not None:
-        data["plot"] = str(plot(name, plot_png))
+def _ids_in(value: Any) -> set[str]:
+    """Every string in a place's ids (edge and lane ids among them)."""
+    if isinstance(value, str):
+        return {value}
+    if isinstance(value, dict):
+        return set().union(*(_ids_in(v) for v in value.values())) if value else set()
+    if isinstance(value, (list, tuple)):
+        return set().union(*(_ids_in(v) for v in value)) if value else set()
+    return set()
+
+
+def _draw_place(ax: Any, net: Any, place: Any) -> None:
+    """A place's lanes in orange: every lane its ``ids`` name, and every lane of an edge they
+    name none of whose lanes they name."""
+    named = _ids_in(place.ids)
+    for edge in net.getEdges(withInternal=True):
+        lanes = edge.getLanes()
+        listed = [lane for lane in lanes if lane.getID() in named]
+        chosen = listed or (lanes if edge.getID() in named else [])
+        for lane in chosen:
+            xs, ys = zip(*lane.getShape())
+            ax.plot(xs, ys, color="tab:orange", linewidth=5, alpha=0.55, zorder=7)
+
+
+def network_places(network: str | Path, case: str | None = None) -> list[Any]:
+    """The places of every case that finds its places (or of ``case``) on a network, in the
+    registry's order of cases (:mod:`avtest.sim.sumo.places`)."""
+    from avtest.sim.groundings import grounded_cases, grounding_class
+    from avtest.sim.sumo.places import RoadNetwork
+
+    path = network_file(network)
+    road = RoadNetwork.open(path)
+    cases = grounded_cases("sumo") if case is None else (case,)
+    found = []
+    for name in cases:
+        cls = grounding_class(name, "sumo")
+        places = cls.places(road)
+        if places is None:
+            if case is not None:
+                raise SimulationError(
+                    f"case {name} does not find places (it runs on {cls.network})"
+                )
+            continue
+        found += places
+    return found
+
+
+def find(network: str | Path, case: str | None = None, as_json: bool = False) -> str:
+    """What ``avtest networks find`` prints: every place per case, usable or not, with why."""
+    places = network_places(network, case)
     if as_json:
-        return json.dumps(data, indent=2)
-    text = format_info(data)
+        return json.dumps(
+            {"network": str(network_file(network)), "places": [p.to_json() for p in places]},
+            indent=2,
+            ensure_ascii=False,
+        )
+    lines = [f"network {_display_name(network)} ({network_file(network)})"]
+    by_case: dict[str, list] = {}
+    for p in places:
+        by_case.setdefault(p.case, []).append(p)
+    for name, group in by_case.items():
+        usable = sum(p.usable for p in group)
+        lines.append(f"{name}: {usable} of {len(group)} places usable")
+        for p in group:
+            mark = "ok " if p.usable else "no "
+            lines.append(f"  {mark} {p.id:<28} {p.why}")
+            for problem in p.problems:
+                lines.append(f"        - {problem}")
+            if p.usable and p.ranges:
+                fits = ", ".join(f"{k} {lo}..{hi}" for k, (lo, hi) in p.ranges.items())
+                lines.append(f"        fits: {fits}")
+    if not places:
+        lines.append("no places for any case")
+    return "\n".join(lines)
+
+
+def place_of(network: str | Path, ident: str, case: str | None = None) -> Any:
+    """The place ``ident`` on a network (of ``case`` when given); SimulationError listing the
+    network's places when there is none, or asking for the case when two cases share it."""
+    places = [p for p in network_places(network, case) if p.id == ident]
+    if len(places) == 1:
+        return places[0]
+    if places:
+        cases = ", ".join(p.case for p in places)
+        raise SimulationError(f"place {ident} is a place of {cases}: say which with --case")
+    have = ", ".join(p.id for p in network_places(network, case)) or "none"
+    raise SimulationError(
+        f"network {_display_name(network)} has no place {ident!r} (it has: {have})"
+    )
+
+
+def show(
+    name: str | Path,
+    plot_png: str | Path | None = None,
+    as_json: bool = False,
+    place: str | None = None,
+    case: str | None = None,
+) -> str:
+    """What ``avtest networks show`` prints: :func:`info` as text or JSON (with ``place``: that
+    place of the network instead); draws *plot_png* (the place highlighted)."""
+    chosen = None if place is None else place_of(name, place, case)
+    data = info(name) if chosen is None else {"network": _display_name(name), **chosen.to_json()}
+    if plot_png is not None:
+        data["plot"] = str(plot(name, plot_png, chosen))
+    if as_json:
+        return json.dumps(data, indent=2, ensure_ascii=False)
+    if chosen is not None:
+        text = _format_place(chosen)
+    else:
+        text = format_info(data)
     return text + (f"\nplot written to {data['plot']}" if plot_png is not None else "")
+
+
+def _format_place(place: Any) -> str:
+    lines = [f"{place.case} at {place.id}: {place.why}"]
+    lines += [f"  cannot be used: {p}" for p in place.problems]
+    for key, (lo, hi) in place.ranges.items():
+        lines.append(f"  {key} fits {lo}..{hi}")
+    for key, value in place.ids.items():
+        lines.append(f"  {key}: {value}")
+    return "\n".join(lines)
 
 
 def route_overlay(steps: list[dict]) -> tuple[list[str], list[tuple[str, str]]]:
