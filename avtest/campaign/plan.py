@@ -346,7 +346,9 @@ def _run_places(
             raise CampaignError(
                 f"network {name} has no usable place for case {case} ({why})", cf.path, line
             )
-        return path, usable[:1]
+        from avtest.sim.sumo.common import first_place
+
+        return path, [first_place(grounding, name, [p for p in found if p.usable]).id]
     if place == "all":
         if not usable:
             raise CampaignError(

@@ -140,7 +140,10 @@ def test_cli_networks_show(capsys, tmp_path):
     err = capsys.readouterr().err
     assert err.startswith("error: unknown network 'nowhere'") and err.count("\n") == 1
     assert main(["networks", "show"]) == 2
-    assert capsys.readouterr().err == "error: networks show needs a network name\n"
+    assert (
+        capsys.readouterr().err
+        == "error: networks show needs a network: a shipped name or a .net.xml\n"
+    )
     assert main(["networks", "build", "nowhere"]) == 2
     assert capsys.readouterr().err.startswith("error: unknown network 'nowhere'")
 

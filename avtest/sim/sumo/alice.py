@@ -51,6 +51,7 @@ import functools
 import math
 from abc import abstractmethod
 from pathlib import Path
+from typing import Any
 
 from avtest.errors import SimulationError
 from avtest.scenarios.case import run_objective
@@ -70,10 +71,10 @@ from avtest.sim.sumo.common import (
     lane_table,
     line_hold_type,
     line_phase,
-    load_meta,
     release_from_line,
     sut_vehicle_type,
 )
+from avtest.sim.sumo.places import Place, RoadNetwork
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command, Observation
 from avtest.sim.views import Car, IntersectionView
@@ -84,7 +85,8 @@ __all__ = [
     "TJunctionGrounding",
     "path_clearance",
     "ahead_clearance",
-    "BARRIER",
+    "all_way_places",
+    "t_junction_places",
 ]
 
 NEAR = 25.0  # metres before the stop line (T junction)
@@ -102,7 +104,9 @@ T_HOLDS = {
 SENSOR_RANGE = 50.0  # metres: the distance sensor's range (and "clear")
 HALF_WIDTH = 1.0  # metres: the car's half width, for the barrier on its path
 TESTER_MARGIN = 0.5  # metres beside a tester's body that count as in its path
-BARRIER = ((-12.0, 4.0), (12.0, 4.0))  # the concrete barrier, beyond the through road
+BARRIER_HALF = 12.0  # metres: the concrete barrier beyond the through road, either side
+BARRIER_GAP = 0.8  # … this far beyond the junction's far edge, straight ahead of the side road
+BARRIER_DEPTH = 0.6  # … and this thick
 TESTER_TYPE = "tester_car"
 TESTER_ACCEL = 2.6  # m/s²: the testers' declared acceleration limit (SUMO's default car)
 TESTER_DECEL = 4.5  # m/s²: … and braking limit
@@ -207,18 +211,16 @@ class AliceGrounding(SumoGrounding):
     class attributes and overrides the ``_`` hooks (testers, labels, decision, view, record)."""
 
     max_steps = 240
-    exit_arm = ""  # the arm the system leaves by
     rule = ""  # IntersectionView.rule
     held = ""  # the tester command that holds a tester
     tester_speed = 0.0  # m/s
     zone_labels: dict[str, str] = {}  # a tester's zone -> its label (default: the zone)
 
     def start(self, sim: SumoSession) -> dict:
-        meta = load_meta(self.setup.network)
         self.lanes = lane_table(self.net_file)
-        self.arms = arms = meta["approaches"]
-        self.sut_route = [arms["south"]["in"], arms[self.exit_arm]["out"]]
-        self.line = self.lanes[arms["south"]["in_lane"]][0]
+        self.ids = ids = self.place.ids
+        self.sut_route = [ids["sut"]["in"], ids["sut"]["out"]]
+        self.line = self.lanes[ids["sut"]["in_lane"]][0]
         self.testers = self._testers()
         geometry = self._geometry()
         objective = run_objective(self.setup.structure)  # the testers play the run's test
@@ -388,12 +390,11 @@ class FourWayGrounding(AliceGrounding):
 
     case = "alice_four_way"
     network = "four_way"
-    exit_arm = "north"
+    home_place = "c:south_in->north_out"
     rule = "all_way_stop"
     held = "wait"
     tester_speed = V_CROSS
     zone_labels = {"before": "cross", "inside": "cross"}
-    routes = {"a": ("west", "east"), "b": ("east", "west")}  # in arrival order
 
     def __init__(self, setup: RunSetup):
         super().__init__(setup)
@@ -402,17 +403,23 @@ class FourWayGrounding(AliceGrounding):
         self.past_line = 0.0  # metres its front is past the stop line (negative before it)
         self.arrival: float | None = None  # when it reached the line
 
+    @classmethod
+    def places(cls, network: RoadNetwork) -> list[Place]:
+        """Every approach of an all-way stop with cross traffic from both sides
+        (:func:`all_way_places`)."""
+        return all_way_places(network)
+
     def _testers(self) -> dict[str, _Tester]:
-        arms = self.arms
+        arms = self.ids["testers"]
         return {
             x: _Tester(
                 x,
-                [arms[f]["in"], arms[t]["out"]],
+                [arms[x]["in"], arms[x]["out"]],
                 self.tester_speed,
-                self.lanes[arms[f]["in_lane"]][0] - TESTER_HOLD,
+                self.lanes[arms[x]["in_lane"]][0] - TESTER_HOLD,
                 at_line=True,
             )
-            for x, (f, t) in self.routes.items()
+            for x in ("a", "b")
         }
 
     def _tester_types(self, sim: SumoSession) -> None:
@@ -424,11 +431,11 @@ class FourWayGrounding(AliceGrounding):
         """Where the system's front enters each tester's path (``entry``, metres past its
         line) and where the tester's rear has cleared the system's path (``clear_at``, its
         odometer: TESTER_HOLD to its line, then along the junction)."""
-        arms = self.arms
-        sut = _path_lanes(self.net_file, arms["south"]["in_lane"], arms["north"]["out_lane"])
+        ids, arms = self.ids, self.ids["testers"]
+        sut = _path_lanes(self.net_file, ids["sut"]["in_lane"], ids["sut"]["out_lane"])
         self.entries = {}
-        for x, (f, t) in self.routes.items():
-            own = _path_lanes(self.net_file, arms[f]["in_lane"], arms[t]["out_lane"])[1:-1]
+        for x in self.testers:
+            own = _path_lanes(self.net_file, arms[x]["in_lane"], arms[x]["out_lane"])[1:-1]
             self.entries[x] = _path_entry(self.net_file, sut[1:-1], own)
             exit_ = _path_exit(self.net_file, own, sut[1:-1])
             self.testers[x].clear_at = round(TESTER_HOLD + exit_ + CAR_LENGTH, 3)
@@ -498,7 +505,7 @@ class TJunctionGrounding(AliceGrounding):
 
     case = "alice_t_junction"
     network = "t_junction"
-    exit_arm = "west"
+    home_place = "c:south_in->west_out"
     rule = "left_turn"
     held = "hold"
     tester_speed = V_THROUGH
@@ -509,26 +516,38 @@ class TJunctionGrounding(AliceGrounding):
         self.released_now: str | None = None  # the tester released at this step
         self.entered = False  # its front has reached the through lane's path
 
+    @classmethod
+    def places(cls, network: RoadNetwork) -> list[Place]:
+        """Every left turn out of a T junction's side road that yields to the through road
+        (:func:`t_junction_places`)."""
+        return t_junction_places(network)
+
     def _testers(self) -> dict[str, _Tester]:
-        through = [self.arms["west"]["in"], self.arms["east"]["out"]]
-        length = self.lanes[self.arms["west"]["in_lane"]][0]
+        arm = self.ids["through"]
+        through = [arm["in"], arm["out"]]
+        length = self.lanes[arm["in_lane"]][0]
         return {
             x: _Tester(x, through, self.tester_speed, length - hold) for x, hold in T_HOLDS.items()
         }
 
     def _scene(self, sim: SumoSession) -> None:
         try:  # the barrier in SUMO's scene (a polygon: no SUMO model drives around it)
-            (x1, y1), (x2, y2) = BARRIER
-            shape = [(x1, y1), (x2, y2), (x2, y2 + 0.6), (x1, y1 + 0.6)]
+            (x1, y1), (x2, y2) = self.barrier
+            # BARRIER_DEPTH deep, away from the through road
+            (ux, uy) = self.ids["barrier_away"]
+            dx, dy = ux * BARRIER_DEPTH, uy * BARRIER_DEPTH
+            shape = [(x1, y1), (x2, y2), (x2 + dx, y2 + dy), (x1 + dx, y1 + dy)]
             sim.ts.polygon.add("barrier", shape, (128, 128, 128, 255), True, "barrier", 1)
         except Exception:  # pragma: no cover - an older SUMO without polygons over libsumo
             pass
 
     def _geometry(self) -> dict:
-        arms = self.arms
-        path_lanes = _path_lanes(self.net_file, arms["south"]["in_lane"], arms["west"]["out_lane"])
+        ids = self.ids
+        self.barrier = tuple(tuple(p) for p in ids["barrier"])
+        path_lanes = _path_lanes(self.net_file, ids["sut"]["in_lane"], ids["sut"]["out_lane"])
         self.path = _polyline(self.net_file, path_lanes)  # the planned path, for the barrier
-        through = _path_lanes(self.net_file, arms["west"]["in_lane"], arms["east"]["out_lane"])
+        arm = ids["through"]
+        through = _path_lanes(self.net_file, arm["in_lane"], arm["out_lane"])
         self.path_entry = _path_entry(self.net_file, path_lanes[1:-1], through[1:-1])
         return {
             "near": NEAR,
@@ -536,7 +555,7 @@ class TJunctionGrounding(AliceGrounding):
             "path_entry": self.path_entry,
             "tester_route": self.testers["t0"].route,
             "tester_holds": T_HOLDS,
-            "barrier": BARRIER,
+            "barrier": [list(p) for p in self.barrier],
             "sensor_range": SENSOR_RANGE,
             "dark": 0,
         }
@@ -575,8 +594,8 @@ class TJunctionGrounding(AliceGrounding):
     def _view(
         self, car: dict, to_line: float, labels: dict, cars: tuple[Car, ...]
     ) -> IntersectionView:
-        path_clear = path_clearance(self.path, car["position"], SENSOR_RANGE)
-        ahead = ahead_clearance(car["x"], car["y"], car["angle"], SENSOR_RANGE)
+        path_clear = path_clearance(self.path, car["position"], SENSOR_RANGE, self.barrier)
+        ahead = ahead_clearance(car["x"], car["y"], car["angle"], SENSOR_RANGE, self.barrier)
         truth = {"dist": int(path_clear > D_EMERGENCY), "dark": 0}
         inside = labels["sys"] == "inside"
         return IntersectionView(
@@ -629,9 +648,12 @@ def _segment_distance(p: tuple[float, float], a: tuple, b: tuple) -> float:
     return math.dist(p, (ax + s * dx, ay + s * dy))
 
 
-def path_clearance(path: list[tuple[float, float]], position: float, reach: float) -> float:
+def path_clearance(
+    path: list[tuple[float, float]], position: float, reach: float, barrier: tuple
+) -> float:
     """Metres along the planned path (from route position ``position``) to the first point where
-    the car would touch the barrier; ``reach`` if none within reach. Sampled every 0.25 m."""
+    the car would touch the barrier (a segment); ``reach`` if none within reach. Sampled every
+    0.25 m."""
     s, travelled = 0.0, 0.0
     for a, b in zip(path, path[1:]):
         length = math.dist(a, b)
@@ -641,22 +663,26 @@ def path_clearance(path: list[tuple[float, float]], position: float, reach: floa
                     return reach
                 f = (s - travelled) / length if length else 0.0
                 p = (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]))
-                if _segment_distance(p, *BARRIER) <= HALF_WIDTH:
+                if _segment_distance(p, *barrier) <= HALF_WIDTH:
                     return s - position
             s += 0.25
         travelled += length
     return reach
 
 
-def ahead_clearance(x: float, y: float, angle: float, reach: float) -> float:
-    """Metres straight ahead (SUMO's heading: degrees clockwise from north) to the barrier."""
+def ahead_clearance(x: float, y: float, angle: float, reach: float, barrier: tuple) -> float:
+    """Metres straight ahead (SUMO's heading: degrees clockwise from north) to the barrier (a
+    segment); ``reach`` if it is not ahead within reach."""
     dx, dy = math.sin(math.radians(angle)), math.cos(math.radians(angle))
-    (x1, y1), (x2, y2) = BARRIER  # horizontal
-    if abs(dy) < 1e-9:
+    (x1, y1), (x2, y2) = barrier
+    ex, ey = x2 - x1, y2 - y1
+    denominator = dx * ey - dy * ex
+    if abs(denominator) < 1e-12:  # running along it
         return reach
-    t = (y1 - y) / dy
-    hit = x + t * dx
-    if t < 0 or not min(x1, x2) <= hit <= max(x1, x2):
+    # solve (x, y) + t·(dx, dy) = (x1, y1) + u·(ex, ey)
+    t = ((x1 - x) * ey - (y1 - y) * ex) / denominator
+    u = ((x1 - x) * dy - (y1 - y) * dx) / denominator
+    if t < 0 or not 0.0 <= u <= 1.0:
         return reach
     return min(t, reach)
 
@@ -710,3 +736,145 @@ def _path_lanes(net_file: Path, src: str, dst: str) -> list[str]:
                 via = nxt[0] if nxt else ""
             return lanes + [dst]
     raise SimulationError(f"no connection {src} -> {dst}")
+
+
+# --- places -------------------------------------------------------------------------------------
+
+SUT_START_RANGE = (25.0, 60.0)  # the case's range: metres into its approach where it starts
+LINE_RUN_UP = 30.0  # metres the system needs between its start and its stop line
+T_HOLD_ROOM = max(T_HOLDS.values()) + CAR_LENGTH  # the through road's approach the testers need
+
+
+def _start_range(lane: Any, problems: list[str]) -> dict[str, tuple[float, float]]:
+    """The system's start range on its approach lane (a problem when it is too short)."""
+    high = min(SUT_START_RANGE[1], lane.getLength() - LINE_RUN_UP)
+    if high < SUT_START_RANGE[0]:
+        problems.append(
+            f"the approach is {round(lane.getLength(), 1)} m; the case needs "
+            f"{SUT_START_RANGE[0] + LINE_RUN_UP} m"
+        )
+        return {}
+    return {"sut_start": (SUT_START_RANGE[0], round(high, 3))}
+
+
+def all_way_places(network: RoadNetwork) -> list[Place]:
+    """Alice's four-way (Case 1): an all-way stop and an approach going straight on, with cross
+    traffic from both sides (tester a from the system's left to its right, b the other way,
+    each straight on). Other junctions with four arms are listed with why not."""
+    found = []
+    for node in sorted(network.net.getNodes(), key=lambda n: n.getID()):
+        for approach in sorted(node.getIncoming(), key=lambda e: e.getID()):
+            straight = network.turn(approach, "s") if not approach.getFunction() else None
+            if straight is None:
+                continue
+            from_lane, _, exit_edge = straight
+            ident = f"{node.getID()}:{approach.getID()}->{exit_edge.getID()}"
+            why = (
+                f"junction {node.getID()} ({node.getType()}): a car on {approach.getID()} goes "
+                f"straight on into {exit_edge.getID()} across traffic from both sides"
+            )
+            problems = []
+            if node.getType() != "allway_stop":
+                problems.append(f"the junction is {node.getType()}, not an all-way stop")
+            testers = _cross_traffic(network, approach)
+            if testers is None:
+                problems.append("no car lane crosses straight from each side")
+            ranges = _start_range(from_lane, problems)
+            ids: dict[str, Any] = {
+                "junction": node.getID(),
+                "sut": RoadNetwork.arm(approach, from_lane, exit_edge),
+            }
+            if testers is not None:
+                ids["testers"] = testers
+            found.append(Place("alice_four_way", ident, why, ids, ranges, tuple(problems)))
+    return found
+
+
+def _cross_traffic(network: RoadNetwork, approach: Any) -> dict[str, dict] | None:
+    """Tester a from the arm on the approach's left straight to the arm on its right, b the
+    other way (the arms found by the approach's own left and right turns)."""
+    left, right = network.turn(approach, "l"), network.turn(approach, "r")
+    if left is None or right is None:
+        return None
+    left_in, right_in = RoadNetwork.reverse(left[2]), RoadNetwork.reverse(right[2])
+    testers = {}
+    for name, edge_in, edge_out in (("a", left_in, right[2]), ("b", right_in, left[2])):
+        if edge_in is None:
+            return None
+        go = next((c for c in network.connections(edge_in, "s") if c[2] is edge_out), None)
+        if go is None:
+            return None
+        testers[name] = RoadNetwork.arm(edge_in, go[0], edge_out)
+    return testers
+
+
+def t_junction_places(network: RoadNetwork) -> list[Place]:
+    """Alice's T junction (Case 2): a junction of three arms where a side road that yields (a
+    stop or yield sign: SUMO's link state s or m) turns left across the through road; the
+    testers come from the system's left, straight on along the through road, and a barrier
+    lines the far side straight ahead of the side road."""
+    found = []
+    for node in sorted(network.net.getNodes(), key=lambda n: n.getID()):
+        arms = {e.getFromNode() for e in node.getIncoming() if not e.getFunction()}
+        arms |= {e.getToNode() for e in node.getOutgoing() if not e.getFunction()}
+        if len(arms) != 3:
+            continue
+        for approach in sorted(node.getIncoming(), key=lambda e: e.getID()):
+            turn = network.turn(approach, "l") if not approach.getFunction() else None
+            if turn is not None:
+                found.append(_t_junction_place(network, node, approach, turn))
+    return found
+
+
+def _t_junction_place(network: RoadNetwork, node: Any, approach: Any, turn: tuple) -> Place:
+    from_lane, via, exit_edge = turn
+    ident = f"{node.getID()}:{approach.getID()}->{exit_edge.getID()}"
+    why = (
+        f"T junction {node.getID()} ({node.getType()}): a car on {approach.getID()} turns left "
+        f"into {exit_edge.getID()} across the through road"
+    )
+    problems = []
+    state = next(
+        (c.getState() for c in from_lane.getOutgoing() if c.getViaLaneID() == via.getID()), "M"
+    )
+    if state not in ("s", "m"):
+        problems.append(
+            f"the turn has the right of way (SUMO link state {state}), it yields to none"
+        )
+    right = network.turn(approach, "r")
+    through_in = RoadNetwork.reverse(exit_edge)
+    through = None
+    if right is not None and through_in is not None:
+        through = next((c for c in network.connections(through_in, "s") if c[2] is right[2]), None)
+    if through is None:
+        problems.append("no through lane comes from the left, straight on across the turn")
+    elif through[0].getLength() < T_HOLD_ROOM:
+        problems.append(
+            f"the through road's approach is {round(through[0].getLength(), 1)} m; the testers "
+            f"wait up to {max(T_HOLDS.values())} m before the junction"
+        )
+    ranges = _start_range(from_lane, problems)
+    ids: dict[str, Any] = {
+        "junction": node.getID(),
+        "sut": RoadNetwork.arm(approach, from_lane, exit_edge),
+    }
+    if through is not None:
+        ids["through"] = RoadNetwork.arm(through_in, through[0], right[2])
+        ids.update(_barrier(node, from_lane))
+    return Place("alice_t_junction", ident, why, ids, ranges, tuple(problems))
+
+
+def _barrier(node: Any, approach_lane: Any) -> dict[str, Any]:
+    """The barrier straight ahead of the side road: perpendicular to its approach's direction,
+    BARRIER_GAP beyond where the line from the junction's centre along that direction leaves
+    the junction, BARRIER_HALF to either side."""
+    (x0, y0), (x1, y1) = approach_lane.getShape()[-2], approach_lane.getShape()[-1]
+    length = math.hypot(x1 - x0, y1 - y0)
+    ux, uy = (x1 - x0) / length, (y1 - y0) / length
+    cx, cy = node.getCoord()[:2]
+    shape = node.getShape()
+    far = max((px - cx) * ux + (py - cy) * uy for px, py in shape) if shape else 0.0
+    mx, my = cx + (far + BARRIER_GAP) * ux, cy + (far + BARRIER_GAP) * uy
+    px, py = -uy * BARRIER_HALF, ux * BARRIER_HALF
+    ends = sorted([(round(mx - px, 3), round(my - py, 3)), (round(mx + px, 3), round(my + py, 3))])
+    return {"barrier": [list(e) for e in ends], "barrier_away": [round(ux, 6), round(uy, 6)]}

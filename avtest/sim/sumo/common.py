@@ -22,6 +22,7 @@ __all__ = [
     "net_file",
     "network_name",
     "find_place",
+    "first_place",
     "sut_vehicle_type",
     "drive",
     "lane_table",
@@ -85,6 +86,17 @@ def _found(cls: type, network: RoadNetwork) -> list[Place] | None:
     return cls.places(network)
 
 
+def first_place(cls: type, network: str, usable: list[Place]) -> Place:
+    """The place a run takes when the campaign names none: on the grounding's own shipped
+    network its ``home_place`` (the one its documentation describes), else the first usable."""
+    home = getattr(cls, "home_place", None)
+    if network == cls.network and home is not None:
+        for p in usable:
+            if p.id == home:
+                return p
+    return usable[0]
+
+
 def find_place(cls: type, network: Path | None, place: str | None) -> Place | None:
     """The place of a run of grounding ``cls`` on ``network``: the one named ``place``, else the
     first usable one (None for a grounding without a finder); SimulationError naming the places
@@ -100,7 +112,7 @@ def find_place(cls: type, network: Path | None, place: str | None) -> Place | No
     if place is None:
         usable = [p for p in found if p.usable]
         if usable:
-            return usable[0]
+            return first_place(cls, name, usable)
         if not found:
             raise SimulationError(f"network {name} has no place for case {cls.case}")
         why = "; ".join(f"{p.id}: {', '.join(p.problems)}" for p in found)
@@ -289,6 +301,8 @@ class SumoGrounding(Grounding):
     simulator = "sumo"
     dt = DT
     extra: tuple[str, ...] = ()
+    #: the place on its shipped network a run takes when none is named (None: the first usable)
+    home_place: str | None = None
 
     def __init__(self, setup: Any):
         self.place = find_place(type(self), setup.network, setup.place)

@@ -230,6 +230,7 @@ class LaneChangeGrounding(SumoGrounding):
 
     case = "lane_change"
     network = "two_lane"
+    home_place = "road:0-1"
     dt = ROUND
     max_steps = MAX_STEPS
     extra = EXTRA

@@ -369,14 +369,6 @@ def left_turn_places(network: RoadNetwork) -> list[Place]:
     return found
 
 
-def _reverse(edge: Any) -> Any | None:
-    """The edge back along ``edge`` (from its end to its start), if the network has one."""
-    for e in edge.getToNode().getOutgoing():
-        if e.getToNode() is edge.getFromNode() and not e.getFunction():
-            return e
-    return None
-
-
 def _left_turn_place(
     network: RoadNetwork, node: Any, from_lane: Any, via: Any, exit_edge: Any
 ) -> Place:
@@ -393,7 +385,7 @@ def _left_turn_place(
             f"the junction is {kind}; the tester car waits at its line by the all-way-stop rule "
             "(allway_stop needed)"
         )
-    approach_back, exit_back = _reverse(approach), _reverse(exit_edge)
+    approach_back, exit_back = RoadNetwork.reverse(approach), RoadNetwork.reverse(exit_edge)
     oncoming = _oncoming(network, node, approach, approach_back)
     if oncoming is None:
         problems.append("no oncoming car lane goes straight across the turn")
@@ -412,9 +404,9 @@ def _left_turn_place(
         corner_shape = network.net.getLane(corner).getShape()
         start, end = crossing_lane.getShape()[0], crossing_lane.getShape()[-1]
         ids.update(
-            sut_in=_arm(approach, from_lane, approach_back),
-            sut_out=_arm(exit_back, network.vehicle_lanes(exit_back)[0], exit_edge),
-            car=_arm(car_lane.getEdge(), car_lane, car_out),
+            sut_in=RoadNetwork.arm(approach, from_lane, approach_back),
+            sut_out=RoadNetwork.arm(exit_back, network.vehicle_lanes(exit_back)[0], exit_edge),
+            car=RoadNetwork.arm(car_lane.getEdge(), car_lane, car_out),
             sut_via=via.getID(),
             car_via=car_via.getID(),
             crossing=crossing.getID(),
@@ -425,17 +417,6 @@ def _left_turn_place(
         )
         problems += _approach_problems(from_lane, car_lane, ranges)
     return Place("left_turn", ident, why, ids, ranges, tuple(problems))
-
-
-def _arm(edge_in: Any, lane_in: Any, edge_out: Any) -> dict[str, str]:
-    """An arm of the junction as the cells read it: its approach edge and lane, its exit edge
-    and exit lane (the exit's first car lane)."""
-    return {
-        "in": edge_in.getID(),
-        "in_lane": lane_in.getID(),
-        "out": edge_out.getID(),
-        "out_lane": RoadNetwork.vehicle_lanes(edge_out)[0].getID(),
-    }
 
 
 def _oncoming(network: RoadNetwork, node: Any, approach: Any, back: Any) -> tuple | None:
@@ -535,6 +516,7 @@ class LeftTurnGrounding(SumoGrounding):
     case = "left_turn"
     network = "four_way"
     max_steps = 400
+    home_place = "c:south_in->west_out"
     extra = DETERMINISTIC_PEDESTRIANS
 
     @classmethod

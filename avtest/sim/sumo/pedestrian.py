@@ -126,6 +126,7 @@ class PedestrianGrounding(SumoGrounding):
 
     case = "pedestrian"
     network = "crosswalk"
+    home_place = "cw_c0@east_1"
     max_steps = 160
     extra = DETERMINISTIC_PEDESTRIANS
 

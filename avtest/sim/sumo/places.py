@@ -155,6 +155,30 @@ class RoadNetwork:
                 return lane
         return None
 
+    @staticmethod
+    def reverse(edge: Any) -> Any | None:
+        """The normal edge back along ``edge`` (from its end to its start), if there is one."""
+        for e in edge.getToNode().getOutgoing():
+            if e.getToNode() is edge.getFromNode() and not e.getFunction():
+                return e
+        return None
+
+    @classmethod
+    def arm(cls, edge_in: Any, lane_in: Any, edge_out: Any) -> dict[str, str]:
+        """A route through a junction as the groundings read it: the approach edge and lane,
+        the exit edge and its first car lane."""
+        return {
+            "in": edge_in.getID(),
+            "in_lane": lane_in.getID(),
+            "out": edge_out.getID(),
+            "out_lane": cls.vehicle_lanes(edge_out)[0].getID(),
+        }
+
+    def turn(self, edge: Any, direction: str) -> tuple[Any, Any, Any] | None:
+        """The first (from lane, internal lane, to edge) out of ``edge`` in ``direction``."""
+        found = self.connections(edge, direction)
+        return found[0] if found else None
+
     def straight_connections(self, edge: Any) -> list[tuple[Any, Any, Any]]:
         """(from lane, internal lane, to edge) of every straight connection out of ``edge``
         from a lane cars may use."""
