@@ -80,7 +80,7 @@ def run_map_png(log: RunLog) -> bytes | None:
     from avtest.sim.networks import draw_network
 
     meta = log.meta or {}
-    network = meta.get("network")
+    network = meta.get("network_file") or meta.get("network")  # a user's own network: its file
     steps = log.steps
     tracks: dict[str, list[tuple[float, float, int]]] = {}
     for s in steps:
@@ -121,7 +121,8 @@ def run_map_png(log: RunLog) -> bytes | None:
         ax.set_xlim(min(xs) - margin, max(xs) + margin)
         ax.set_ylim(min(ys) - margin, max(ys) + margin)
         ax.set_aspect("equal")
-        ax.set_title(f"{network}: positions over time (dark: early, light: late)", fontsize=9)
+        name = meta.get("network", network)
+        ax.set_title(f"{name}: positions over time (dark: early, light: late)", fontsize=9)
         fig.subplots_adjust(left=0.1, right=0.98, top=0.94, bottom=0.08)
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=90)

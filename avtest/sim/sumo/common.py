@@ -76,6 +76,17 @@ def net_file(network: Path) -> Path:
     return path / f"{path.name}.net.xml"
 
 
+def _shipped(net_file: Path) -> bool:
+    """Whether a network file is one of the networks that ship with avtest."""
+    from avtest.sim.networks import networks_dir
+
+    path = Path(net_file).resolve()
+    return (
+        path.parent.parent == networks_dir().resolve()
+        and path.name == f"{path.parent.name}.net.xml"
+    )
+
+
 def network_name(network: Path) -> str:
     """A network's name: its folder's, or its file's without ``.net.xml``."""
     return Path(network).name.removesuffix(".net.xml")
@@ -368,6 +379,8 @@ class SumoGrounding(Grounding):
 
     def meta(self, sim: Any) -> dict:
         keys = {"network": network_name(self.setup.network), "backend": sim.backend}
+        if not _shipped(self.net_file):  # a network of the user's own: where it is
+            keys["network_file"] = str(Path(self.net_file).resolve())
         if self.place is not None:
             keys["place"] = self.place.id
         return keys

@@ -88,6 +88,7 @@ a tester may stay in the system's path), the case's parameters.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -109,10 +110,11 @@ from avtest.sim.sumo.common import (
     SumoGrounding,
     all_way_stop_tester_types,
     drive,
-    front_entry,
+    front_near,
     line_hold_type,
     release_from_line,
     sut_vehicle_type,
+    tester_vehicle_type,
 )
 from avtest.sim.sumo.places import Place, RoadNetwork, distance_to_polygon
 from avtest.sim.sumo.session import SumoSession
@@ -164,13 +166,14 @@ class LeftTurnCells:
     """Discrete states ↔ ranges of positions on ``four_way`` (see the module docstring)."""
 
     sut_route: tuple[str, str]
-    sut_via: str  # the internal lane of the left turn
+    sut_via: tuple[str, ...]  # the internal lanes of the left turn
     stop_line: float  # metres along the system's route (the end of its approach lane)
     exit_lane: str
     car_route: tuple[str, str]
-    car_lanes: tuple[str, str, str]  # far, conflict (internal), gone
+    car_lanes: tuple[str, ...]  # far, conflict (the internal lanes, in order), gone
     car_via_length: float
-    car_cross: float  # position on the car's internal lane where the system's path crosses it
+    car_via_lengths: tuple[float, ...]  # of each internal lane
+    car_cross: float  # position along the car's internal lanes where the system's path crosses
     car_stop_line: float  # metres along the car's route (the end of north_in)
     crossing_lane: str
     crossing_length: float
@@ -184,6 +187,7 @@ class LeftTurnCells:
     ped_entry: float  # … and the pedestrian's
     conflict_rounds: int = CONFLICT_ROUNDS
     ped_forward: bool = True  # the pedestrian walks the crossing's lane forward
+    all_way_stop: bool = True  # the junction is an all-way stop (else the car has priority)
 
     @property
     def car_hold(self) -> float:
@@ -212,10 +216,18 @@ class LeftTurnCells:
 
     def car_position(self, lane: str, lane_pos: float) -> float | None:
         """The car's front along its route (None: not on its route's lanes)."""
-        offsets = dict(zip(self.car_lanes, (0.0, self.car_stop_line, self.car_stop_line)))
-        if lane == self.car_lanes[2]:
-            return self.car_stop_line + self.car_via_length + lane_pos
-        return None if lane not in offsets else offsets[lane] + lane_pos
+        offset = self.car_offsets.get(lane)
+        return None if offset is None else offset + lane_pos
+
+    @functools.cached_property
+    def car_offsets(self) -> dict[str, float]:
+        """Where each lane of the car's route begins, metres along the route."""
+        offsets, at = {self.car_lanes[0]: 0.0}, self.car_stop_line
+        for lane, length in zip(self.car_lanes[1:-1], self.car_via_lengths):
+            offsets[lane] = at
+            at += length
+        offsets[self.car_lanes[-1]] = self.car_stop_line + self.car_via_length
+        return offsets
 
     def ped_position(self, lane: str, lane_pos: float) -> float:
         """The pedestrian along its walk (metres, 0 where the crossing begins): its position on
@@ -280,7 +292,7 @@ class LeftTurnCells:
         rounds = self.conflict_rounds
         return {
             "sut_route": list(self.sut_route),
-            "sut_via": self.sut_via,
+            "sut_via": list(self.sut_via),
             "stop_line": self.stop_line,
             "car_route": list(self.car_route),
             "car_lanes": list(self.car_lanes),
@@ -320,24 +332,33 @@ def cells_of(network: RoadNetwork, ids: dict[str, Any]) -> LeftTurnCells:
     net = network.net
     sut_in, sut_out, car = ids["sut_in"], ids["sut_out"], ids["car"]
     where = f"network {network.name}, place {ids['id']}"
-    sut_via, car_via = ids["sut_via"], ids["car_via"]
+    turn = [net.getLane(lane) for lane in ids["sut_via"]]
+    car_via = [net.getLane(lane) for lane in ids["car_via"]]
     stop_line = net.getLane(sut_in["in_lane"]).getLength()
     crossing = net.getLane(ids["crossing"] + "_0")
-    turn, car_lane = net.getLane(sut_via), net.getLane(car_via)
     corner = ids["corner"]
+    turn_shape = [p for lane in turn for p in lane.getShape()]
+    car_shape = [p for lane in car_via for p in lane.getShape()]
 
     def entry(shape: Any, clearance: float) -> float:
-        return round(stop_line + front_entry(turn, shape, clearance, SUT_HALF, where), 3)
+        before = stop_line
+        for lane in turn:  # the first offset along the turn's lanes where it enters the path
+            near = front_near(lane, shape, clearance, SUT_HALF)
+            if near:
+                return round(before + near[0], 3)
+            before += lane.getLength()
+        raise SimulationError(f"{where}: the left turn crosses no tester path")
 
     return LeftTurnCells(
         sut_route=(sut_in["in"], sut_out["out"]),
-        sut_via=sut_via,
+        sut_via=tuple(ids["sut_via"]),
         stop_line=stop_line,
         exit_lane=sut_out["out_lane"],
         car_route=(car["in"], car["out"]),
-        car_lanes=(car["in_lane"], car_via, car["out_lane"]),
-        car_via_length=car_lane.getLength(),
-        car_cross=_nearest(car_lane, turn.getShape()),
+        car_lanes=(car["in_lane"], *ids["car_via"], car["out_lane"]),
+        car_via_length=sum(lane.getLength() for lane in car_via),
+        car_via_lengths=tuple(lane.getLength() for lane in car_via),
+        car_cross=_nearest(car_via, turn_shape),
         car_stop_line=net.getLane(car["in_lane"]).getLength(),
         crossing_lane=crossing.getID(),
         crossing_length=crossing.getLength(),
@@ -348,17 +369,19 @@ def cells_of(network: RoadNetwork, ids: dict[str, Any]) -> LeftTurnCells:
         ped_arrival=round(net.getEdge(sut_out["in"]).getLength() - 1.0, 3),
         ped_zone=_ped_zone(crossing, net.getLane(sut_out["out_lane"]), ids["ped_forward"]),
         ped_forward=ids["ped_forward"],
-        car_entry=entry(car_lane.getShape(), CAR_HALF + CAR_MARGIN),
+        all_way_stop=ids["all_way_stop"],
+        car_entry=entry(car_shape, CAR_HALF + CAR_MARGIN),
         ped_entry=entry(crossing.getShape(), crossing.getWidth() / 2),
     )
 
 
 def left_turn_places(network: RoadNetwork) -> list[Place]:
-    """The left turn's places: at a junction, an approach whose car lane turns left into an exit
-    arm with a pedestrian crossing, facing an approach whose car lane goes straight across the
-    turn (the oncoming tester car), at an all-way stop (the tester car waits at its line by
-    SUMO's all-way-stop rule; the system stops at its line). Listed with why not where a part
-    is missing or the junction has another right-of-way rule."""
+    """The left turn's places: at a junction without signals, an approach whose car lane turns
+    left, unprotected (its link yields: UNPROTECTED), into an exit arm with a pedestrian
+    crossing, facing an approach whose car lane goes straight across the turn (the oncoming
+    tester car). At an all-way stop the tester car waits at its line by SUMO's all-way-stop
+    rule; elsewhere it has the right of way and stands by speed commands. Listed with why not
+    where a part is missing, a signal protects the turn or the turn has the right of way."""
     found = []
     for node in sorted(network.net.getNodes(), key=lambda n: n.getID()):
         for approach in sorted(node.getIncoming(), key=lambda e: e.getID()):
@@ -380,16 +403,27 @@ def _left_turn_place(
         f"{exit_edge.getID()}"
     )
     problems = []
-    if kind != "allway_stop":
+    state = next(
+        (c.getState() for c in from_lane.getOutgoing() if c.getViaLaneID() == via.getID()), "M"
+    )
+    if kind.startswith("traffic_light") or kind == "rail_signal":
+        problems.append(f"the junction is {kind}: a signal protects the turn")
+    elif state not in UNPROTECTED:
         problems.append(
-            f"the junction is {kind}; the tester car waits at its line by the all-way-stop rule "
-            "(allway_stop needed)"
+            f"the turn has the right of way (SUMO link state {state}): it yields to none"
         )
     approach_back, exit_back = RoadNetwork.reverse(approach), RoadNetwork.reverse(exit_edge)
     oncoming = _oncoming(network, node, approach, approach_back)
     if oncoming is None:
         problems.append("no oncoming car lane goes straight across the turn")
-    crossing = next((c for c in network.crossings() if exit_edge in c.getCrossingEdges()), None)
+    crossing = next(
+        (
+            c
+            for c in network.crossings()
+            if c.getFromNode() is node and exit_edge in c.getCrossingEdges()
+        ),
+        None,
+    )
     if crossing is None:
         problems.append(f"no crossing over the exit {exit_edge.getID()}")
     sidewalk = network.sidewalk(exit_edge)
@@ -404,11 +438,12 @@ def _left_turn_place(
         corner_shape = network.net.getLane(corner).getShape()
         start, end = crossing_lane.getShape()[0], crossing_lane.getShape()[-1]
         ids.update(
+            all_way_stop=kind == "allway_stop",
             sut_in=RoadNetwork.arm(approach, from_lane, approach_back),
             sut_out=RoadNetwork.arm(exit_back, network.vehicle_lanes(exit_back)[0], exit_edge),
             car=RoadNetwork.arm(car_lane.getEdge(), car_lane, car_out),
-            sut_via=via.getID(),
-            car_via=car_via.getID(),
+            sut_via=[lane.getID() for lane in network.internal_chain(via)],
+            car_via=[lane.getID() for lane in network.internal_chain(car_via)],
             crossing=crossing.getID(),
             corner=corner,
             sidewalk=sidewalk.getID(),
@@ -461,21 +496,24 @@ def _approach_problems(from_lane: Any, car_lane: Any, ranges: dict) -> list[str]
 
 
 SUT_START_RANGE = (20.0, 45.0)  # the case's range of the system's start before its stop line
+# SUMO link states of a turn that yields: minor, stop, all-way stop, equal (right before left)
+UNPROTECTED = ("m", "s", "w", "=")
 
 
-def _nearest(lane: Any, path: Any) -> float:
-    """The offset on ``lane`` (the car's internal lane) nearest to ``path`` (the system's)."""
+def _nearest(lanes: list[Any], path: Any) -> float:
+    """The offset along ``lanes`` (the car's internal lanes, in order) nearest to ``path`` (the
+    system's)."""
     from sumolib.geomhelper import distancePointToPolygon, positionAtShapeOffset
 
-    shape = lane.getShape()
-    n = int(lane.getLength() * GEOMETRY_SAMPLES)
-    best = min(
-        range(n + 1),
-        key=lambda i: distancePointToPolygon(
-            positionAtShapeOffset(shape, i / GEOMETRY_SAMPLES), path
-        ),
-    )
-    return round(best / GEOMETRY_SAMPLES, 3)
+    best, best_distance, before = 0.0, math.inf, 0.0
+    for lane in lanes:
+        shape = lane.getShape()
+        for i in range(int(lane.getLength() * GEOMETRY_SAMPLES) + 1):
+            d = distancePointToPolygon(positionAtShapeOffset(shape, i / GEOMETRY_SAMPLES), path)
+            if d < best_distance:
+                best, best_distance = before + i / GEOMETRY_SAMPLES, d
+        before += lane.getLength()
+    return round(best, 3)
 
 
 def _ped_zone(crossing: Any, exit_lane: Any, forward: bool = True) -> tuple[float, float]:
@@ -687,10 +725,15 @@ def _add_actors(sim: SumoSession, cells: LeftTurnCells, sut_start: float) -> Non
     pedestrian on the exit arm's sidewalk; one SUMO step."""
     sut_vehicle_type(sim, SUT_TOP_SPEED)
     sim.add_vehicle("ego", cells.sut_route, "sut", depart_pos=sut_start, depart_speed=0.0)
-    all_way_stop_tester_types(sim, TESTER_CAR_TYPE, CAR_MAX_SPEED, CAR_MAX_ACCEL, CAR_MAX_DECEL)
     far = cells.car_cell("far", 0)
-    held = line_hold_type(TESTER_CAR_TYPE)
-    sim.add_vehicle("car", cells.car_route, held, depart_pos=far.target)
+    if cells.all_way_stop:
+        all_way_stop_tester_types(sim, TESTER_CAR_TYPE, CAR_MAX_SPEED, CAR_MAX_ACCEL, CAR_MAX_DECEL)
+        sim.add_vehicle(
+            "car", cells.car_route, line_hold_type(TESTER_CAR_TYPE), depart_pos=far.target
+        )
+    else:  # on a road with the right of way it stands by speed commands (speed mode SPEED_MODE)
+        tester_vehicle_type(sim, TESTER_CAR_TYPE, CAR_MAX_SPEED, CAR_MAX_ACCEL, CAR_MAX_DECEL)
+        sim.add_vehicle("car", cells.car_route, TESTER_CAR_TYPE, depart_pos=far.target)
     sim.vehicle_type(
         PEDESTRIAN_TYPE,
         base="DEFAULT_PEDTYPE",
@@ -703,20 +746,24 @@ def _add_actors(sim: SumoSession, cells: LeftTurnCells, sut_start: float) -> Non
     sim.step()
     try:
         sim.set_person_speed("ped", 0.0)
+        if not cells.all_way_stop:
+            sim.ts.vehicle.setSpeedMode("car", SPEED_MODE)
+            sim.ts.vehicle.setSpeed("car", 0.0)
     except Exception as e:
         raise SimulationError(f"cannot start the testers: {e}") from None
 
 
 def _steer(sim: SumoSession, cells: LeftTurnCells, commanded: dict[str, Cell]) -> None:
     """One SUMO step's speed commands: each tester towards its commanded cell's target. While
-    the car is commanded far, SUMO's driver holds it at its line (keeping its right of way);
-    once it is sent on, it drives by speed commands (speed mode SPEED_MODE)."""
+    the car is commanded far at an all-way stop, SUMO's driver holds it at its line (keeping
+    its right of way); once it is sent on, and on a road with the right of way always, it
+    drives by speed commands (speed mode SPEED_MODE)."""
     v, p = sim.ts.vehicle, sim.ts.person
     try:
         along = cells.car_position(v.getLaneID("car"), v.getLanePosition("car"))
         if along is None:
             raise SimulationError(f"the tester car left its route at {sim.time:.2f} s")
-        if commanded["car"].state != "far":
+        if commanded["car"].state != "far" or not cells.all_way_stop:
             release_from_line(sim, "car", TESTER_CAR_TYPE, SPEED_MODE)
             v.setSpeed("car", car_speed(v.getSpeed("car"), commanded["car"].target - along))
         walked = cells.ped_position(p.getLaneID("ped"), p.getLanePosition("ped"))

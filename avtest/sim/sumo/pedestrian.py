@@ -340,7 +340,7 @@ def _crossing_place(
 ) -> Place | None:
     """The place of one crossing and one straight connection over it (None: the car's path
     misses the crossing)."""
-    pieces = [from_lane, *_internal_chain(network, via), network.vehicle_lanes(exit_edge)[0]]
+    pieces = [from_lane, *network.internal_chain(via), network.vehicle_lanes(exit_edge)[0]]
     through = _through_crossing(pieces, a, b, lane.getWidth() / 2)
     if through is None:
         return None
@@ -475,18 +475,6 @@ def _pedestrian_walk(
 
 
 ARRIVAL = 5.0  # metres into the far sidewalk where the pedestrian's walk ends
-
-
-def _internal_chain(network: RoadNetwork, via: Any) -> list[Any]:
-    """The internal lanes a connection's car drives, its via lane first (SUMO splits a lane at
-    an internal junction)."""
-    chain = [via]
-    while True:
-        nexts = [c.getViaLaneID() or c.getToLane().getID() for c in chain[-1].getOutgoing()]
-        nexts = [n for n in nexts if n.startswith(":")]
-        if not nexts or len(chain) > 8:
-            return chain
-        chain.append(network.net.getLane(nexts[0]))
 
 
 def _sidewalk_at(

@@ -155,6 +155,18 @@ class RoadNetwork:
                 return lane
         return None
 
+    def internal_chain(self, via: Any) -> list[Any]:
+        """The internal lanes a connection's car drives, its via lane first (SUMO splits a
+        lane at an internal junction, where a turning car waits inside the junction)."""
+        chain = [via]
+        while len(chain) <= 8:
+            nexts = [c.getViaLaneID() or c.getToLane().getID() for c in chain[-1].getOutgoing()]
+            nexts = [n for n in nexts if n.startswith(":")]
+            if not nexts:
+                break
+            chain.append(self.net.getLane(nexts[0]))
+        return chain
+
     @staticmethod
     def reverse(edge: Any) -> Any | None:
         """The normal edge back along ``edge`` (from its end to its start), if there is one."""

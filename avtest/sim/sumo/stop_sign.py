@@ -1,6 +1,8 @@
-"""The stop sign in SUMO: the side road of ``t_junction`` (a ``priority_stop`` junction).
+"""The stop sign in SUMO: a right turn out of a road with a stop sign (SUMO's link state ``s``).
 
-The system under test comes from the south (``south_in``) and turns right into ``east_out``.
+Places (:func:`stop_sign_places`): every right turn of a car lane whose link is a stop; on the
+shipped ``t_junction`` (a ``priority_stop`` junction) the system comes from the south
+(``south_in``) and turns right into ``east_out``.
 There is no tester. Every discrete step (DT seconds) the phase of
 :mod:`avtest.scenarios.stop_sign` is read back from SUMO, from the car's front on its route:
 ``approach``; ``line`` within LINE_ZONE metres of the stop line; ``stopped`` once it has stood
@@ -27,16 +29,15 @@ from avtest.sim.sumo.common import (
     drive,
     lane_table,
     line_phase,
-    load_meta,
     sut_vehicle_type,
 )
+from avtest.sim.sumo.places import Place, RoadNetwork
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command, Observation
 from avtest.sim.views import ConflictView
 
-__all__ = ["StopSignGrounding"]
+__all__ = ["StopSignGrounding", "stop_sign_places"]
 
-APPROACH, EXIT = "south", "east"  # the side road, and a right turn onto the through road
 SETTLE = 4  # steps logged after the car is through
 
 
@@ -46,12 +47,18 @@ class StopSignGrounding(SumoGrounding):
 
     case = "stop_sign"
     network = "t_junction"
+    home_place = "c:south_in->east_out"
     max_steps = 200
 
+    @classmethod
+    def places(cls, network: RoadNetwork) -> list[Place]:
+        """Every right turn out of a car lane with a stop sign (:func:`stop_sign_places`)."""
+        return stop_sign_places(network)
+
     def start(self, sim: SumoSession) -> dict:
-        arms = load_meta(self.setup.network)["approaches"]
-        self.route = [arms[APPROACH]["in"], arms[EXIT]["out"]]
-        self.line = lane_table(self.net_file)[arms[APPROACH]["in_lane"]][0]
+        sut = self.place.ids["sut"]
+        self.route = [sut["in"], sut["out"]]
+        self.line = lane_table(self.net_file)[sut["in_lane"]][0]
         self.strategy = self.library_case.strategy(self.strategy_name)()
         sut_vehicle_type(sim, 10.0 if self.own_driver else 12.5)
         self.sut_start = self.scenario["sut_start"]
@@ -110,3 +117,49 @@ def _next_phase(last: str, at: str, stood: bool) -> str:
     order = ("approach", "line", "stopped", "inside", "done")
     now = "stopped" if at == "line" and (stood or last == "stopped") else at
     return max(now, last, key=order.index)
+
+
+SUT_START_RANGE = (20.0, 60.0)  # the case's range: metres into the approach where it starts
+LINE_RUN_UP = 20.0  # metres from its latest start to the stop line
+
+
+def stop_sign_places(network: RoadNetwork) -> list[Place]:
+    """The stop sign's places: a right turn out of a car lane whose link is a stop (SUMO's link
+    state ``s``: a stop sign, as netconvert makes for the side road of a priority_stop
+    junction), with an approach long enough for the system's start."""
+    found = []
+    for node in sorted(network.net.getNodes(), key=lambda n: n.getID()):
+        for approach in sorted(node.getIncoming(), key=lambda e: e.getID()):
+            if approach.getFunction():
+                continue
+            for from_lane, via, exit_edge in network.connections(approach, "r"):
+                state = next(
+                    (
+                        c.getState()
+                        for c in from_lane.getOutgoing()
+                        if c.getViaLaneID() == via.getID()
+                    ),
+                    "",
+                )
+                if state != "s":
+                    continue
+                ident = f"{node.getID()}:{approach.getID()}->{exit_edge.getID()}"
+                why = (
+                    f"junction {node.getID()} ({node.getType()}): a car on {approach.getID()} "
+                    f"stops at its stop sign and turns right into {exit_edge.getID()}"
+                )
+                problems, ranges = [], {}
+                high = min(SUT_START_RANGE[1], from_lane.getLength() - LINE_RUN_UP)
+                if high < SUT_START_RANGE[0]:
+                    problems.append(
+                        f"the approach is {round(from_lane.getLength(), 1)} m; the case needs "
+                        f"{SUT_START_RANGE[0] + LINE_RUN_UP} m"
+                    )
+                else:
+                    ranges["sut_start"] = (SUT_START_RANGE[0], round(high, 3))
+                ids = {
+                    "junction": node.getID(),
+                    "sut": RoadNetwork.arm(approach, from_lane, exit_edge),
+                }
+                found.append(Place("stop_sign", ident, why, ids, ranges, tuple(problems)))
+    return found
