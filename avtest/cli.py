@@ -243,16 +243,20 @@ def _cmd_networks(args: argparse.Namespace) -> int:
         return 0
     if args.name is None:
         raise _UsageError(f"networks {args.action} needs a network: a shipped name or a .net.xml")
+    from avtest.sim import network_places
+
     if args.action == "find":
         if args.place is not None or args.plot is not None:
             raise _UsageError("networks find lists places; draw one with networks show --place")
-        print(networks.find(args.name, case=args.case, as_json=args.json))
+        print(network_places.find(args.name, case=args.case, as_json=args.json))
         return 0
-    print(
-        networks.show(
-            args.name, plot_png=args.plot, as_json=args.json, place=args.place, case=args.case
-        )
-    )
+    if args.place is not None:
+        shown = network_places.show_place(args.name, args.place, args.plot, args.json, args.case)
+    else:
+        if args.case is not None:
+            raise _UsageError("networks show --case needs --place")
+        shown = networks.show(args.name, plot_png=args.plot, as_json=args.json)
+    print(shown)
     return 0
 
 

@@ -188,7 +188,8 @@ def _read_net(name: str | Path) -> Any:
     return RoadNetwork.open(network_file(name)).net
 
 
-def _display_name(network: str | Path) -> str:
+def display_name(network: str | Path) -> str:
+    """A network's name: a shipped name, or its file's without ``.net.xml``."""
     return Path(network).name.removesuffix(".net.xml")
 
 
@@ -277,7 +278,7 @@ def info(name: str | Path) -> dict:
         for n in sorted(net.getNodes(), key=lambda n: n.getID())
     ]
     return {
-        "name": _display_name(name),
+        "name": display_name(name),
         "path": str(network_file(name)),
         "bbox": _bbox(net),
         "edges": edges,
@@ -403,7 +404,7 @@ def plot(name: str | Path, out_png: str | Path, place: Any = None) -> Path:
             _draw_place(ax, _read_net(name), place)
             title = f"{place.case} at {place.id} (orange)\n{title}"
         ax.set_aspect("equal")
-        ax.set_title(f"{_display_name(name)}: {title}")
+        ax.set_title(f"{display_name(name)}: {title}")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         tmp = temporary_path(out_png)
@@ -442,103 +443,15 @@ def _draw_place(ax: Any, net: Any, place: Any) -> None:
             ax.plot(xs, ys, color="tab:orange", linewidth=5, alpha=0.55, zorder=7)
 
 
-def network_places(network: str | Path, case: str | None = None) -> list[Any]:
-    """The places of every case that finds its places (or of ``case``) on a network, in the
-    registry's order of cases (:mod:`avtest.sim.sumo.places`)."""
-    from avtest.sim.groundings import grounded_cases, grounding_class
-    from avtest.sim.sumo.places import RoadNetwork
-
-    path = network_file(network)
-    road = RoadNetwork.open(path)
-    cases = grounded_cases("sumo") if case is None else (case,)
-    found = []
-    for name in cases:
-        cls = grounding_class(name, "sumo")
-        places = cls.places(road)
-        if places is None:
-            if case is not None:
-                raise SimulationError(
-                    f"case {name} does not find places (it runs on {cls.network})"
-                )
-            continue
-        found += places
-    return found
-
-
-def find(network: str | Path, case: str | None = None, as_json: bool = False) -> str:
-    """What ``avtest networks find`` prints: every place per case, usable or not, with why."""
-    places = network_places(network, case)
-    if as_json:
-        return json.dumps(
-            {"network": str(network_file(network)), "places": [p.to_json() for p in places]},
-            indent=2,
-            ensure_ascii=False,
-        )
-    lines = [f"network {_display_name(network)} ({network_file(network)})"]
-    by_case: dict[str, list] = {}
-    for p in places:
-        by_case.setdefault(p.case, []).append(p)
-    for name, group in by_case.items():
-        usable = sum(p.usable for p in group)
-        lines.append(f"{name}: {usable} of {len(group)} places usable")
-        for p in group:
-            mark = "ok " if p.usable else "no "
-            lines.append(f"  {mark} {p.id:<28} {p.why}")
-            for problem in p.problems:
-                lines.append(f"        - {problem}")
-            if p.usable and p.ranges:
-                fits = ", ".join(f"{k} {lo}..{hi}" for k, (lo, hi) in p.ranges.items())
-                lines.append(f"        fits: {fits}")
-    if not places:
-        lines.append("no places for any case")
-    return "\n".join(lines)
-
-
-def place_of(network: str | Path, ident: str, case: str | None = None) -> Any:
-    """The place ``ident`` on a network (of ``case`` when given); SimulationError listing the
-    network's places when there is none, or asking for the case when two cases share it."""
-    places = [p for p in network_places(network, case) if p.id == ident]
-    if len(places) == 1:
-        return places[0]
-    if places:
-        cases = ", ".join(p.case for p in places)
-        raise SimulationError(f"place {ident} is a place of {cases}: say which with --case")
-    have = ", ".join(p.id for p in network_places(network, case)) or "none"
-    raise SimulationError(
-        f"network {_display_name(network)} has no place {ident!r} (it has: {have})"
-    )
-
-
-def show(
-    name: str | Path,
-    plot_png: str | Path | None = None,
-    as_json: bool = False,
-    place: str | None = None,
-    case: str | None = None,
-) -> str:
-    """What ``avtest networks show`` prints: :func:`info` as text or JSON (with ``place``: that
-    place of the network instead); draws *plot_png* (the place highlighted)."""
-    chosen = None if place is None else place_of(name, place, case)
-    data = info(name) if chosen is None else {"network": _display_name(name), **chosen.to_json()}
+def show(name: str | Path, plot_png: str | Path | None = None, as_json: bool = False) -> str:
+    """What ``avtest networks show`` prints: :func:`info` as text or JSON; draws *plot_png*."""
+    data = info(name)
     if plot_png is not None:
-        data["plot"] = str(plot(name, plot_png, chosen))
+        data["plot"] = str(plot(name, plot_png))
     if as_json:
-        return json.dumps(data, indent=2, ensure_ascii=False)
-    if chosen is not None:
-        text = _format_place(chosen)
-    else:
-        text = format_info(data)
+        return json.dumps(data, indent=2)
+    text = format_info(data)
     return text + (f"\nplot written to {data['plot']}" if plot_png is not None else "")
-
-
-def _format_place(place: Any) -> str:
-    lines = [f"{place.case} at {place.id}: {place.why}"]
-    lines += [f"  cannot be used: {p}" for p in place.problems]
-    for key, (lo, hi) in place.ranges.items():
-        lines.append(f"  {key} fits {lo}..{hi}")
-    for key, value in place.ids.items():
-        lines.append(f"  {key}: {value}")
-    return "\n".join(lines)
 
 
 def route_overlay(steps: list[dict]) -> tuple[list[str], list[tuple[str, str]]]:

@@ -391,6 +391,7 @@ class FourWayGrounding(AliceGrounding):
     case = "alice_four_way"
     network = "four_way"
     home_place = "c:south_in->north_out"
+    looks_for = "an approach going straight on across traffic from both sides"
     rule = "all_way_stop"
     held = "wait"
     tester_speed = V_CROSS
@@ -506,6 +507,7 @@ class TJunctionGrounding(AliceGrounding):
     case = "alice_t_junction"
     network = "t_junction"
     home_place = "c:south_in->west_out"
+    looks_for = "a left turn out of a three-arm junction"
     rule = "left_turn"
     held = "hold"
     tester_speed = V_THROUGH

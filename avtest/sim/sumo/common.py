@@ -314,6 +314,8 @@ class SumoGrounding(Grounding):
     extra: tuple[str, ...] = ()
     #: the place on its shipped network a run takes when none is named (None: the first usable)
     home_place: str | None = None
+    #: what its finder looks for on a network (said when a network has none)
+    looks_for = "a place for the case"
 
     def __init__(self, setup: Any):
         self.place = find_place(type(self), setup.network, setup.place)

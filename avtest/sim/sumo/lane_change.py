@@ -231,6 +231,7 @@ class LaneChangeGrounding(SumoGrounding):
     case = "lane_change"
     network = "two_lane"
     home_place = "road:0-1"
+    looks_for = "an edge with two car lanes"
     dt = ROUND
     max_steps = MAX_STEPS
     extra = EXTRA

@@ -555,6 +555,7 @@ class LeftTurnGrounding(SumoGrounding):
     network = "four_way"
     max_steps = 400
     home_place = "c:south_in->west_out"
+    looks_for = "an unsignalled left turn facing an oncoming lane"
     extra = DETERMINISTIC_PEDESTRIANS
 
     @classmethod

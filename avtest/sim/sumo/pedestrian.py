@@ -127,6 +127,7 @@ class PedestrianGrounding(SumoGrounding):
     case = "pedestrian"
     network = "crosswalk"
     home_place = "cw_c0@east_1"
+    looks_for = "a crossing a car drives straight over"
     max_steps = 160
     extra = DETERMINISTIC_PEDESTRIANS
 

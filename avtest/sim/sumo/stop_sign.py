@@ -48,6 +48,7 @@ class StopSignGrounding(SumoGrounding):
     case = "stop_sign"
     network = "t_junction"
     home_place = "c:south_in->east_out"
+    looks_for = "a right turn at a stop sign"
     max_steps = 200
 
     @classmethod

@@ -1,0 +1,71 @@
+"""Every case's places on a SUMO network: ``avtest networks find`` and ``networks show --place``.
+
+Each SUMO grounding that finds its places (:mod:`avtest.sim.sumo.places`) is asked for them, in
+the registry's order of cases; a place is shown with why it can or cannot hold its case.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from avtest.errors import SimulationError
+from avtest.sim.groundings import grounded_cases, grounding_class
+from avtest.sim.networks import display_name, network_file, plot
+from avtest.sim.sumo.places import RoadNetwork
+
+__all__ = ["places_by_case", "network_places", "find", "place_of", "show_place"]
+
+
+def places_by_case(network: str | Path, case: str | None = None) -> dict[str, list[Any]]:
+    """Case → its places on a network, for every case that finds its places (or ``case``), in
+    the registry's order of cases (:mod:`avtest.sim.sumo.places`)."""
+    road = RoadNetwork.open(network_file(network))
+    cases = grounded_cases("sumo") if case is None else (case,)
+    found: dict[str, list[Any]] = {}
+    for name in cases:
+        cls = grounding_class(name, "sumo")
+        places = cls.places(road)
+        if places is None:
+            if case is not None:
+                raise SimulationError(
+                    f"case {name} does not find places (it runs on {cls.network})"
+                )
+            continue
+        found[name] = places
+    return found
+
+
+def network_places(network: str | Path, case: str | None = None) -> list[Any]:
+    """Every case's places on a network (:func:`places_by_case`, flat)."""
+    return [p for group in places_by_case(network, case).values() for p in group]
+
+
+def find(network: str | Path, case: str | None = None, as_json: bool = False) -> str:
+    """What ``avtest networks find`` prints: every place per case, usable or not, with why."""
+    by_case = places_by_case(network, case)
+    places = [p for group in by_case.values() for p in group]
+    if as_json:
+        return json.dumps(
+            {"network": str(network_file(network)), "places": [p.to_json() for p in places]},
+            indent=2,
+            ensure_ascii=False,
+        )
+    lines = [f"network {display_name(network)} ({network_file(network)})"]
+    for name, group in by_case.items():
+        if not group:
+            looks_for = grounding_class(name, "sumo").looks_for
+            lines.append(f"{name}: no places (none has {looks_for})")
+            continue
+        usable = sum(p.usable for p in group)
+        lines.append(f"{name}: {usable} of {len(group)} places usable")
+        for p in group:
+            mark = "ok " if p.usable else "no "
+            lines.append(f"  {mark} {p.id:<28} {p.why}")
+            for problem in p.problems:
+                lines.append(f"        - {problem}")
+            if p.usable and p.ranges:
+                fits = ", ".join(f"{k} {lo}..{hi}" for k, (lo, hi) in p.ranges.items())
+                lines.append(f"        fits: {fits}")
+    return "\n".join(lines)
