@@ -12,7 +12,7 @@ from typing import Any
 
 from avtest.errors import SimulationError
 from avtest.sim.groundings import grounded_cases, grounding_class
-from avtest.sim.networks import display_name, network_file, plot
+from avtest.sim.networks import display_name, network_file
 from avtest.sim.sumo.places import RoadNetwork
 
 __all__ = ["places_by_case", "network_places", "find", "place_of", "show_place"]
@@ -56,7 +56,7 @@ def find(network: str | Path, case: str | None = None, as_json: bool = False) ->
     for name, group in by_case.items():
         if not group:
             looks_for = grounding_class(name, "sumo").looks_for
-            lines.append(f"{name}: no places (none has {looks_for})")
+            lines.append(f"{name}: no places (it looks for {looks_for})")
             continue
         usable = sum(p.usable for p in group)
         lines.append(f"{name}: {usable} of {len(group)} places usable")
