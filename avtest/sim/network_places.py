@@ -69,3 +69,47 @@ def find(network: str | Path, case: str | None = None, as_json: bool = False) ->
                 fits = ", ".join(f"{k} {lo}..{hi}" for k, (lo, hi) in p.ranges.items())
                 lines.append(f"        fits: {fits}")
     return "\n".join(lines)
+
+
+def place_of(network: str | Path, ident: str, case: str | None = None) -> Any:
+    """The place ``ident`` on a network (of ``case`` when given); SimulationError listing the
+    network's places when there is none, or asking for the case when two cases share it."""
+    places = [p for p in network_places(network, case) if p.id == ident]
+    if len(places) == 1:
+        return places[0]
+    if places:
+        cases = ", ".join(p.case for p in places)
+        raise SimulationError(f"place {ident} is a place of {cases}: say which with --case")
+    have = ", ".join(p.id for p in network_places(network, case)) or "none"
+    raise SimulationError(
+        f"network {display_name(network)} has no place {ident!r} (it has: {have})"
+    )
+
+
+def show_place(
+    network: str | Path,
+    place: str,
+    plot_png: str | Path | None = None,
+    as_json: bool = False,
+    case: str | None = None,
+) -> str:
+    """What ``avtest networks show NET --place ID`` prints: the place's case, why, ranges and
+    ids, as text or JSON; draws *plot_png* (the network, the place highlighted)."""
+    chosen = place_of(network, place, case)
+    data = {"network": display_name(network), **chosen.to_json()}
+    if plot_png is not None:
+        data["plot"] = str(plot(network, plot_png, chosen))
+    if as_json:
+        return json.dumps(data, indent=2, ensure_ascii=False)
+    text = _format_place(chosen)
+    return text + (f"\nplot written to {data['plot']}" if plot_png is not None else "")
+
+
+def _format_place(place: Any) -> str:
+    lines = [f"{place.case} at {place.id}: {place.why}"]
+    lines += [f"  cannot be used: {p}" for p in place.problems]
+    for key, (lo, hi) in place.ranges.items():
+        lines.append(f"  {key} fits {lo}..{hi}")
+    for key, value in place.ids.items():
+        lines.append(f"  {key}: {value}")
+    return "\n".join(lines)
