@@ -12,7 +12,7 @@ from typing import Any
 
 from avtest.errors import SimulationError
 from avtest.sim.groundings import grounded_cases, grounding_class
-from avtest.sim.networks import display_name, network_file
+from avtest.sim.networks import display_name, network_file, plot
 from avtest.sim.sumo.places import RoadNetwork
 
 __all__ = ["places_by_case", "network_places", "find", "place_of", "show_place"]
