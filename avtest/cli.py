@@ -241,6 +241,14 @@ def _cmd_networks(args: argparse.Namespace) -> int:
         for path in networks.build(args.name):
             print(path)
         return 0
+    if args.action == "import":
+        if args.name is None:
+            raise _UsageError("networks import needs an OpenStreetMap file: FILE.osm")
+        path = networks.import_osm(args.name, args.out)
+        print(f"{path}  (places: avtest networks find {path})")
+        return 0
+    if args.out is not None:
+        raise _UsageError("--out is for networks import")
     if args.name is None:
         raise _UsageError(f"networks {args.action} needs a network: a shipped name or a .net.xml")
     from avtest.sim import network_places
@@ -783,18 +791,26 @@ def build_parser() -> argparse.ArgumentParser:
             "left turns with an oncoming lane and an exit crossing for the left turn, two "
             "neighbouring car lanes for the lane change. show: a network's edges, lanes, "
             "junctions and crossings (with --place: one place's ids), and with --plot a "
-            "drawing (the place highlighted). build: run the netconvert of the eclipse-sumo "
-            "wheel on a shipped network's plain-XML sources (all networks without NAME)."
+            "drawing (the place highlighted). import: build a .net.xml from an OpenStreetMap "
+            "file (.osm) with the wheel's netconvert: car roads, guessed sidewalks and "
+            "crossings, OSM's signals and stop signs. build: run netconvert on a shipped "
+            "network's plain-XML sources (all networks without NAME)."
         ),
     )
-    p.add_argument("action", choices=["find", "show", "build"])
+    p.add_argument("action", choices=["find", "show", "build", "import"])
     p.add_argument(
-        "name", nargs="?", metavar="NET", help="a shipped network (e.g. crosswalk) or a .net.xml"
+        "name",
+        nargs="?",
+        metavar="NET",
+        help="a shipped network (e.g. crosswalk) or a .net.xml (import: a .osm file)",
     )
     p.add_argument("--case", metavar="CASE", help="find/show: only this case's places")
     p.add_argument("--place", metavar="ID", help="show: this place (ids from networks find)")
     p.add_argument("--plot", metavar="PNG", help="show: draw the network to this PNG file")
     p.add_argument("--json", action="store_true", help="find/show: print one JSON object")
+    p.add_argument(
+        "--out", metavar="NET", help="import: the .net.xml to write (default: beside the .osm)"
+    )
     p.set_defaults(func=_cmd_networks)
 
     p = sub.add_parser(

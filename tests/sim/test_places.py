@@ -6,6 +6,7 @@ the places' paths, and runs of the cases at the places found."""
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import re
@@ -53,20 +54,24 @@ FINDERS = {
 
 GRID = ["--grid", "--sidewalks.guess", "--crossings.guess"]
 ALLWAY = ["--default-junction-type", "allway_stop"]
+# 2 x 3 junctions, 110 m and 130 m arms, 60 m arms attached at the fringe (every junction has
+# four arms), one lane each way
+HELD = [
+    "--grid.x-number=2",
+    "--grid.y-number=3",
+    "--grid.x-length=110",
+    "--grid.y-length=130",
+    "--grid.attach-length=60",
+    "-L",
+    "1",
+]
 NETWORKS = {
-    # 2 x 3 all-way stops, 110 m and 130 m arms, 60 m arms attached at the fringe (every
-    # junction has four arms), one lane each way
-    "held": [
-        *GRID,
-        *ALLWAY,
-        "--grid.x-number=2",
-        "--grid.y-number=3",
-        "--grid.x-length=110",
-        "--grid.y-length=130",
-        "--grid.attach-length=60",
-        "-L",
-        "1",
-    ],
+    # the grid of all-way stops
+    "held": [*GRID, *ALLWAY, *HELD],
+    # the same grid with priority junctions (the turns yield to the road with priority) and
+    # with traffic lights
+    "prio": [*GRID, "--default-junction-type", "priority", *HELD],
+    "signal": [*GRID, "--default-junction-type", "traffic_light", *HELD],
     # 2 x 3 all-way stops, 110 m and 190 m arms, two lanes each way (long enough to merge)
     "wide": [
         *GRID,
@@ -158,8 +163,9 @@ def nets(tmp_path_factory) -> dict[str, Path]:
     return out
 
 
+@functools.cache
 def _places(case: str, net: Path) -> list:
-    """The places of ``case`` on a network (a ``.net.xml`` or its folder)."""
+    """The places of ``case`` on a network (a ``.net.xml`` or its folder), found once."""
     return FINDERS[case](RoadNetwork.open(net))
 
 
@@ -273,13 +279,18 @@ def test_every_finder_lists_usable_places_on_held_out_networks(nets, net, case):
     folder = nets[net].parent
     assert not (folder / "meta.json").exists()  # nothing but netgenerate's .net.xml
     assert _usable(case, folder)
-    grounding = grounding_class(case, "sumo")  # what a campaign and a run ask
-    assert grounding.places(RoadNetwork.open(folder)) == _places(case, folder)
+
+
+@pytest.mark.parametrize("case", sorted(FINDERS))
+def test_each_grounding_finds_its_places_with_its_finder(nets, case):
+    network = RoadNetwork.open(nets["wide"])  # what a campaign and a run ask
+    assert grounding_class(case, "sumo").places(network) == _places(case, nets["wide"])
 
 
 @pytest.mark.parametrize("net", ["held", "wide", "line", "short", "spider"])
 @pytest.mark.parametrize("case", sorted(FINDERS))
 def test_place_ids_are_unique_per_case_and_network(nets, net, case):
+    """A campaign names a place by its id (Place: unique per case and network)."""
     ids = [p.id for p in _places(case, nets[net])]
     twice = sorted({i for i in ids if ids.count(i) > 1})
     assert not twice, f"{case} on {net}: the ids {twice} name more than one place"
@@ -542,10 +553,13 @@ def test_a_pedestrian_place_whose_crossing_gives_way_to_cars_is_usable_only_if_i
         assert verdict["verdict"] == "pass"
 
 
-def test_left_turn_crossing_is_the_one_at_the_turns_junction(nets):
-    n = _sumolib(nets["held"])
+@pytest.mark.parametrize("net", ["held", "prio", "wide"])
+def test_left_turn_crossing_is_the_one_at_the_turns_junction(nets, net):
+    """The exit arm has a crossing at each end (held out: a grid): the pedestrian crosses the
+    one at the turn's junction."""
+    n = _sumolib(nets[net])
     wrong = {}
-    for p in _usable("left_turn", nets["held"]):
+    for p in _usable("left_turn", nets[net]):
         crossing = n.getEdge(p.ids["crossing"])
         exit_edge = p.ids["sut_out"]["out"]
         assert exit_edge in {e.getID() for e in crossing.getCrossingEdges()}
@@ -555,30 +569,32 @@ def test_left_turn_crossing_is_the_one_at_the_turns_junction(nets):
 
 
 def test_left_turn_exit_lane_is_the_lane_the_turn_leads_into(nets):
+    """With two lanes each way SUMO's left turn leads into the exit's left lane: the system is
+    done there, and the pedestrian's zone on the crossing is over that lane."""
     n = _sumolib(nets["wide"])
     places = _usable("left_turn", nets["wide"])
     assert places
     for p in places:
         ids = p.ids
-        turn = n.getLane(ids["sut_via"])
+        turn = n.getLane(ids["sut_via"][-1])  # the last of the turn's internal lanes
         (into,) = [c.getToLane().getID() for c in turn.getOutgoing()]
         assert ids["sut_out"]["out_lane"] == into, p.id
 
 
-def test_component_av_passes_the_left_turn_at_every_usable_place(nets):
+@pytest.mark.parametrize("net", ["held", "prio", "wide"])
+def test_component_av_passes_the_left_turn_at_every_usable_place(nets, net):
     both = _structure("left_turn.toml", "both")
-    places = _usable("left_turn", nets["held"])
-    assert len(places) >= 10
+    places = _usable("left_turn", nets[net])
+    assert places
     verdicts = {}
     for p in places:
         try:
-            verdict, log = _run("left_turn", nets["held"], p.id, 1, structure=both, strategy="mcts")
+            verdict, log = _run("left_turn", nets[net], p.id, 1, structure=both, strategy="mcts")
         except SimulationError as e:
             verdicts[p.id] = f"error: {e.one_line()}"
             continue
-        verdicts[p.id] = verdict["verdict"] + (
-            "" if verdict["verdict"] == "pass" else verdict["reason"]
-        )
+        passed = verdict["verdict"] == "pass"
+        verdicts[p.id] = "pass" if passed else f"{verdict['verdict']}: {verdict['reason']}"
         assert log.data["place"] == p.id
     assert not _failures(verdicts)
 
@@ -642,8 +658,9 @@ def test_a_campaign_runs_every_usable_place_of_its_own_network_file(nets, tmp_pa
         tmp_path / "campaign",
         nets["line"],
         't2 = { case = "pedestrian", unit = "t2" }\nt3 = { case = "pedestrian", unit = "t3" }',
-        '[[run]]\ncompose = ["t2", "t3"]\nplace = "all"\n\n'
-        '[[run]]\ncompose = ["t2", "t3"]\nplace = "all"\nfaults = ["planner_ignores_pedestrians"]',
+        '[[run]]\ncompose = ["t2", "t3"]\nplace = "all"\nstrategy = "rule"\n\n'
+        '[[run]]\ncompose = ["t2", "t3"]\nplace = "all"\nstrategy = "rule"\n'
+        'faults = ["planner_ignores_pedestrians"]',
     )
     summary = run_campaign(path, tmp_path / "out", executor=Executor(workers=2))
     places = {p.id for p in _usable("pedestrian", nets["line"])}
@@ -692,20 +709,48 @@ def test_lane_change_places_are_as_long_as_a_merge_zone_needs(nets, net):
             assert p.ranges["cruise"] == pytest.approx((6.0, fastest), abs=1e-3)
 
 
-@pytest.mark.parametrize("net", ["spider", "t_junction"])
-def test_left_turns_at_junctions_without_an_all_way_stop_say_so(nets, net):
-    path = nets.get(net) or networks.network_path(net)
-    n = _sumolib(path)
-    other = [
-        p
-        for p in _places("left_turn", path)
-        if n.getNode(p.ids["junction"]).getType() != "allway_stop"
-    ]
-    assert other
-    for p in other:
-        kind = n.getNode(p.ids["junction"]).getType()
-        assert not p.usable
-        assert any(f"junction is {kind}" in w and "allway_stop needed" in w for w in p.problems)
+def _turn_state(n, place_id: str) -> tuple[str, str]:
+    """The junction's type and SUMO's link state of a left-turn place's turn (its id:
+    ``junction:approach->exit``), read by sumolib."""
+    junction, rest = place_id.split(":", 1)
+    approach, exit_edge = rest.split("->")
+    states = {
+        c.getState()
+        for lane in n.getEdge(approach).getLanes()
+        for c in lane.getOutgoing()
+        if c.getDirection() == "l" and c.getToLane().getEdge().getID() == exit_edge
+    }
+    (state,) = states
+    return n.getNode(junction).getType(), state
+
+
+@pytest.mark.parametrize("net", ["signal", "spider", "held", "prio"])
+def test_left_turns_that_a_signal_protects_or_that_have_the_right_of_way_say_so(nets, net):
+    """A signal protects the turn at a traffic light; a turn whose link has the right of way
+    (SUMO's link state M or O, the spider's unregulated centre) yields to nobody: neither can
+    hold the case, and each says why. A turn that yields (m, s, w, =) has neither problem."""
+    n = _sumolib(nets[net])
+    places = _places("left_turn", nets[net])
+    assert places
+    said = {"signal": 0, "right of way": 0}
+    for p in places:
+        kind, state = _turn_state(n, p.id)
+        signal = f"the junction is {kind}: a signal protects the turn"
+        priority = f"the turn has the right of way (SUMO link state {state})"
+        if kind.startswith("traffic_light"):
+            assert any(signal in w for w in p.problems), (p.id, p.problems)
+            said["signal"] += 1
+        elif state not in ("m", "s", "w", "="):
+            assert any(priority in w for w in p.problems), (p.id, p.problems)
+            said["right of way"] += 1
+        else:
+            assert not any("signal" in w or "right of way" in w for w in p.problems), p.id
+    if net == "signal":
+        assert said["signal"] == len(places)
+    elif net == "spider":
+        assert said["right of way"] > 0
+    else:  # all-way stops and priority junctions: every left turn yields
+        assert said == {"signal": 0, "right of way": 0}
 
 
 @pytest.mark.parametrize(

@@ -769,7 +769,7 @@ def all_way_places(network: RoadNetwork) -> list[Place]:
             straight = network.turn(approach, "s") if not approach.getFunction() else None
             if straight is None:
                 continue
-            from_lane, _, exit_edge = straight
+            from_lane, straight_via, exit_edge = straight
             ident = f"{node.getID()}:{approach.getID()}->{exit_edge.getID()}"
             why = (
                 f"junction {node.getID()} ({node.getType()}): a car on {approach.getID()} goes "
@@ -784,7 +784,7 @@ def all_way_places(network: RoadNetwork) -> list[Place]:
             ranges = _start_range(from_lane, problems)
             ids: dict[str, Any] = {
                 "junction": node.getID(),
-                "sut": RoadNetwork.arm(approach, from_lane, exit_edge),
+                "sut": network.arm(approach, from_lane, exit_edge, straight_via),
             }
             if testers is not None:
                 ids["testers"] = testers
@@ -806,7 +806,7 @@ def _cross_traffic(network: RoadNetwork, approach: Any) -> dict[str, dict] | Non
         go = next((c for c in network.connections(edge_in, "s") if c[2] is edge_out), None)
         if go is None:
             return None
-        testers[name] = RoadNetwork.arm(edge_in, go[0], edge_out)
+        testers[name] = network.arm(edge_in, go[0], edge_out, go[1])
     return testers
 
 
@@ -858,10 +858,10 @@ def _t_junction_place(network: RoadNetwork, node: Any, approach: Any, turn: tupl
     ranges = _start_range(from_lane, problems)
     ids: dict[str, Any] = {
         "junction": node.getID(),
-        "sut": RoadNetwork.arm(approach, from_lane, exit_edge),
+        "sut": network.arm(approach, from_lane, exit_edge, via),
     }
     if through is not None:
-        ids["through"] = RoadNetwork.arm(through_in, through[0], right[2])
+        ids["through"] = network.arm(through_in, through[0], right[2], through[1])
         ids.update(_barrier(node, from_lane))
     return Place("alice_t_junction", ident, why, ids, ranges, tuple(problems))
 

@@ -152,7 +152,8 @@ PED_MAX_SPEED = 1.5  # m/s, the tester pedestrian's fastest walk
 SPEED_MODE = 6  # SUMO speed mode of the tester car: max accel and decel regarded, nothing else
 CAR_LINE_GAP = 0.3  # metres before its stop line where the car stands while far
 CAR_HOLD_PAST = 0.5  # metres past "centred on the system's path" where it stands in conflict
-CAR_GONE = 10.0  # metres into south_out where it stands once gone
+CAR_GONE = 10.0  # metres past its conflict cell where it stands once gone
+HOLD_ROOM = 1.0  # metres of the junction at least ahead of its front where it stands in it
 PED_START = 0.0  # where it starts on the exit arm's sidewalk: at the junction
 PED_KERB = 0.3  # metres before the crossing where it stands while away
 PED_MARGIN = 0.8  # metres of crossing either side of the exit lane that count as in the path
@@ -195,9 +196,15 @@ class LeftTurnCells:
         system's path."""
         return round(self.car_stop_line + self.car_cross + CAR_LENGTH / 2 + CAR_HOLD_PAST, 3)
 
+    @property
+    def conflict_end(self) -> float:
+        """Where the car's conflict cell ends along its route: the end of its path through the
+        junction."""
+        return round(self.car_stop_line + self.car_via_length, 3)
+
     def car_cell(self, state: str, k: int) -> Cell:
         """The tester car's cell in state ``state`` (at round ``k`` of it)."""
-        line, via_end = self.car_stop_line, round(self.car_stop_line + self.car_via_length, 3)
+        line, via_end = self.car_stop_line, self.conflict_end
         if state == "far":
             return Cell(state, k, None, line, round(line - CAR_LINE_GAP, 3))
         if state == "conflict":
@@ -278,7 +285,7 @@ class LeftTurnCells:
     def move_seconds(self) -> dict[str, float]:
         """The slowest realization of each kind of tester move with the declared limits (from
         standing on its target): into the system's path and out of it."""
-        car_out = self.car_stop_line + self.car_via_length - self.car_hold
+        car_out = self.conflict_end - self.car_hold
         ped_out = self.ped_cell("crossing", 1).hi - self.ped_cell("crossing", 1).target
         return {
             "car far->conflict": round(math.sqrt(2 * CAR_LINE_GAP / CAR_MAX_ACCEL), 3),
@@ -387,7 +394,7 @@ def left_turn_places(network: RoadNetwork) -> list[Place]:
         for approach in sorted(node.getIncoming(), key=lambda e: e.getID()):
             if approach.getFunction() or not network.vehicle_lanes(approach):
                 continue
-            for from_lane, via, exit_edge in network.connections(approach, "l"):
+            for from_lane, via, exit_edge in network.turns(approach, "l"):
                 found.append(_left_turn_place(network, node, from_lane, via, exit_edge))
     return found
 
@@ -439,9 +446,9 @@ def _left_turn_place(
         start, end = crossing_lane.getShape()[0], crossing_lane.getShape()[-1]
         ids.update(
             all_way_stop=kind == "allway_stop",
-            sut_in=RoadNetwork.arm(approach, from_lane, approach_back),
-            sut_out=RoadNetwork.arm(exit_back, network.vehicle_lanes(exit_back)[0], exit_edge),
-            car=RoadNetwork.arm(car_lane.getEdge(), car_lane, car_out),
+            sut_in=network.arm(approach, from_lane, approach_back),
+            sut_out=network.arm(exit_back, network.vehicle_lanes(exit_back)[0], exit_edge, via),
+            car=network.arm(car_lane.getEdge(), car_lane, car_out, car_via),
             sut_via=[lane.getID() for lane in network.internal_chain(via)],
             car_via=[lane.getID() for lane in network.internal_chain(car_via)],
             crossing=crossing.getID(),
@@ -451,7 +458,25 @@ def _left_turn_place(
             <= distance_to_polygon(tuple(end), corner_shape),
         )
         problems += _approach_problems(from_lane, car_lane, ranges)
+        if not problems:
+            problems += _cell_problems(network, ids)
     return Place("left_turn", ident, why, ids, ranges, tuple(problems))
+
+
+def _cell_problems(network: RoadNetwork, ids: dict[str, Any]) -> list[str]:
+    """Whether the testers' cells fit the junction: the turn meets both testers' paths, and the
+    tester car stands across the turn inside the junction (HOLD_ROOM to spare ahead of it)."""
+    try:
+        cells = cells_of(network, ids)
+    except SimulationError as e:
+        return [str(e).split(": ", 2)[-1]]
+    if cells.car_hold + HOLD_ROOM > cells.conflict_end:
+        return [
+            f"the oncoming car's path through the junction is {round(cells.car_via_length, 1)} m: "
+            f"too short for it to stand across the turn inside it "
+            f"({round(cells.car_hold - cells.car_stop_line + HOLD_ROOM, 1)} m needed)"
+        ]
+    return []
 
 
 def _oncoming(network: RoadNetwork, node: Any, approach: Any, back: Any) -> tuple | None:

@@ -366,6 +366,11 @@ def _crossing_place(
         "walk_line": round((span[0] + span[1]) / 2, 3),
     }
     problems, ranges = _road_problems(span, route_length)
+    if not network.pedestrians_first(crossing):
+        problems.append(
+            "pedestrians give way to cars on this crossing (not a zebra): the tester could not "
+            "step out in front of the car"
+        )
     walk = _pedestrian_walk(network, crossed, node, lane, kerb_is_a)
     if isinstance(walk, str):
         problems.append(walk)

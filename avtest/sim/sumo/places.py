@@ -120,6 +120,26 @@ class RoadNetwork:
 
     # --- what the finders ask ------------------------------------------------------------------
 
+    def pedestrians_first(self, crossing: Any) -> bool:
+        """Whether pedestrians have the right of way on a crossing (a zebra: SUMO's link state
+        M from its walking areas onto it; elsewhere they wait for a gap between cars)."""
+        states = self._crossing_states()
+        return "M" in states.get(crossing.getID(), ())
+
+    def _crossing_states(self) -> dict[str, set[str]]:
+        states = getattr(self, "_states", None)
+        if states is None:  # sumolib keeps no link state onto a crossing: read them once
+            import xml.etree.ElementTree as ET
+
+            crossings = {c.getID() for c in self.crossings()}
+            states = {}
+            for _, element in ET.iterparse(self.path):
+                if element.tag == "connection" and element.get("to") in crossings:
+                    states.setdefault(element.get("to"), set()).add(element.get("state", ""))
+                element.clear()
+            self._states = states
+        return states
+
     def edges(self) -> list[Any]:
         """The normal edges (no internal, crossing or walking-area edges), sorted by id."""
         return sorted(
@@ -175,21 +195,41 @@ class RoadNetwork:
                 return e
         return None
 
-    @classmethod
-    def arm(cls, edge_in: Any, lane_in: Any, edge_out: Any) -> dict[str, str]:
+    def arm(self, edge_in: Any, lane_in: Any, edge_out: Any, via: Any = None) -> dict[str, str]:
         """A route through a junction as the groundings read it: the approach edge and lane,
-        the exit edge and its first car lane."""
+        the exit edge and the lane the connection through ``via`` (its internal lane) leads
+        into (without ``via``: the exit's first car lane)."""
+        out_lane = self.vehicle_lanes(edge_out)[0] if via is None else self.lane_after(via)
         return {
             "in": edge_in.getID(),
             "in_lane": lane_in.getID(),
             "out": edge_out.getID(),
-            "out_lane": cls.vehicle_lanes(edge_out)[0].getID(),
+            "out_lane": out_lane.getID(),
         }
+
+    def lane_after(self, via: Any) -> Any:
+        """The normal lane a connection's internal lanes lead into."""
+        last = self.internal_chain(via)[-1]
+        for c in last.getOutgoing():
+            if not c.getToLane().getID().startswith(":"):
+                return c.getToLane()
+        raise SimulationError(f"network {self.name}: the internal lane {via.getID()} leads nowhere")
 
     def turn(self, edge: Any, direction: str) -> tuple[Any, Any, Any] | None:
         """The first (from lane, internal lane, to edge) out of ``edge`` in ``direction``."""
         found = self.connections(edge, direction)
         return found[0] if found else None
+
+    def turns(self, edge: Any, direction: str) -> list[tuple[Any, Any, Any]]:
+        """One (from lane, internal lane, to edge) per exit out of ``edge`` in ``direction``:
+        from the leftmost lane for a left turn, else the rightmost (where a car turns from)."""
+        chosen: dict[str, tuple[Any, Any, Any]] = {}
+        for c in self.connections(edge, direction):
+            key, old = c[2].getID(), chosen.get(c[2].getID())
+            left = direction in ("l", "L", "t")
+            if old is None or (left and c[0].getIndex() > old[0].getIndex()):
+                chosen[key] = c
+        return [chosen[k] for k in sorted(chosen)]
 
     def straight_connections(self, edge: Any) -> list[tuple[Any, Any, Any]]:
         """(from lane, internal lane, to edge) of every straight connection out of ``edge``

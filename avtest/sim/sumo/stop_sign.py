@@ -133,7 +133,7 @@ def stop_sign_places(network: RoadNetwork) -> list[Place]:
         for approach in sorted(node.getIncoming(), key=lambda e: e.getID()):
             if approach.getFunction():
                 continue
-            for from_lane, via, exit_edge in network.connections(approach, "r"):
+            for from_lane, via, exit_edge in network.turns(approach, "r"):
                 state = next(
                     (
                         c.getState()
@@ -160,7 +160,7 @@ def stop_sign_places(network: RoadNetwork) -> list[Place]:
                     ranges["sut_start"] = (SUT_START_RANGE[0], round(high, 3))
                 ids = {
                     "junction": node.getID(),
-                    "sut": RoadNetwork.arm(approach, from_lane, exit_edge),
+                    "sut": network.arm(approach, from_lane, exit_edge, via),
                 }
                 found.append(Place("stop_sign", ident, why, ids, ranges, tuple(problems)))
     return found
