@@ -42,7 +42,7 @@ def run_base(pr: PlannedRun) -> dict:
         "sut": pr.sut,
         "faults": pr.faults,
         "strategy": pr.strategy,
-        **({"place": pr.place} if pr.place is not None else {}),
+        **({"place": pr.place.id} if pr.place is not None else {}),
         "objective": None if pr.structure is None else pr.structure.objective.to_json(),
         "system": None if pr.structure is None else pr.structure.system.to_json(),
     }
@@ -172,7 +172,7 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
         times["diagnosis"] = time.perf_counter() - t2
     where = "" if pr.simulator == "sumo" else f", {pr.simulator}"
     faults = " " + ",".join(pr.faults) if pr.faults else ""
-    at = f" at {pr.place}" if pr.place is not None else ""
+    at = f" at {pr.place.id}" if pr.place is not None else ""
     print(
         f"{pr.test}{at} seed {pr.seed} [{pr.sut}{faults}{where}]: {result['verdict']}",
         file=sys.stderr,

@@ -45,7 +45,7 @@ class PlannedRun:
     system_file: Path | None = None  # components to diagnose a failure with (Chapter 5)
     simulator: str = "sumo"
     network: Path | None = None  # the network: a folder or a .net.xml (SUMO)
-    place: str | None = None  # the place on it (a case whose grounding finds places)
+    place: Any = None  # the Place on it (a case whose grounding finds places), found once here
     render: str | None = None  # write an animation of this run there (highway-env)
     scenario: dict[str, Any] = field(default_factory=dict)  # parameters fixed or narrowed
     number: int | None = None  # its number in the campaign (its log's prefix); None: its place
@@ -305,7 +305,7 @@ def _network_path(cf: CampaignFile, network: str, line: int | None) -> Path:
 
 def _run_places(
     cf: CampaignFile, spec: Any, case: str, grounding: Any, notes: list[str]
-) -> tuple[Path | None, list[str | None]]:
+) -> tuple[Path | None, list[Any]]:
     """The network of a [[run]] (its ``network``, else [campaign]'s, else the case's own) and
     its places (``place``: an id, "all" or a list; none given: the first usable place), checked
     with the case's finder; CampaignError naming the places there are, or why none fits."""
@@ -330,13 +330,13 @@ def _run_places(
             raise CampaignError(f"case {case} needs a network = …", cf.path, spec.line)
         network = grounding.network
     path = _network_path(cf, network, line)
-    from avtest.sim.sumo.places import RoadNetwork
+    from avtest.sim.sumo.common import first_place, places_on
 
     try:
-        found = grounding.places(RoadNetwork.open(path))
+        found = places_on(grounding, path)
     except AvtestError as e:
         raise CampaignError(e.one_line(), cf.path, line) from None
-    usable = [p.id for p in found if p.usable]
+    usable = [p for p in found if p.usable]
     name = Path(network).name.removesuffix(".net.xml")
     why = "; ".join(f"{p.id}: {', '.join(p.problems)}" for p in found if not p.usable)
     if not found:
@@ -346,9 +346,7 @@ def _run_places(
             raise CampaignError(
                 f"network {name} has no usable place for case {case} ({why})", cf.path, line
             )
-        from avtest.sim.sumo.common import first_place
-
-        return path, [first_place(grounding, name, [p for p in found if p.usable]).id]
+        return path, [first_place(grounding, name, [p for p in found if p.usable])]
     if place == "all":
         if not usable:
             raise CampaignError(
@@ -356,8 +354,9 @@ def _run_places(
             )
         if why:
             notes.append(f"[[run]] {spec.index + 1}: {case} not run at {why}")
-        return path, usable
+        return path, [p for p in found if p.usable]
     wanted = [place] if isinstance(place, str) else list(place)
+    chosen = []
     for ident in wanted:
         match = next((p for p in found if p.id == ident), None)
         if match is None:
@@ -374,7 +373,8 @@ def _run_places(
                 cf.path,
                 line,
             )
-    return path, wanted
+        chosen.append(match)
+    return path, chosen
 
 
 def _system_file(cf: CampaignFile) -> Path | None:

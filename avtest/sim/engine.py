@@ -50,7 +50,7 @@ class RunSetup:
     options: dict[str, Any] = field(default_factory=dict)
     scenario: dict[str, Any] = field(default_factory=dict)
     structure: Any = None  # the run's test structure (a tester synthesized from it reads it)
-    place: str | None = None  # the place on the network (None: its first usable place)
+    place: Any = None  # the place on the network: a Place, its id, or None (its first usable)
 
 
 @dataclass

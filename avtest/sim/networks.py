@@ -66,16 +66,22 @@ def networks_dir() -> Path:
 
 
 def available() -> list[str]:
-    """Names of the networks that have plain-XML sources (a ``<name>/<name>.nod.xml``)."""
+    """Names of the networks that have sources: plain XML (a ``<name>/<name>.nod.xml``) or an
+    OpenStreetMap extract (``<name>/<name>.osm``)."""
     root = networks_dir()
     if not root.is_dir():
         return []
-    return sorted(p.name for p in root.iterdir() if (p / f"{p.name}.nod.xml").is_file())
+    return sorted(p.name for p in root.iterdir() if _has_sources(p))
+
+
+def _has_sources(folder: Path) -> bool:
+    name = folder.name
+    return (folder / f"{name}.nod.xml").is_file() or (folder / f"{name}.osm").is_file()
 
 
 def _check_name(name: str) -> Path:
     folder = networks_dir() / name
-    if not re.fullmatch(r"[A-Za-z0-9_-]+", name) or not (folder / f"{name}.nod.xml").is_file():
+    if not re.fullmatch(r"[A-Za-z0-9_-]+", name) or not _has_sources(folder):
         known = ", ".join(available()) or "none"
         raise SimulationError(
             f"unknown network {name!r} (known networks in {networks_dir()}: {known})"
@@ -320,9 +326,11 @@ def build(name: str | None = None, out_dir: str | Path | None = None) -> list[Pa
             raise SimulationError(f"{out_dir}: no such directory")
     written = []
     for n, folder in folders:
-        data = _netconvert(n, folder)
         target = (folder if out_dir is None else out_dir) / f"{n}.net.xml"
-        _write_atomic(target, data)
+        if (folder / f"{n}.osm").is_file():  # an OpenStreetMap extract: imported
+            written.append(import_osm(folder / f"{n}.osm", target))
+            continue
+        _write_atomic(target, _netconvert(n, folder))
         written.append(target)
     return written
 

@@ -23,6 +23,7 @@ __all__ = [
     "network_name",
     "find_place",
     "first_place",
+    "places_on",
     "sut_vehicle_type",
     "drive",
     "lane_table",
@@ -97,6 +98,12 @@ def _found(cls: type, network: RoadNetwork) -> list[Place] | None:
     return cls.places(network)
 
 
+def places_on(cls: type, network: Path) -> list[Place] | None:
+    """The places of grounding ``cls`` on a network, found once per process while the file is
+    unchanged (None: the grounding does not find places)."""
+    return _found(cls, RoadNetwork.open(net_file(network)))
+
+
 def first_place(cls: type, network: str, usable: list[Place]) -> Place:
     """The place a run takes when the campaign names none: on the grounding's own shipped
     network its ``home_place`` (the one its documentation describes), else the first usable."""
@@ -108,13 +115,15 @@ def first_place(cls: type, network: str, usable: list[Place]) -> Place:
     return usable[0]
 
 
-def find_place(cls: type, network: Path | None, place: str | None) -> Place | None:
-    """The place of a run of grounding ``cls`` on ``network``: the one named ``place``, else the
-    first usable one (None for a grounding without a finder); SimulationError naming the places
-    there is, or why none can be used."""
+def find_place(cls: type, network: Path | None, place: str | Place | None) -> Place | None:
+    """The place of a run of grounding ``cls`` on ``network``: ``place`` itself when it is a
+    Place, the one it names, else the first usable one (None for a grounding without a finder);
+    SimulationError naming the places there is, or why none can be used."""
+    if isinstance(place, Place):  # found already (by the campaign's planning)
+        return place
     if network is None:
         return None
-    found = _found(cls, RoadNetwork.open(net_file(network)))
+    found = places_on(cls, network)
     if found is None:
         if place is not None:
             raise SimulationError(f"case {cls.case} does not choose places (place = {place!r})")

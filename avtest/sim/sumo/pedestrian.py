@@ -147,8 +147,12 @@ class PedestrianGrounding(SumoGrounding):
         self.walk_sign = 1 if ids["crossing_forward"] else -1
         self.kerb_sign = 1 if ids["sidewalk_forward"] else -1  # the same on the walking area
         self.walk_line = ids["walk_line"]  # the pedestrian's line across the lane
-        self.car_start = self.scenario["car_start"]
-        self.cells = CrosswalkCells(cross_start, ids["route_length"], start=self.car_start)
+        # the car starts car_start metres into its run-up: at most RUN_UP before the crossing
+        # (a long approach is not driven in full), and the road is modelled up to ROAD_PAST
+        # beyond it, so every place has cells like the shipped crosswalk's
+        self.car_start = ids.get("run_up_from", 0.0) + self.scenario["car_start"]
+        road = min(ids["route_length"], ids["crossing_span"][1] + ROAD_PAST)
+        self.cells = CrosswalkCells(cross_start, road, start=self.car_start)
         g = self.cells.geometry
         structure = self.setup.structure
         objective = None if structure is None else str(structure.objective.guarantee)
@@ -323,6 +327,8 @@ def crossing_places(network: RoadNetwork) -> list[Place]:
 
 
 MIN_RUN_UP = 30.0  # metres from the car's latest start to the crossing: speed up, then brake
+RUN_UP = 78.0  # metres of approach a run uses at most (the shipped crosswalk's)
+ROAD_PAST = 38.0  # metres of road past the crossing the cells model at most (the crosswalk's)
 ROAD_AFTER = 10.0  # metres of road the car needs past the crossing (the run ends there)
 CAR_START_RANGE = (5.0, 30.0)
 PED_GAP_RANGE = (1.0, 5.0)
@@ -364,6 +370,7 @@ def _crossing_place(
         "stand_at": stand_at,
         "crossing_forward": kerb_is_a,
         "walk_line": round((span[0] + span[1]) / 2, 3),
+        "run_up_from": round(max(0.0, span[0] - RUN_UP), 3),
     }
     problems, ranges = _road_problems(span, route_length)
     if not network.pedestrians_first(crossing):

@@ -300,7 +300,8 @@ def strip_span(
     """Where the centre line of ``lane`` (a sumolib lane) runs through the strip of the segment
     a→b widened by ``half_width`` to each side (a crossing's area): (first, last) offsets on the
     lane in its own metres (SUMO's lane length, which may differ from the drawn shape's) and the
-    distance from a to the point nearest the strip's centre line; None when it never does."""
+    distance from a to the point nearest the strip's centre line; None when it never does.
+    Sampled SAMPLES_PER_METRE times per metre."""
     shape = [tuple(p) for p in lane.getShape()]
     drawn = shape_length(shape)
     if drawn == 0:
@@ -309,13 +310,22 @@ def strip_span(
     u = unit(a, b)
     length = math.hypot(b[0] - a[0], b[1] - a[1])
     inside: list[tuple[float, float]] = []  # (lane offset, along the strip)
-    for i in range(int(drawn * SAMPLES_PER_METRE) + 1):
-        d = min(i / SAMPLES_PER_METRE, drawn)
-        p, _ = _at(shape, d)
-        along = (p[0] - a[0]) * u[0] + (p[1] - a[1]) * u[1]
-        across = abs(side_of(a, u, p))
-        if across <= half_width and 0.0 <= along <= length:
-            inside.append((d * scale, along))
+    step = 1.0 / SAMPLES_PER_METRE
+    done = 0.0  # the drawn length of the segments before this one
+    for p, q in zip(shape, shape[1:]):
+        seg = math.hypot(q[0] - p[0], q[1] - p[1])
+        if seg == 0:
+            continue
+        first = math.ceil(done / step - 1e-9)
+        last = math.floor((done + seg) / step + 1e-9)
+        for i in range(first, last + 1):
+            t = (i * step - done) / seg
+            x, y = p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])
+            along = (x - a[0]) * u[0] + (y - a[1]) * u[1]
+            across = abs(u[0] * (y - a[1]) - u[1] * (x - a[0]))
+            if across <= half_width and 0.0 <= along <= length:
+                inside.append((min(i * step, drawn) * scale, along))
+        done += seg
     if not inside:
         return None
     middle = min(inside, key=lambda item: abs(item[0] - (inside[0][0] + inside[-1][0]) / 2))
