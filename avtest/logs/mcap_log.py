@@ -24,6 +24,8 @@ import orjson
 
 from avtest.atomic import temporary_path
 from avtest.errors import LogError
+from avtest.logs import foxglove
+from avtest.logs.foxglove import SCENE_TOPIC, TF_TOPIC, TRUTH_TOPIC
 from avtest.logs.mcap_writer import MAGIC as _MAGIC
 from avtest.logs.mcap_writer import McapWriter
 from avtest.logs.schemas import (
@@ -174,6 +176,14 @@ class TaggedWriter:
     def components(self, k: int, time: float, ios: Mapping[str, dict]) -> None:
         self.writer.components(k, time, ios)
 
+    def road(self, lanes: Any, areas: Any = ()) -> None:
+        self.writer.road(lanes, areas)
+
+    def scene(
+        self, k: int, time: float, actors: list, labels: dict, domains: dict | None = None
+    ) -> None:
+        self.writer.scene(k, time, actors, labels, domains)
+
 
 class RunLogWriter:
     """Writes one run log: :meth:`meta`, then :meth:`step`/:meth:`component`, then :meth:`verdict`.
@@ -261,6 +271,29 @@ class RunLogWriter:
             return
         self._writer.add_messages(channels, log_ns, payloads)
         self._last_ns = log_ns
+
+    def road(self, lanes: Any, areas: Any = ()) -> None:
+        """The road of the run's scene, once, at time 0 (:func:`avtest.logs.foxglove.road_update`:
+        lanes as (shape, width, kind), junction areas as polygons)."""
+        if self._state != "running":
+            self._expect(("running",), SCENE_TOPIC, "comes after /avtest/meta")
+        self._add(SCENE_TOPIC, foxglove.road_update(lanes, areas), 0)
+
+    def scene(
+        self, k: int, time: float, actors: list, labels: dict, domains: dict | None = None
+    ) -> None:
+        """The scene of step k: every actor (:class:`avtest.logs.foxglove.Actor`, the system
+        under test named ``sut`` first), the system's frame and the step's propositions as
+        numbers (``domains``: the named values of each variable)."""
+        if self._state != "running":
+            self._expect(("running",), SCENE_TOPIC, "comes after /avtest/meta")
+        log_ns = self._time_ns(SCENE_TOPIC, {"k": k, "time": time})
+        messages = [(SCENE_TOPIC, foxglove.actors_update(time, actors))]
+        if actors and actors[0].kind == "sut":
+            messages.append((TF_TOPIC, foxglove.frame_transform(time, actors[0])))
+        messages.append((TRUTH_TOPIC, foxglove.truth(k, time, labels, domains or {})))
+        for topic, data in messages:
+            self._add(topic, data, log_ns)
 
     def _component_topic(self, name: str) -> str:
         topic = self._component_topics.get(name) if isinstance(name, str) else None

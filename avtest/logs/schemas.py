@@ -123,6 +123,14 @@ def schema_for(topic: str) -> tuple[str, dict[str, Any]]:
         return "avtest.Component", COMPONENT
     if topic == VERDICT_TOPIC:
         return "avtest.Verdict", VERDICT
+    from avtest.logs import foxglove
+
+    if topic == foxglove.SCENE_TOPIC:
+        return "foxglove.SceneUpdate", foxglove.scene_update_schema()
+    if topic == foxglove.TF_TOPIC:
+        return "foxglove.FrameTransform", foxglove.frame_transform_schema()
+    if topic == foxglove.TRUTH_TOPIC:
+        return "avtest.Truth", foxglove.truth_schema()
     raise KeyError(topic)
 
 

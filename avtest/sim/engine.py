@@ -20,6 +20,7 @@ and the verdict is judged on the labels of that trace with the case's arena
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
@@ -148,6 +149,39 @@ class Grounding(ABC):
         """The discretization the case's trace arena needs (default: none)."""
         return None
 
+    def road(self) -> tuple[list, list] | None:
+        """The road of the run's scene (:func:`avtest.logs.foxglove.road_update`: lanes as
+        (shape, width, kind), junction areas as polygons); None: the simulator draws none."""
+        return None
+
+    def actors(self, step: Step) -> list:
+        """The actors of a step for the run's scene (:class:`avtest.logs.foxglove.Actor`), the
+        system first: every ``x``/``y`` of the record's ``sut`` and ``testers`` (a record with an
+        ``edge`` and no ``lane`` is a pedestrian), heading from its ``angle`` (SUMO's degrees
+        clockwise from north) or from its motion since the last step."""
+        from avtest.logs.foxglove import Actor
+
+        found = []
+        record = step.record
+        entries = [("sut", record.get("sut"), "sut")]
+        entries += [(n, t, None) for n, t in (record.get("testers") or {}).items()]
+        last = self.__dict__.setdefault("_last_poses", {})
+        for name, state, kind in entries:
+            if not isinstance(state, dict) or "x" not in state or "y" not in state:
+                continue
+            x, y = float(state["x"]), float(state["y"])
+            if kind is None:
+                kind = "pedestrian" if "edge" in state and "lane" not in state else "car"
+            if "angle" in state:
+                heading = math.radians(90.0 - float(state["angle"]))
+            else:
+                px, py, heading = last.get(name, (x, y, 0.0))
+                if math.hypot(x - px, y - py) > 0.01:
+                    heading = math.atan2(y - py, x - px)
+            last[name] = (x, y, heading)
+            found.append(Actor(name, kind, x, y, heading))
+        return found
+
     @classmethod
     def robustness(cls, meta: dict, steps: list[dict]) -> dict | None:
         """How close a run came to violating a guarantee of the system, from its logged
@@ -181,6 +215,12 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
                 **meta,
             }
         )
+        scene = getattr(writer, "scene", None)  # a writer of a watchable log (Foxglove)
+        if scene is not None:
+            road = grounding.road()
+            if road is not None:
+                writer.road(*road)
+            domains = _named_values(grounding.library_case.trace_arena(grounding.model()))
         for k in range(grounding.max_steps):
             step = grounding.observe(sim, k)
             if step is None:
@@ -199,6 +239,8 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
             )
             if command is not None:
                 writer.components(k, stamp, sut.components())
+            if scene is not None:
+                scene(k, stamp, grounding.actors(step), step.labels, domains)
             trace.append(step.labels)
             if grounding.finished(step):
                 break
@@ -211,3 +253,10 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
         grounding.synthesis_seconds,
         grounding.scenario,
     )
+
+
+def _named_values(arena: Arena) -> dict[str, tuple]:
+    """Each variable of the arena with named values (an enumeration): its values."""
+    from avtest.contracts.arena import Enum
+
+    return {name: d.values() for name, d in arena.variables.items() if isinstance(d, Enum)}

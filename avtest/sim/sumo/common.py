@@ -77,6 +77,30 @@ def net_file(network: Path) -> Path:
     return path / f"{path.name}.net.xml"
 
 
+@functools.lru_cache(maxsize=8)
+def road_of(network: RoadNetwork) -> tuple[list, list]:
+    """A network as the scene draws it: (shape, width, kind) of every lane (kind ``lane``,
+    ``sidewalk`` or ``crossing``; walking areas and internal car lanes left out) and every
+    junction's polygon, coordinates rounded to centimetres."""
+
+    def points(shape: Any) -> list[tuple[float, float]]:
+        return [(round(x, 2), round(y, 2)) for x, y, *_ in shape]
+
+    lanes = []
+    for edge in network.net.getEdges(withInternal=True):
+        function = edge.getFunction()
+        if function in ("walkingarea", "internal"):
+            continue
+        for lane in edge.getLanes():
+            if function == "crossing":
+                kind = "crossing"
+            else:
+                kind = "lane" if lane.allows("passenger") else "sidewalk"
+            lanes.append((points(lane.getShape()), round(lane.getWidth(), 2), kind))
+    areas = [points(n.getShape()) for n in network.net.getNodes() if len(n.getShape()) >= 3]
+    return lanes, areas
+
+
 def _shipped(net_file: Path) -> bool:
     """Whether a network file is one of the networks that ship with avtest."""
     from avtest.sim.networks import networks_dir
@@ -335,6 +359,11 @@ class SumoGrounding(Grounding):
         """The places of this case on ``network``, usable or not, with why (None: the case
         runs on its shipped network only, from its meta.json)."""
         return None
+
+    def road(self) -> tuple[list, list] | None:
+        """The network's lanes (car lanes, sidewalks, crossings) and junction areas, for the
+        run's scene (read once per network and process)."""
+        return road_of(RoadNetwork.open(self.net_file))
 
     @classmethod
     def finds_places(cls) -> bool:

@@ -226,7 +226,8 @@ class SumoSession:
         return tuple(self.ts.person.getIDList())
 
     def vehicle_state(self, vid: str) -> dict:
-        """Lane, lane position, distance driven, speed and x/y of a vehicle."""
+        """Lane, lane position, distance driven, speed, x/y of its front bumper and heading
+        (``angle``: SUMO's degrees clockwise from north) of a vehicle."""
         v = self.ts.vehicle
         x, y = v.getPosition(vid)
         return {
@@ -236,6 +237,7 @@ class SumoSession:
             "speed": float(v.getSpeed(vid)),
             "x": float(x),
             "y": float(y),
+            "angle": round(float(v.getAngle(vid)), 3),
         }
 
     def person_state(self, pid: str) -> dict:
