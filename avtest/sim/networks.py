@@ -210,7 +210,8 @@ def import_osm(osm_file: str | Path, out: str | Path | None = None) -> Path:
         options = (*OSM_OPTIONS, "--plain-output-prefix", str(plain))
         _run_netconvert([(osm, "--osm-files")], options, "first.net.xml", str(osm))
         connections = plain.with_suffix(".con.xml")
-        connections.write_text(_zebras(connections.read_text(), _osm_zebras(osm)))
+        geometry = _plain_geometry(plain)
+        connections.write_text(_zebras(connections.read_text(), _osm_zebras(osm), geometry))
         inputs = [
             (plain.with_suffix(suffix), opt)
             for suffix, opt in _SOURCES
@@ -238,8 +239,8 @@ ZEBRA_REACH = 20.0  # metres: an OSM crossing this close to a junction is that j
 
 
 def _osm_zebras(osm: Path) -> dict[str, Any]:
-    """From an OSM file: every node's position (lon, lat), and per way the zebra crossings on it
-    (``crossing`` in ZEBRA, or ``crossing_ref=zebra``)."""
+    """From an OSM file: every node's position (lon, lat), the zebra crossings (``crossing`` in
+    ZEBRA, or ``crossing_ref=zebra``), and the nodes in order of every way with one."""
     import xml.etree.ElementTree as ET
 
     positions: dict[str, tuple[float, float]] = {}
@@ -258,13 +259,12 @@ def _osm_zebras(osm: Path) -> dict[str, Any]:
                 element.clear()
             elif element.tag == "way":
                 on = [nd.get("ref", "") for nd in element.iter("nd")]
-                found = [n for n in on if n in zebra_nodes]
-                if found:
-                    zebras[element.get("id", "")] = found
+                if any(n in zebra_nodes for n in on):
+                    zebras[element.get("id", "")] = on  # its nodes in order
                 element.clear()
     except ET.ParseError as e:
         raise SimulationError(f"{osm}: not readable OpenStreetMap XML ({e})") from None
-    return {"positions": positions, "zebras": zebras}
+    return {"positions": positions, "zebras": zebras, "zebra_nodes": zebra_nodes}
 
 
 def _metres(a: tuple[float, float], b: tuple[float, float]) -> float:
@@ -275,19 +275,56 @@ def _metres(a: tuple[float, float], b: tuple[float, float]) -> float:
     return math.hypot(dx, dy)
 
 
-def _zebras(connections: str, osm: dict[str, Any]) -> str:
+def _plain_geometry(plain: Path) -> tuple[dict, dict]:
+    """From netconvert's plain-XML description: node id → (x, y), and edge id → its shape (its
+    ``shape``, else the straight line between its nodes)."""
+    import xml.etree.ElementTree as ET
+
+    nodes = {
+        n.get("id", ""): (float(n.get("x", 0)), float(n.get("y", 0)))
+        for n in ET.parse(plain.with_suffix(".nod.xml")).getroot().iter("node")
+    }
+    edges = {}
+    for e in ET.parse(plain.with_suffix(".edg.xml")).getroot().iter("edge"):
+        shape = e.get("shape")
+        if shape:
+            points = [tuple(float(v) for v in p.split(",")[:2]) for p in shape.split()]
+        else:
+            points = [nodes.get(e.get("from", ""), (0, 0)), nodes.get(e.get("to", ""), (0, 0))]
+        edges[e.get("id", "")] = points
+    return nodes, edges
+
+
+ZEBRA_ON_EDGE = 3.0  # metres: a zebra this close to an edge's shape is on it
+
+
+def _zebras(connections: str, osm: dict[str, Any], plain: tuple[dict, dict]) -> str:
     """The plain connections file with ``priority="1"`` on every crossing that OSM marks as a
-    zebra: a zebra node on the OSM way of an edge it crosses, within ZEBRA_REACH of its junction
-    (the junction's OSM node; a joined junction: any of its nodes)."""
-    positions, zebras = osm["positions"], osm["zebras"]
+    zebra: a zebra node within ZEBRA_REACH of the crossing's junction and within ZEBRA_ON_EDGE
+    of the shape of an edge the crossing crosses (the zebra placed in the network's plane from
+    the junction: its OSM node and its plain-XML position; metres east and north of it)."""
+    from sumolib.geomhelper import distancePointToPolygon
+
+    positions, zebra_nodes = osm["positions"], osm["zebra_nodes"]
+    nodes, edges = plain
 
     def is_zebra(match: re.Match) -> bool:
-        node, edges = match.group("node"), match.group("edges").split()
-        junction = [positions[n] for n in re.findall(r"\d+", node) if n in positions]
-        for edge in edges:
-            way = edge.lstrip("-").split("#")[0]
-            for z in zebras.get(way, ()):
-                if any(_metres(positions[z], j) <= ZEBRA_REACH for j in junction):
+        node, crossed = match.group("node"), match.group("edges").split()
+        anchor = next((n for n in re.findall(r"\d+", node) if n in positions), None)
+        if anchor is None or node not in nodes:
+            return False
+        lon0, lat0 = positions[anchor]
+        x0, y0 = nodes[node]
+        for z in zebra_nodes:
+            if _metres(positions[z], (lon0, lat0)) > ZEBRA_REACH:
+                continue
+            lon, lat = positions[z]
+            east = math.radians(lon - lon0) * math.cos(math.radians(lat0)) * 6_371_000
+            north = math.radians(lat - lat0) * 6_371_000
+            here = (x0 + east, y0 + north)
+            for edge in crossed:
+                shape = edges.get(edge)
+                if shape and distancePointToPolygon(here, shape) <= ZEBRA_ON_EDGE:
                     return True
         return False
 

@@ -254,7 +254,8 @@ def test_helsinki_extract_is_licensed_osm_xml():
 
 def test_helsinki_extract_is_what_its_license_file_says():
     """LICENSE.md: every way tagged highway with a node in the box (24.9469 ± 0.0030 E,
-    60.1781 ± 0.0015 N), complete: all its nodes."""
+    60.1781 ± 0.0015 N), with the nodes its (clipped) source has: 7 ways reach past the source's
+    edge and miss 31 nodes, among them the car road 81150596."""
     root = ET.parse(HELSINKI / "helsinki.osm").getroot()
     nodes = {n.get("id"): (float(n.get("lon")), float(n.get("lat"))) for n in root.iter("node")}
 
@@ -275,7 +276,10 @@ def test_helsinki_extract_is_what_its_license_file_says():
             outside.append(way.get("id"))
     assert not_roads == []
     assert outside == []
-    assert incomplete == {}
+    assert len(incomplete) == 7 and "81150596" in incomplete
+    assert sum(int(v.split()[0]) for v in incomplete.values()) == 31
+    text = (HELSINKI / "LICENSE.md").read_text()
+    assert "7 of these ways" in text and "31" in text and "81150596" in text
 
 
 def test_package_data_ships_the_extract_and_its_license():

@@ -233,12 +233,12 @@
         <request index="0" response="101000000" foes="101001000" cont="0"/>
         <request index="1" response="011110000" foes="011111000" cont="0"/>
         <request index="2" response="011000000" foes="011100000" cont="0"/>
-        <request index="3" response="110000011" foes="110100011" cont="0"/>
-        <request index="4" response="110000000" foes="110000010" cont="0"/>
-        <request index="5" response="101001100" foes="101001110" cont="0"/>
+        <request index="3" response="010000011" foes="110100011" cont="0"/>
+        <request index="4" response="010000000" foes="110000010" cont="0"/>
+        <request index="5" response="001001100" foes="101001110" cont="0"/>
         <request index="6" response="000000000" foes="000100111" cont="0"/>
         <request index="7" response="000000000" foes="000011110" cont="0"/>
-        <request index="8" response="000000000" foes="000111001" cont="0"/>
+        <request index="8" response="000111000" foes="000111001" cont="0"/>
     </junction>
     <junction id="1371624299" type="right_before_left" x="105.66" y="140.19" incLanes="-81242929#1_0 -81242929#1_1 122869889#2_0 122869889#2_1 :1371624299_w0_0 :1371624299_w1_0 :1371624299_w2_0" intLanes=":1371624299_0_0 :1371624299_1_0 :1371624299_2_0 :1371624299_3_0 :1371624299_c0_0 :1371624299_c1_0 :1371624299_c2_0" shape="112.91,141.81 112.90,136.61 111.79,136.37 111.40,136.08 111.13,135.69 110.97,135.19 110.92,134.58 100.52,134.47 100.42,143.65 110.82,143.78 111.06,142.67 111.35,142.28 111.76,142.01 112.27,141.85">
         <request index="0" response="0010000" foes="0111000" cont="0"/>
@@ -250,22 +250,22 @@
         <request index="6" response="0001110" foes="0001110" cont="0"/>
     </junction>
     <junction id="1371624312" type="right_before_left" x="104.85" y="183.10" incLanes="81242921#0_0 81242921#0_1 -122869889#3_0 -122869889#3_1 81150592#0_0 81150592#0_1 :1371624312_w1_0 :1371624312_w2_0 :1371624312_w0_0" intLanes=":1371624312_0_0 :1371624312_1_0 :1371624312_2_0 :1371624312_3_0 :1371624312_c0_0 :1371624312_c1_0 :1371624312_c2_0" shape="112.03,187.04 112.28,181.85 111.06,181.57 110.65,181.27 110.35,180.87 110.18,180.36 110.14,179.74 99.74,179.49 99.62,188.91 110.03,188.95 110.29,187.86 110.58,187.48 110.96,187.22 111.45,187.07">
-        <request index="0" response="1000000" foes="1010100" cont="0"/>
-        <request index="1" response="0101000" foes="0111100" cont="0"/>
-        <request index="2" response="1100011" foes="1100011" cont="0"/>
-        <request index="3" response="1100000" foes="1100010" cont="0"/>
-        <request index="4" response="0000011" foes="0000011" cont="0"/>
-        <request index="5" response="0000000" foes="0001110" cont="0"/>
+        <request index="0" response="1010000" foes="1010100" cont="0"/>
+        <request index="1" response="0111000" foes="0111100" cont="0"/>
+        <request index="2" response="1000011" foes="1100011" cont="0"/>
+        <request index="3" response="1000000" foes="1100010" cont="0"/>
+        <request index="4" response="0000000" foes="0000011" cont="0"/>
+        <request index="5" response="0001100" foes="0001110" cont="0"/>
         <request index="6" response="0000000" foes="0001101" cont="0"/>
     </junction>
     <junction id="1380991237" type="right_before_left" x="98.62" y="239.82" incLanes="-81150579#2_0 -81150579#2_1 -122869889#1_0 -122869889#1_1 81242925#3_0 81242925#3_1 :1380991237_w1_0 :1380991237_w2_0 :1380991237_w0_0" intLanes=":1380991237_0_0 :1380991237_1_0 :1380991237_2_0 :1380991237_3_0 :1380991237_4_0 :1380991237_5_0 :1380991237_c0_0 :1380991237_c1_0 :1380991237_c2_0" shape="102.65,247.65 107.30,238.34 106.43,237.64 106.21,237.20 106.14,236.70 106.21,236.13 106.42,235.51 97.03,231.03 96.38,231.95 95.97,232.18 95.50,232.26 94.97,232.19 94.39,231.97 89.82,241.31">
-        <request index="0" response="101000000" foes="101001000" cont="0"/>
-        <request index="1" response="011110000" foes="011111000" cont="0"/>
+        <request index="0" response="100000000" foes="101001000" cont="0"/>
+        <request index="1" response="010110000" foes="011111000" cont="0"/>
         <request index="2" response="011000000" foes="011100000" cont="0"/>
         <request index="3" response="110000011" foes="110100011" cont="0"/>
         <request index="4" response="110000000" foes="110000010" cont="0"/>
-        <request index="5" response="101001100" foes="101001110" cont="0"/>
-        <request index="6" response="000000000" foes="000100111" cont="0"/>
+        <request index="5" response="100001100" foes="101001110" cont="0"/>
+        <request index="6" response="000100011" foes="000100111" cont="0"/>
         <request index="7" response="000000000" foes="000011110" cont="0"/>
         <request index="8" response="000000000" foes="000111001" cont="0"/>
     </junction>
@@ -318,7 +318,7 @@
     <connection from=":1371624274_c0" to=":1371624274_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":1371624274_c1" to=":1371624274_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":1371624274_c2" to=":1371624274_w2" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":1371624274_w0" to=":1371624274_c2" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":1371624274_w0" to=":1371624274_c2" fromLane="0" toLane="0" dir="s" state="m"/>
     <connection from=":1371624274_w0" to="81242925#3" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="122869889#4" to=":1371624274_w0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":1371624274_w1" to=":1371624274_c0" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -344,9 +344,9 @@
     <connection from=":1371624312_w0" to=":1371624312_c2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":1371624312_w0" to="-122869889#1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="81242921#0" to=":1371624312_w0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":1371624312_w1" to=":1371624312_c0" fromLane="0" toLane="0" dir="s" state="m"/>
+    <connection from=":1371624312_w1" to=":1371624312_c0" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-122869889#3" to=":1371624312_w1" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":1371624312_w2" to=":1371624312_c1" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":1371624312_w2" to=":1371624312_c1" fromLane="0" toLane="0" dir="s" state="m"/>
     <connection from=":1371624312_w2" to="122869889#2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="81150592#0" to=":1371624312_w2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":1380991237_c0" to=":1380991237_w0" fromLane="0" toLane="0" dir="s" state="M"/>
@@ -355,7 +355,7 @@
     <connection from=":1380991237_w0" to=":1380991237_c2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":1380991237_w0" to="-81150579#1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-81150579#2" to=":1380991237_w0" fromLane="0" toLane="0" dir="s" state="M"/>
-    <connection from=":1380991237_w1" to=":1380991237_c0" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from=":1380991237_w1" to=":1380991237_c0" fromLane="0" toLane="0" dir="s" state="m"/>
     <connection from=":1380991237_w1" to="81150579#2" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from="-122869889#1" to=":1380991237_w1" fromLane="0" toLane="0" dir="s" state="M"/>
     <connection from=":1380991237_w2" to=":1380991237_c1" fromLane="0" toLane="0" dir="s" state="M"/>
