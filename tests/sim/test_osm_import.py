@@ -277,7 +277,10 @@ def test_helsinki_extract_is_what_its_license_file_says():
     assert not_roads == []
     assert outside == []
     assert len(incomplete) == 7 and "81150596" in incomplete
-    assert sum(int(v.split()[0]) for v in incomplete.values()) == 31
+    missing_nodes = {
+        nd.get("ref") for nd in root.iter("nd") if nd.get("ref") not in nodes
+    }  # distinct: one is on two ways
+    assert len(missing_nodes) == 31
     text = (HELSINKI / "LICENSE.md").read_text()
     assert "7 of these ways" in text and "31" in text and "81150596" in text
 
