@@ -164,29 +164,51 @@ def road_update(
     return {"deletions": [], "entities": [_entity("road", _ZERO, lines=lines, triangles=triangles)]}
 
 
+_STATIC: dict[tuple[str, str], tuple[dict, dict, dict]] = {}
+
+
+def _static(name: str, kind: str) -> tuple[dict, dict, dict]:
+    """The parts of an actor's entity that never change (shared by every step's message)."""
+    parts = _STATIC.get((name, kind))
+    if parts is None:
+        length, width, height = SIZES[kind]
+        entity = _entity(name, _ZERO)
+        cube = {"size": {"x": length, "y": width, "z": height}, "color": _colour(kind)}
+        text = {
+            "billboard": True,
+            "font_size": 14.0,
+            "scale_invariant": True,
+            "color": _colour("text"),
+            "text": name,
+        }
+        parts = _STATIC[(name, kind)] = (entity, cube, text)
+    return parts
+
+
+_UPRIGHT = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+
+
 def actors_update(seconds: float, actors: Iterable[Actor]) -> dict[str, Any]:
     """Every actor at one time as a box of its kind's size, centred behind its front bumper
     (cars) or on it (pedestrians), turned to its heading, with its name above it."""
     time = stamp(seconds)
     entities = []
     for a in actors:
-        length, width, height = SIZES[a.kind]
+        entity, cube, text = _static(a.name, a.kind)
+        length, _, height = SIZES[a.kind]
         back = length / 2 if a.kind != "pedestrian" else 0.0
-        cx, cy = a.x - back * math.cos(a.heading), a.y - back * math.sin(a.heading)
-        cube = {
-            "pose": _pose(cx, cy, height / 2, a.heading),
-            "size": {"x": length, "y": width, "z": height},
-            "color": _colour(a.kind),
+        c, s = math.cos(a.heading), math.sin(a.heading)
+        cx, cy = a.x - back * c, a.y - back * s
+        turned = {"x": 0.0, "y": 0.0, "z": math.sin(a.heading / 2), "w": math.cos(a.heading / 2)}
+        box = {
+            **cube,
+            "pose": {"position": {"x": cx, "y": cy, "z": height / 2}, "orientation": turned},
         }
-        text = {
-            "pose": _pose(cx, cy, height + 1.0),
-            "billboard": True,
-            "font_size": 14.0,
-            "scale_invariant": True,
-            "color": _colour("text"),
-            "text": a.name,
+        label = {
+            **text,
+            "pose": {"position": {"x": cx, "y": cy, "z": height + 1.0}, "orientation": _UPRIGHT},
         }
-        entities.append(_entity(a.name, time, cubes=[cube], texts=[text]))
+        entities.append({**entity, "timestamp": time, "cubes": [box], "texts": [label]})
     return {"deletions": [], "entities": entities}
 
 

@@ -288,12 +288,25 @@ class RunLogWriter:
         if self._state != "running":
             self._expect(("running",), SCENE_TOPIC, "comes after /avtest/meta")
         log_ns = self._time_ns(SCENE_TOPIC, {"k": k, "time": time})
-        messages = [(SCENE_TOPIC, foxglove.actors_update(time, actors))]
+        topics = [SCENE_TOPIC, TRUTH_TOPIC]
+        messages = [
+            foxglove.actors_update(time, actors),
+            foxglove.truth(k, time, labels, domains or {}),
+        ]
         if actors and actors[0].kind == "sut":
-            messages.append((TF_TOPIC, foxglove.frame_transform(time, actors[0])))
-        messages.append((TRUTH_TOPIC, foxglove.truth(k, time, labels, domains or {})))
-        for topic, data in messages:
-            self._add(topic, data, log_ns)
+            topics.append(TF_TOPIC)
+            messages.append(foxglove.frame_transform(time, actors[0]))
+        channels = [self._channels.get(topic) for topic in topics]
+        if None in channels:  # the first step: register each channel before its message
+            for topic, data in zip(topics, messages):
+                self._add(topic, data, log_ns)
+            return
+        try:
+            payloads = encode_all(messages)
+        except (TypeError, ValueError) as e:
+            raise LogError(f"{SCENE_TOPIC}: the message is not JSON ({e})") from None
+        self._writer.add_messages(channels, log_ns, payloads)
+        self._last_ns = log_ns
 
     def _component_topic(self, name: str) -> str:
         topic = self._component_topics.get(name) if isinstance(name, str) else None

@@ -163,22 +163,24 @@ class Grounding(ABC):
 
         found = []
         record = step.record
-        entries = [("sut", record.get("sut"), "sut")]
-        entries += [(n, t, None) for n, t in (record.get("testers") or {}).items()]
         last = self.__dict__.setdefault("_last_poses", {})
-        for name, state, kind in entries:
-            if not isinstance(state, dict) or "x" not in state or "y" not in state:
+        testers = record.get("testers") or {}
+        for name, state in (("sut", record.get("sut")), *testers.items()):
+            if not isinstance(state, dict) or "x" not in state:
                 continue
-            x, y = float(state["x"]), float(state["y"])
-            if kind is None:
+            x, y = state["x"], state["y"]
+            if name == "sut" and state is record.get("sut"):
+                kind = "sut"
+            else:
                 kind = "pedestrian" if "edge" in state and "lane" not in state else "car"
-            if "angle" in state:
-                heading = math.radians(90.0 - float(state["angle"]))
+            angle = state.get("angle")
+            if angle is not None:
+                heading = math.radians(90.0 - angle)
             else:
                 px, py, heading = last.get(name, (x, y, 0.0))
-                if math.hypot(x - px, y - py) > 0.01:
+                if abs(x - px) + abs(y - py) > 0.01:
                     heading = math.atan2(y - py, x - px)
-            last[name] = (x, y, heading)
+                last[name] = (x, y, heading)
             found.append(Actor(name, kind, x, y, heading))
         return found
 
