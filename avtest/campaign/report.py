@@ -7,6 +7,7 @@ import html
 import io
 from pathlib import Path
 
+from avtest.campaign.animation import ANIMATION_SCRIPT, animation_html
 from avtest.errors import LogError
 from avtest.logs.mcap_log import RunLog
 
@@ -178,6 +179,21 @@ def tester_decisions(log: RunLog) -> list[tuple[int, str, object, object]]:
     return out
 
 
+def readable(value: object) -> str:
+    """A tester's command or state as a person reads it: a cell ``{"state": "conflict", "k": 2,
+    …}`` as "conflict (round 2)", a mapping as "key value, …", a list joined; else as it is."""
+    if isinstance(value, dict):
+        if "state" in value:
+            k = value.get("k")
+            return str(value["state"]) + (f" (round {k})" if k else "")
+        return ", ".join(f"{key} {readable(v)}" for key, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return ", ".join(readable(v) for v in value)
+    if value is None:
+        return "–"
+    return str(value)
+
+
 def _decisions_html(log: RunLog) -> str:
     rows = tester_decisions(log)
     if not rows:
@@ -186,8 +202,8 @@ def _decisions_html(log: RunLog) -> str:
     name = strategy.get("name") if isinstance(strategy, dict) else strategy
     head = f"<p><b>Tester strategy</b>: {html.escape(str(name))}</p>" if name else ""
     cells = "".join(
-        f"<tr><td>{k}</td><td>{html.escape(str(t))}</td><td>{html.escape(str(c))}</td>"
-        f"<td>{html.escape(str(st))}</td></tr>"
+        f"<tr><td>{k}</td><td>{html.escape(str(t))}</td><td>{html.escape(readable(c))}</td>"
+        f"<td>{html.escape(readable(st))}</td></tr>"
         for k, t, c, st in rows[:60]
     )
     return (
@@ -393,7 +409,9 @@ def write_report(summary: dict, folder: Path) -> Path:
     details = []
     for i, r in enumerate(summary["runs"]):
         colour = _COLOURS.get(r["verdict"], "#000")
-        log_cell = html.escape(r["log"]) if r["log"] else "–"
+        log_cell = (
+            f"<a href='{html.escape(r['log'])}'>{html.escape(r['log'])}</a>" if r["log"] else "–"
+        )
         faults = ", ".join(r["faults"]) or "none"
         rows.append(
             f"<tr><td><a href='#run{i}'>{i}</a></td><td>{html.escape(r['test'])}</td><td>{r['seed']}</td>"
@@ -409,7 +427,7 @@ def write_report(summary: dict, folder: Path) -> Path:
                 img = f"<img alt='positions and speeds' src='data:image/png;base64,{base64.b64encode(png).decode()}'>"
                 if where is not None:
                     img += f"<img alt='positions on the network' src='data:image/png;base64,{base64.b64encode(where).decode()}'>"
-                img += _decisions_html(log)
+                img = animation_html(log, f"anim{i}") + img + _decisions_html(log)
             except (LogError, KeyError, ValueError):
                 img = "<p>(no plot: the log has no steps)</p>"
         structure = ""
@@ -457,7 +475,7 @@ def write_report(summary: dict, folder: Path) -> Path:
 <title>avtest: {html.escape(summary["campaign"])}</title>
 <style>body{{font-family:sans-serif;margin:2em;max-width:70em}} table{{border-collapse:collapse}}
 td,th{{border:1px solid #d0d7de;padding:.3em .6em;vertical-align:top}} table.c td{{font-family:monospace;font-size:90%}}
-code{{font-size:90%}}</style></head><body>
+code{{font-size:90%}}</style>{ANIMATION_SCRIPT}</head><body>
 <h1>Campaign {html.escape(summary["campaign"])}</h1><p>{html.escape(counts)}</p>{overview}
 {_search_html(summary)}
 {_coverage_html(summary)}
