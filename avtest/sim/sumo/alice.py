@@ -91,6 +91,9 @@ __all__ = [
 
 NEAR = 25.0  # metres before the stop line (T junction)
 TESTER_HOLD = 1.0  # four-way: the testers' fronts, metres before their stop lines
+# metres a held tester may creep and still wait: at an all-way stop without a crossing SUMO's
+# driver rolls it up to the line (TESTER_HOLD) before its full stop; it has not entered
+HELD_CREEP = TESTER_HOLD + 0.05
 V_CROSS = 5.0  # m/s: a four-way tester crossing
 V_THROUGH = 8.0  # m/s: a T-junction tester on the through road
 # T junction: metres before the junction where the testers stand. Released (from standing,
@@ -131,6 +134,7 @@ class _Tester:
     ):
         self.name, self.route, self.speed, self.depart = name, route, speed, depart
         self.at_line = at_line
+        self.creep = HELD_CREEP if at_line else 1e-9  # how far it may roll while waiting
         self.clear_at: float | None = None  # odometer where its rear has cleared the system's path
         self.released_at: int | None = None  # the step whose command released it
         self.moded = False  # its speed mode is set
@@ -172,13 +176,21 @@ class _Tester:
         sim.ts.vehicle.setSpeed(self.name, target)
 
 
-def _zone(state: dict | None, in_edge: str, out_edge: str, clear_at: float | None = None) -> str:
-    """wait (not moved), before (on its approach), inside (the junction), gone (rear out of
+def _zone(
+    state: dict | None,
+    in_edge: str,
+    out_edge: str,
+    clear_at: float | None = None,
+    creep: float = 1e-9,
+) -> str:
+    """wait (moved at most ``creep``: a tester held at an all-way stop's line may roll up to it,
+    HELD_CREEP), before (on its approach),
+    inside (the junction), gone (rear out of
     the junction, or with ``clear_at``: its odometer has passed it, its rear has cleared the
     system's path)."""
     if state is None:
         return "gone"  # it has driven off the network
-    if state["distance"] <= 1e-9:
+    if state["distance"] <= creep:
         return "wait"
     if clear_at is not None and state["distance"] >= clear_at:
         return "gone"
@@ -269,7 +281,8 @@ class AliceGrounding(SumoGrounding):
         standing = self.standing.update(sim, car["speed"])  # at this sample or in between
         states = {x: t.read(sim) for x, t in self.testers.items()}
         zones = {
-            x: _zone(states[x], t.route[0], t.route[1], t.clear_at) for x, t in self.testers.items()
+            x: _zone(states[x], t.route[0], t.route[1], t.clear_at, t.creep)
+            for x, t in self.testers.items()
         }
         self._check_held(k, zones)
         labels = self._labels(self._phase(car, to_line), standing, zones, sim.time)
