@@ -134,10 +134,15 @@ class _Tester:
     ):
         self.name, self.route, self.speed, self.depart = name, route, speed, depart
         self.at_line = at_line
-        self.creep = HELD_CREEP if at_line else 1e-9  # how far it may roll while waiting
         self.clear_at: float | None = None  # odometer where its rear has cleared the system's path
         self.released_at: int | None = None  # the step whose command released it
         self.moded = False  # its speed mode is set
+
+    @property
+    def creep(self) -> float:
+        """How far it may have rolled and still wait: up to its line while SUMO's driver holds
+        it at an all-way stop (HELD_CREEP), not at all once it is released or held by avtest."""
+        return HELD_CREEP if self.at_line and self.released_at is None else 1e-9
 
     @property
     def start_type(self) -> str:
