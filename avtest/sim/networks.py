@@ -205,13 +205,14 @@ def import_osm(osm_file: str | Path, out: str | Path | None = None) -> Path:
         raise SimulationError(f"{target.parent}: no such directory")
     with tempfile.TemporaryDirectory(prefix="avtest-osm-") as scratch:
         # first the network's plain-XML description; its crossings take the right of way where
-        # OpenStreetMap marks a zebra there; then the network from it
+        # OpenStreetMap marks a zebra there, its junctions OSM's stop signs; then the network
         plain = Path(scratch) / "plain"
         options = (*OSM_OPTIONS, "--plain-output-prefix", str(plain))
         _run_netconvert([(osm, "--osm-files")], options, "first.net.xml", str(osm))
-        connections = plain.with_suffix(".con.xml")
-        geometry = _plain_geometry(plain)
-        connections.write_text(_zebras(connections.read_text(), _osm_zebras(osm), geometry))
+        connections, node_file = plain.with_suffix(".con.xml"), plain.with_suffix(".nod.xml")
+        geometry, tagged = _plain_geometry(plain), _osm_zebras(osm)
+        connections.write_text(_zebras(connections.read_text(), tagged, geometry))
+        node_file.write_text(_stop_signs(node_file.read_text(), tagged, geometry))
         inputs = [
             (plain.with_suffix(suffix), opt)
             for suffix, opt in _SOURCES
@@ -240,12 +241,14 @@ ZEBRA_REACH = 20.0  # metres: an OSM crossing this close to a junction is that j
 
 def _osm_zebras(osm: Path) -> dict[str, Any]:
     """From an OSM file: every node's position (lon, lat), the zebra crossings (``crossing`` in
-    ZEBRA, or ``crossing_ref=zebra``), and the nodes in order of every way with one."""
+    ZEBRA, or ``crossing_ref=zebra``), the nodes in order of every way with one, and the stop
+    signs (``highway=stop``, with their ``stop`` tag)."""
     import xml.etree.ElementTree as ET
 
     positions: dict[str, tuple[float, float]] = {}
     zebra_nodes: set[str] = set()
     zebras: dict[str, list[str]] = {}
+    stops: dict[str, str] = {}  # stop sign node -> its ``stop`` tag ("all": an all-way stop)
     try:
         for _, element in ET.iterparse(osm):
             if element.tag == "node":
@@ -256,6 +259,8 @@ def _osm_zebras(osm: Path) -> dict[str, Any]:
                     tags.get("crossing") in ZEBRA or tags.get("crossing_ref") == "zebra"
                 ):
                     zebra_nodes.add(ident)
+                if tags.get("highway") == "stop":
+                    stops[ident] = tags.get("stop", "")
                 element.clear()
             elif element.tag == "way":
                 on = [nd.get("ref", "") for nd in element.iter("nd")]
@@ -264,7 +269,7 @@ def _osm_zebras(osm: Path) -> dict[str, Any]:
                 element.clear()
     except ET.ParseError as e:
         raise SimulationError(f"{osm}: not readable OpenStreetMap XML ({e})") from None
-    return {"positions": positions, "zebras": zebras, "zebra_nodes": zebra_nodes}
+    return {"positions": positions, "zebras": zebras, "zebra_nodes": zebra_nodes, "stops": stops}
 
 
 def _metres(a: tuple[float, float], b: tuple[float, float]) -> float:
@@ -275,16 +280,16 @@ def _metres(a: tuple[float, float], b: tuple[float, float]) -> float:
     return math.hypot(dx, dy)
 
 
-def _plain_geometry(plain: Path) -> tuple[dict, dict]:
-    """From netconvert's plain-XML description: node id → (x, y), and edge id → its shape (its
-    ``shape``, else the straight line between its nodes)."""
+def _plain_geometry(plain: Path) -> tuple[dict, dict, dict]:
+    """From netconvert's plain-XML description: node id → (x, y), edge id → its shape (its
+    ``shape``, else the straight line between its nodes), and edge id → (from, to)."""
     import xml.etree.ElementTree as ET
 
     nodes = {
         n.get("id", ""): (float(n.get("x", 0)), float(n.get("y", 0)))
         for n in ET.parse(plain.with_suffix(".nod.xml")).getroot().iter("node")
     }
-    edges = {}
+    edges, ends = {}, {}
     for e in ET.parse(plain.with_suffix(".edg.xml")).getroot().iter("edge"):
         shape = e.get("shape")
         if shape:
@@ -292,10 +297,61 @@ def _plain_geometry(plain: Path) -> tuple[dict, dict]:
         else:
             points = [nodes.get(e.get("from", ""), (0, 0)), nodes.get(e.get("to", ""), (0, 0))]
         edges[e.get("id", "")] = points
-    return nodes, edges
+        ends[e.get("id", "")] = (e.get("from", ""), e.get("to", ""))
+    return nodes, edges, ends
 
 
-ZEBRA_ON_EDGE = 3.0  # metres: a zebra this close to an edge's shape is on it
+ZEBRA_ON_EDGE = 3.0  # metres: a zebra (or a stop sign) this close to an edge's shape is on it
+STOP_REACH = 30.0  # metres: a stop sign this close before a junction is its approach's
+
+
+def _in_plane(anchor: tuple[float, float], at: tuple[float, float], point: tuple) -> tuple:
+    """An OSM point (lon, lat) in the network's plane, placed from a junction whose OSM node is
+    at ``anchor`` and whose plain-XML position is ``at`` (metres east and north of it)."""
+    lon0, lat0 = anchor
+    east = math.radians(point[0] - lon0) * math.cos(math.radians(lat0)) * 6_371_000
+    north = math.radians(point[1] - lat0) * 6_371_000
+    return at[0] + east, at[1] + north
+
+
+def _stop_signs(nodes_text: str, osm: dict[str, Any], plain: tuple[dict, dict, dict]) -> str:
+    """The plain nodes file with OSM's stop signs: a junction one of whose approaches has a
+    stop sign (``highway=stop`` within STOP_REACH before it, on the approach's shape) becomes
+    ``priority_stop`` (its minor approaches stop), or ``allway_stop`` when every approach has
+    one or a sign says ``stop=all``. Signals are left alone."""
+    from sumolib.geomhelper import distancePointToPolygon
+
+    positions, stops = osm["positions"], osm["stops"]
+    nodes, edges, ends = plain
+    incoming: dict[str, list[str]] = {}
+    for edge, (_, to) in ends.items():
+        incoming.setdefault(to, []).append(edge)
+
+    def typed(match: re.Match) -> str:
+        text, node = match.group(0), match.group("id")
+        if "traffic_light" in text or node not in nodes or not stops:
+            return text
+        anchor = next((n for n in re.findall(r"\d+", node) if n in positions), None)
+        if anchor is None:
+            return text
+        signed, everywhere = set(), False
+        for sign, kind in stops.items():
+            if _metres(positions[sign], positions[anchor]) > STOP_REACH:
+                continue
+            here = _in_plane(positions[anchor], nodes[node], positions[sign])
+            for edge in incoming.get(node, []):
+                if distancePointToPolygon(here, edges[edge]) <= ZEBRA_ON_EDGE:
+                    signed.add(edge)
+                    everywhere = everywhere or kind == "all"
+        if not signed:
+            return text
+        every = everywhere or len(signed) == len(incoming.get(node, []))
+        kind = "allway_stop" if every else "priority_stop"
+        if 'type="' in text:
+            return re.sub(r'type="[^"]*"', f'type="{kind}"', text)
+        return text.replace(f'id="{node}"', f'id="{node}" type="{kind}"', 1)
+
+    return re.sub(r'<node id="(?P<id>[^"]+)"[^>]*>', typed, nodes_text)
 
 
 def _zebras(connections: str, osm: dict[str, Any], plain: tuple[dict, dict]) -> str:
@@ -306,22 +362,17 @@ def _zebras(connections: str, osm: dict[str, Any], plain: tuple[dict, dict]) -> 
     from sumolib.geomhelper import distancePointToPolygon
 
     positions, zebra_nodes = osm["positions"], osm["zebra_nodes"]
-    nodes, edges = plain
+    nodes, edges, _ = plain
 
     def is_zebra(match: re.Match) -> bool:
         node, crossed = match.group("node"), match.group("edges").split()
         anchor = next((n for n in re.findall(r"\d+", node) if n in positions), None)
         if anchor is None or node not in nodes:
             return False
-        lon0, lat0 = positions[anchor]
-        x0, y0 = nodes[node]
         for z in zebra_nodes:
-            if _metres(positions[z], (lon0, lat0)) > ZEBRA_REACH:
+            if _metres(positions[z], positions[anchor]) > ZEBRA_REACH:
                 continue
-            lon, lat = positions[z]
-            east = math.radians(lon - lon0) * math.cos(math.radians(lat0)) * 6_371_000
-            north = math.radians(lat - lat0) * 6_371_000
-            here = (x0 + east, y0 + north)
+            here = _in_plane(positions[anchor], nodes[node], positions[z])
             for edge in crossed:
                 shape = edges.get(edge)
                 if shape and distancePointToPolygon(here, shape) <= ZEBRA_ON_EDGE:

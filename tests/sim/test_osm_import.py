@@ -20,6 +20,7 @@ from avtest.sim import networks
 from avtest.sim.sumo.left_turn import left_turn_places
 from avtest.sim.sumo.pedestrian import crossing_places
 from avtest.sim.sumo.places import RoadNetwork
+from avtest.sim.sumo.stop_sign import stop_sign_places
 from avtest.tomlfile import tomllib  # tomli before Python 3.11
 
 REPO = Path(__file__).resolve().parents[2]
@@ -363,3 +364,72 @@ def test_helsinki_run_logs_name_place_and_network(helsinki_campaign):
         assert meta["network"] == "helsinki"
         assert meta["test"] == r["test"] and meta["seed"] == r["seed"]
         assert meta["case"] == ("pedestrian" if r["test"] == PEDESTRIAN else "left_turn")
+
+
+# --- stop signs ----------------------------------------------------------------------------------
+
+
+def _stop_osm(path: Path, all_way: bool) -> Path:
+    """A through road (way 10, west-east) and a side road from the south (way 11) meeting at
+    node 1; a stop sign 8 m before the junction on the side road (``stop=all`` if all_way, and
+    then one on every approach)."""
+    lat0, lon0 = 60.0, 24.9
+
+    def at(dx: float, dy: float) -> tuple[float, float]:
+        return lat0 + dy / 111320, lon0 + dx / (111320 * math.cos(math.radians(lat0)))
+
+    nodes = {1: (0, 0), 2: (-120, 0), 3: (120, 0), 4: (0, -120), 5: (0, -8)}
+    signs = {5}
+    if all_way:
+        nodes |= {6: (-8, 0), 7: (8, 0)}
+        signs |= {6, 7}
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>', '<osm version="0.6" generator="test">']
+    for ident, (x, y) in nodes.items():
+        lat, lon = at(x, y)
+        tags = ""
+        if ident in signs:
+            tags = '<tag k="highway" v="stop"/>' + ('<tag k="stop" v="all"/>' if all_way else "")
+        lines.append(f'<node id="{ident}" lat="{lat:.7f}" lon="{lon:.7f}">{tags}</node>')
+    through = "".join(f'<nd ref="{n}"/>' for n in ((2, 6, 1, 7, 3) if all_way else (2, 1, 3)))
+    lines.append(f'<way id="10">{through}<tag k="highway" v="secondary"/></way>')
+    lines.append(
+        '<way id="11"><nd ref="4"/><nd ref="5"/><nd ref="1"/>'
+        '<tag k="highway" v="residential"/></way>'
+    )
+    lines.append("</osm>")
+    path.write_text("\n".join(lines))
+    return path
+
+
+def _junction_type(net: Path, node: str) -> str:
+    root = ET.parse(net).getroot()
+    return next(j.get("type") for j in root.iter("junction") if j.get("id") == node)
+
+
+def test_an_osm_stop_sign_makes_its_side_road_stop(tmp_path):
+    net = networks.import_osm(_stop_osm(tmp_path / "stop.osm", all_way=False))
+    assert _junction_type(net, "1") == "priority_stop"
+    root = ET.parse(net).getroot()
+    side = [
+        c.get("state") for c in root.iter("connection") if c.get("from") == "11" and c.get("via")
+    ]
+    through = [
+        c.get("state")
+        for c in root.iter("connection")
+        if c.get("from", "").lstrip("-").startswith("10") and c.get("via") and c.get("dir") == "s"
+    ]
+    assert side and set(side) == {"s"}  # every turn out of the side road is a stop
+    assert through and "s" not in through  # the through road does not stop
+    places = [p for p in stop_sign_places(RoadNetwork.open(net)) if p.usable]
+    assert [p.ids["sut"]["in"] for p in places] == ["11"]
+
+
+def test_stop_all_makes_an_all_way_stop(tmp_path):
+    net = networks.import_osm(_stop_osm(tmp_path / "allway.osm", all_way=True))
+    assert _junction_type(net, "1") == "allway_stop"
+
+
+def test_without_a_sign_the_junction_keeps_netconverts_type(tmp_path):
+    osm = _stop_osm(tmp_path / "none.osm", all_way=False)
+    osm.write_text(osm.read_text().replace('<tag k="highway" v="stop"/>', ""))
+    assert _junction_type(networks.import_osm(osm), "1") == "priority"
