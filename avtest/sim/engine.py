@@ -217,12 +217,13 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
                 **meta,
             }
         )
+        arena = grounding.library_case.trace_arena(grounding.model())  # judges the trace
         scene = getattr(writer, "scene", None)  # a writer of a watchable log (Foxglove)
         if scene is not None:
             road = grounding.road()
             if road is not None:
                 writer.road(*road)
-            domains = _named_values(grounding.library_case.trace_arena(grounding.model()))
+            domains = _named_values(arena)
         for k in range(grounding.max_steps):
             step = grounding.observe(sim, k)
             if step is None:
@@ -249,7 +250,7 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
             grounding.apply(sim, step, command)
     return RunResult(
         trace,
-        grounding.library_case.trace_arena(grounding.model()),
+        arena,
         grounding.events,
         grounding.frames,
         grounding.synthesis_seconds,

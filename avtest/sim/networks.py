@@ -241,13 +241,12 @@ ZEBRA_REACH = 20.0  # metres: an OSM crossing this close to a junction is that j
 
 def _osm_zebras(osm: Path) -> dict[str, Any]:
     """From an OSM file: every node's position (lon, lat), the zebra crossings (``crossing`` in
-    ZEBRA, or ``crossing_ref=zebra``), the nodes in order of every way with one, and the stop
-    signs (``highway=stop``, with their ``stop`` tag)."""
+    ZEBRA, or ``crossing_ref=zebra``) and the stop signs (``highway=stop``, with their ``stop``
+    tag)."""
     import xml.etree.ElementTree as ET
 
     positions: dict[str, tuple[float, float]] = {}
     zebra_nodes: set[str] = set()
-    zebras: dict[str, list[str]] = {}
     stops: dict[str, str] = {}  # stop sign node -> its ``stop`` tag ("all": an all-way stop)
     try:
         for _, element in ET.iterparse(osm):
@@ -263,13 +262,10 @@ def _osm_zebras(osm: Path) -> dict[str, Any]:
                     stops[ident] = tags.get("stop", "")
                 element.clear()
             elif element.tag == "way":
-                on = [nd.get("ref", "") for nd in element.iter("nd")]
-                if any(n in zebra_nodes for n in on):
-                    zebras[element.get("id", "")] = on  # its nodes in order
                 element.clear()
     except ET.ParseError as e:
         raise SimulationError(f"{osm}: not readable OpenStreetMap XML ({e})") from None
-    return {"positions": positions, "zebras": zebras, "zebra_nodes": zebra_nodes, "stops": stops}
+    return {"positions": positions, "zebra_nodes": zebra_nodes, "stops": stops}
 
 
 def _metres(a: tuple[float, float], b: tuple[float, float]) -> float:
@@ -354,7 +350,7 @@ def _stop_signs(nodes_text: str, osm: dict[str, Any], plain: tuple[dict, dict, d
     return re.sub(r'<node id="(?P<id>[^"]+)"[^>]*>', typed, nodes_text)
 
 
-def _zebras(connections: str, osm: dict[str, Any], plain: tuple[dict, dict]) -> str:
+def _zebras(connections: str, osm: dict[str, Any], plain: tuple[dict, dict, dict]) -> str:
     """The plain connections file with ``priority="1"`` on every crossing that OSM marks as a
     zebra: a zebra node within ZEBRA_REACH of the crossing's junction and within ZEBRA_ON_EDGE
     of the shape of an edge the crossing crosses (the zebra placed in the network's plane from

@@ -67,13 +67,17 @@ ZEBRA_REF = {"highway": "crossing", "crossing_ref": "zebra"}
 # four ways, one per arm (their far ends 2001..2004), each with an OSM crossing node:
 #   north: a zebra 8 m from J, east: an unmarked crossing 8 m from J,
 #   south: crossing_ref=zebra 8 m from J, west: a zebra 30 m from J (past ZEBRA_REACH = 20 m)
+# the junction and the far ends of its four arms (north, east, south, west)
+ENDS = {
+    J: (0.0, 0.0, {}),
+    "2001": (0.0, ARM, {}),
+    "2002": (ARM, 0.0, {}),
+    "2003": (0.0, -ARM, {}),
+    "2004": (-ARM, 0.0, {}),
+}
 FOUR_ARMS = {
     "nodes": {
-        J: (0.0, 0.0, {}),
-        "2001": (0.0, ARM, {}),
-        "2002": (ARM, 0.0, {}),
-        "2003": (0.0, -ARM, {}),
-        "2004": (-ARM, 0.0, {}),
+        **ENDS,
         "3001": (0.0, 8.0, ZEBRA),
         "3002": (8.0, 0.0, UNMARKED),
         "3003": (0.0, -8.0, ZEBRA_REF),
@@ -166,14 +170,7 @@ def test_a_zebra_on_one_side_of_a_through_way_marks_only_that_side(tmp_path):
     """Way 601 runs south → J → north with a zebra 8 m north of J; way 602 runs west → J → east
     without crossings. OSM marks one crossing, the north one: the south crossing (the same OSM
     way, on the other side of J, 8 m from the zebra) is not a zebra."""
-    nodes = {
-        J: (0.0, 0.0, {}),
-        "2001": (0.0, ARM, {}),
-        "2002": (ARM, 0.0, {}),
-        "2003": (0.0, -ARM, {}),
-        "2004": (-ARM, 0.0, {}),
-        "3001": (0.0, 8.0, ZEBRA),
-    }
+    nodes = {**ENDS, "3001": (0.0, 8.0, ZEBRA)}
     ways = {"601": ["2003", J, "3001", "2001"], "602": ["2004", J, "2002"]}
     net = networks.import_osm(_write_osm(tmp_path / "through.osm", nodes, ways))
     crossings = _crossings_by_arm(net, J)

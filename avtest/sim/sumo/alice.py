@@ -74,7 +74,7 @@ from avtest.sim.sumo.common import (
     release_from_line,
     sut_vehicle_type,
 )
-from avtest.sim.sumo.places import Place, RoadNetwork
+from avtest.sim.sumo.places import Place, RoadNetwork, start_range
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command, Observation
 from avtest.sim.views import Car, IntersectionView
@@ -765,18 +765,6 @@ LINE_RUN_UP = 30.0  # metres the system needs between its start and its stop lin
 T_HOLD_ROOM = max(T_HOLDS.values()) + CAR_LENGTH  # the through road's approach the testers need
 
 
-def _start_range(lane: Any, problems: list[str]) -> dict[str, tuple[float, float]]:
-    """The system's start range on its approach lane (a problem when it is too short)."""
-    high = min(SUT_START_RANGE[1], lane.getLength() - LINE_RUN_UP)
-    if high < SUT_START_RANGE[0]:
-        problems.append(
-            f"the approach is {round(lane.getLength(), 1)} m; the case needs "
-            f"{SUT_START_RANGE[0] + LINE_RUN_UP} m"
-        )
-        return {}
-    return {"sut_start": (SUT_START_RANGE[0], round(high, 3))}
-
-
 def all_way_places(network: RoadNetwork) -> list[Place]:
     """Alice's four-way (Case 1): an all-way stop and an approach going straight on, with cross
     traffic from both sides (tester a from the system's left to its right, b the other way,
@@ -799,7 +787,7 @@ def all_way_places(network: RoadNetwork) -> list[Place]:
             testers = _cross_traffic(network, approach)
             if testers is None:
                 problems.append("no car lane crosses straight from each side")
-            ranges = _start_range(from_lane, problems)
+            ranges = start_range(from_lane, SUT_START_RANGE, LINE_RUN_UP, problems)
             ids: dict[str, Any] = {
                 "junction": node.getID(),
                 "sut": network.arm(approach, from_lane, exit_edge, straight_via),
@@ -854,9 +842,7 @@ def _t_junction_place(network: RoadNetwork, node: Any, approach: Any, turn: tupl
         f"into {exit_edge.getID()} across the through road"
     )
     problems = []
-    state = next(
-        (c.getState() for c in from_lane.getOutgoing() if c.getViaLaneID() == via.getID()), "M"
-    )
+    state = RoadNetwork.link_state(from_lane, via)
     if state not in ("s", "m"):
         problems.append(
             f"the turn has the right of way (SUMO link state {state}), it yields to none"
@@ -873,7 +859,7 @@ def _t_junction_place(network: RoadNetwork, node: Any, approach: Any, turn: tupl
             f"the through road's approach is {round(through[0].getLength(), 1)} m; the testers "
             f"wait up to {max(T_HOLDS.values())} m before the junction"
         )
-    ranges = _start_range(from_lane, problems)
+    ranges = start_range(from_lane, SUT_START_RANGE, LINE_RUN_UP, problems)
     ids: dict[str, Any] = {
         "junction": node.getID(),
         "sut": network.arm(approach, from_lane, exit_edge, via),

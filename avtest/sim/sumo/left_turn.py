@@ -116,7 +116,7 @@ from avtest.sim.sumo.common import (
     sut_vehicle_type,
     tester_vehicle_type,
 )
-from avtest.sim.sumo.places import Place, RoadNetwork, distance_to_polygon
+from avtest.sim.sumo.places import Place, RoadNetwork, distance_to_polygon, start_range
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command, Observation
 from avtest.sim.views import ConflictView, Obstacle
@@ -333,9 +333,21 @@ def _modes(idle: str, busy: str, rounds: int) -> list[tuple[str, int]]:
     return [(idle, 0)] + [(busy, k) for k in range(1, rounds + 1)] + [("gone", 0)]
 
 
+_CELLS: dict[tuple, LeftTurnCells] = {}
+
+
 def cells_of(network: RoadNetwork, ids: dict[str, Any]) -> LeftTurnCells:
     """The cells of a left-turn place (``ids`` from :func:`left_turn_places`), geometry from the
-    network."""
+    network; worked out once per network and place in a process (the finder's check and every
+    run at the place ask)."""
+    key = (*network.key, ids["id"])
+    cells = _CELLS.get(key)
+    if cells is None:
+        cells = _CELLS[key] = _cells_of(network, ids)
+    return cells
+
+
+def _cells_of(network: RoadNetwork, ids: dict[str, Any]) -> LeftTurnCells:
     net = network.net
     sut_in, sut_out, car = ids["sut_in"], ids["sut_out"], ids["car"]
     where = f"network {network.name}, place {ids['id']}"
@@ -410,9 +422,7 @@ def _left_turn_place(
         f"{exit_edge.getID()}"
     )
     problems = []
-    state = next(
-        (c.getState() for c in from_lane.getOutgoing() if c.getViaLaneID() == via.getID()), "M"
-    )
+    state = RoadNetwork.link_state(from_lane, via)
     if kind.startswith("traffic_light") or kind == "rail_signal":
         problems.append(f"the junction is {kind}: a signal protects the turn")
     elif state not in UNPROTECTED:
@@ -506,15 +516,8 @@ def _corner(network: RoadNetwork, node: Any, sidewalk: Any) -> str | None:
 def _approach_problems(from_lane: Any, car_lane: Any, ranges: dict) -> list[str]:
     """Whether the system's and the tester car's approaches are long enough; the system's start
     range (into ``ranges``)."""
-    problems = []
-    high = min(SUT_START_RANGE[1], from_lane.getLength() - CAR_LENGTH)
-    if high < SUT_START_RANGE[0]:
-        problems.append(
-            f"the approach is {round(from_lane.getLength(), 1)} m; the case needs "
-            f"{SUT_START_RANGE[0] + CAR_LENGTH} m"
-        )
-    else:
-        ranges["sut_start"] = (SUT_START_RANGE[0], round(high, 3))
+    problems: list[str] = []
+    ranges.update(start_range(from_lane, SUT_START_RANGE, CAR_LENGTH, problems))
     if car_lane.getLength() < CAR_LENGTH + CAR_LINE_GAP:
         problems.append(f"the oncoming approach is {round(car_lane.getLength(), 1)} m")
     return problems

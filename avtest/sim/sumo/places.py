@@ -15,7 +15,6 @@ connections), keyed by the file's path, size and modification time.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +30,7 @@ __all__ = [
     "walking_path_length",
     "unit",
     "side_of",
+    "start_range",
 ]
 
 Point = tuple[float, float]
@@ -89,9 +89,10 @@ _OPENED: dict[tuple[str, int, int], RoadNetwork] = {}
 class RoadNetwork:
     """A SUMO network read with sumolib (internal lanes, crossings and walking areas)."""
 
-    def __init__(self, path: Path, net: Any):
+    def __init__(self, path: Path, net: Any, key: tuple = ()):
         self.path = path
         self.net = net
+        self.key = key or (str(path),)  # the file it was read from: path, size, mtime
         self.name = path.name.removesuffix(".net.xml")
 
     @classmethod
@@ -115,7 +116,7 @@ class RoadNetwork:
                 ) from None
             if len(_OPENED) >= 8:
                 _OPENED.pop(next(iter(_OPENED)))
-            opened = _OPENED[key] = cls(path, net)
+            opened = _OPENED[key] = cls(path, net, key)
         return opened
 
     # --- what the finders ask ------------------------------------------------------------------
@@ -186,6 +187,15 @@ class RoadNetwork:
                 break
             chain.append(self.net.getLane(nexts[0]))
         return chain
+
+    @staticmethod
+    def link_state(from_lane: Any, via: Any) -> str:
+        """SUMO's link state of the connection from ``from_lane`` through the internal lane
+        ``via`` (M major, m minor, s stop, w all-way stop, = equal; M if there is none)."""
+        return next(
+            (c.getState() for c in from_lane.getOutgoing() if c.getViaLaneID() == via.getID()),
+            "M",
+        )
 
     @staticmethod
     def reverse(edge: Any) -> Any | None:
@@ -371,6 +381,17 @@ def distance_to_polygon(p: Point, polygon: Iterable[Point]) -> float:
     return float(distancePointToPolygon(p, polygon))
 
 
-def network_mtime(path: Path) -> int:
-    """The file's modification time in nanoseconds (part of every cache key of a network)."""
-    return os.stat(path).st_mtime_ns
+def start_range(
+    lane: Any, allowed: tuple[float, float], run_up: float, problems: list[str]
+) -> dict[str, tuple[float, float]]:
+    """The range of ``sut_start`` (metres into the approach ``lane`` where the system starts)
+    that fits: the case's ``allowed`` range, ending ``run_up`` metres before the lane's end; {}
+    and a problem when the approach is too short."""
+    high = min(allowed[1], lane.getLength() - run_up)
+    if high < allowed[0]:
+        problems.append(
+            f"the approach is {round(lane.getLength(), 1)} m; the case needs "
+            f"{allowed[0] + run_up} m"
+        )
+        return {}
+    return {"sut_start": (allowed[0], round(high, 3))}

@@ -31,7 +31,7 @@ from avtest.sim.sumo.common import (
     line_phase,
     sut_vehicle_type,
 )
-from avtest.sim.sumo.places import Place, RoadNetwork
+from avtest.sim.sumo.places import Place, RoadNetwork, start_range
 from avtest.sim.sumo.session import SumoSession
 from avtest.sim.sut import Command, Observation
 from avtest.sim.views import ConflictView
@@ -134,30 +134,15 @@ def stop_sign_places(network: RoadNetwork) -> list[Place]:
             if approach.getFunction():
                 continue
             for from_lane, via, exit_edge in network.turns(approach, "r"):
-                state = next(
-                    (
-                        c.getState()
-                        for c in from_lane.getOutgoing()
-                        if c.getViaLaneID() == via.getID()
-                    ),
-                    "",
-                )
-                if state != "s":
+                if RoadNetwork.link_state(from_lane, via) != "s":
                     continue
                 ident = f"{node.getID()}:{approach.getID()}->{exit_edge.getID()}"
                 why = (
                     f"junction {node.getID()} ({node.getType()}): a car on {approach.getID()} "
                     f"stops at its stop sign and turns right into {exit_edge.getID()}"
                 )
-                problems, ranges = [], {}
-                high = min(SUT_START_RANGE[1], from_lane.getLength() - LINE_RUN_UP)
-                if high < SUT_START_RANGE[0]:
-                    problems.append(
-                        f"the approach is {round(from_lane.getLength(), 1)} m; the case needs "
-                        f"{SUT_START_RANGE[0] + LINE_RUN_UP} m"
-                    )
-                else:
-                    ranges["sut_start"] = (SUT_START_RANGE[0], round(high, 3))
+                problems: list[str] = []
+                ranges = start_range(from_lane, SUT_START_RANGE, LINE_RUN_UP, problems)
                 ids = {
                     "junction": node.getID(),
                     "sut": network.arm(approach, from_lane, exit_edge, via),
