@@ -20,9 +20,13 @@ they require); the channel schemas are written here in avtest's words
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Iterable, Sequence
+import re
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
+
+import orjson
 
 __all__ = [
     "SCENE_TOPIC",
@@ -31,7 +35,9 @@ __all__ = [
     "Actor",
     "road_update",
     "actors_update",
+    "actors_update_bytes",
     "frame_transform",
+    "frame_transform_bytes",
     "truth",
     "stamp",
     "scene_update_schema",
@@ -192,24 +198,22 @@ def actors_update(seconds: float, actors: Iterable[Actor]) -> dict[str, Any]:
     """Every actor at one time as a box of its kind's size, centred behind its front bumper
     (cars) or on it (pedestrians), turned to its heading, with its name above it."""
     time = stamp(seconds)
-    entities = []
-    for a in actors:
-        entity, cube, text = _static(a.name, a.kind)
-        length, _, height = SIZES[a.kind]
-        back = length / 2 if a.kind != "pedestrian" else 0.0
-        c, s = math.cos(a.heading), math.sin(a.heading)
-        cx, cy = a.x - back * c, a.y - back * s
-        turned = {"x": 0.0, "y": 0.0, "z": math.sin(a.heading / 2), "w": math.cos(a.heading / 2)}
-        box = {
-            **cube,
-            "pose": {"position": {"x": cx, "y": cy, "z": height / 2}, "orientation": turned},
-        }
-        label = {
-            **text,
-            "pose": {"position": {"x": cx, "y": cy, "z": height + 1.0}, "orientation": _UPRIGHT},
-        }
-        entities.append({**entity, "timestamp": time, "cubes": [box], "texts": [label]})
-    return {"deletions": [], "entities": entities}
+    return {"deletions": [], "entities": [_actor_entity(time, a) for a in actors]}
+
+
+def _actor_entity(time: dict[str, int], a: Actor) -> dict[str, Any]:
+    entity, cube, text = _static(a.name, a.kind)
+    length, _, height = SIZES[a.kind]
+    back = length / 2 if a.kind != "pedestrian" else 0.0
+    c, s = math.cos(a.heading), math.sin(a.heading)
+    cx, cy = a.x - back * c, a.y - back * s
+    turned = {"x": 0.0, "y": 0.0, "z": math.sin(a.heading / 2), "w": math.cos(a.heading / 2)}
+    box = {**cube, "pose": {"position": {"x": cx, "y": cy, "z": height / 2}, "orientation": turned}}
+    label = {
+        **text,
+        "pose": {"position": {"x": cx, "y": cy, "z": height + 1.0}, "orientation": _UPRIGHT},
+    }
+    return {**entity, "timestamp": time, "cubes": [box], "texts": [label]}
 
 
 def frame_transform(seconds: float, sut: Actor) -> dict[str, Any]:
@@ -221,6 +225,113 @@ def frame_transform(seconds: float, sut: Actor) -> dict[str, Any]:
         "translation": {"x": sut.x, "y": sut.y, "z": 0.0},
         "rotation": _pose(heading=sut.heading)["orientation"],
     }
+
+
+# --- the same messages as bytes, from templates ------------------------------------------------
+#
+# A scene message has the same shape every step; only its numbers change. Its canonical JSON
+# (the bytes avtest's logs hold: json.dumps with sorted keys, no spaces) is written once, with a
+# named hole where each number goes, and compiled into one f-string of the numbers' JSON text:
+# orjson writes the numbers (five times faster than repr here), as json.dumps does except for
+# exponents and floats below 1e-4, which go through repr. Measured 3× faster than building and
+# encoding the dicts; tests/logs/test_foxglove.py checks the bytes against the dicts' encoding.
+
+
+def _canonical(data: Any) -> str:
+    return json.dumps(
+        data, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False
+    )
+
+
+_HOLE = re.compile(r'"\\u0000([a-z]+)"')
+
+
+def _hole(name: str) -> str:
+    """Where a number goes in a template (a string no message holds)."""
+    return f"\x00{name}"
+
+
+def _template(message: Any) -> Callable[..., str]:
+    """The message's canonical JSON as a function of its holes' numbers (keyword arguments: their
+    JSON text)."""
+    pieces = _HOLE.split(_canonical(message))
+    literals, names = pieces[0::2], pieces[1::2]
+    code = []
+    for i, literal in enumerate(literals):
+        code.append("f" + repr(literal.replace("{", "{{").replace("}", "}}")))
+        if i < len(names):
+            code.append(f"f'{{{names[i]}}}'")
+    args = ", ".join(sorted(set(names)))
+    return eval(f"lambda *, {args}: " + " ".join(code))  # noqa: S307 - our own JSON, no input
+
+
+def _numbers(*xs: float) -> list[str]:
+    """The numbers as json.dumps writes them; ValueError for NaN and infinity (as json.dumps)."""
+    text = orjson.dumps(xs).decode()
+    if "e" in text or "0.0000" in text or "n" in text:  # an exponent, below 1e-4, null (NaN)
+        for x in xs:
+            if not math.isfinite(x):  # json.dumps refuses them too (allow_nan=False)
+                raise ValueError(f"out of range float value {x!r}")
+        return [repr(x) for x in xs]
+    return text[1:-1].split(",")
+
+
+_ACTOR_TEMPLATES: dict[tuple[str, str], Callable[..., str]] = {}
+
+
+def _actor_template(name: str, kind: str) -> Callable[..., str]:
+    template = _ACTOR_TEMPLATES.get((name, kind))
+    if template is None:
+        entity, cube, text = _static(name, kind)
+        height = SIZES[kind][2]
+        turned = {"x": 0.0, "y": 0.0, "z": _hole("qz"), "w": _hole("qw")}
+        at = {"x": _hole("x"), "y": _hole("y")}
+        box = {**cube, "pose": {"position": {**at, "z": height / 2}, "orientation": turned}}
+        label = {**text, "pose": {"position": {**at, "z": height + 1.0}, "orientation": _UPRIGHT}}
+        time = {"sec": _hole("sec"), "nsec": _hole("nsec")}
+        message = {**entity, "timestamp": time, "cubes": [box], "texts": [label]}
+        template = _ACTOR_TEMPLATES[(name, kind)] = _template(message)
+    return template
+
+
+def actors_update_bytes(seconds: float, actors: Iterable[Actor]) -> bytes:
+    """:func:`actors_update` as its canonical JSON bytes (from templates)."""
+    sec, nsec = divmod(int(round(seconds * 1e9)), 1_000_000_000)
+    entities = []
+    for a in actors:
+        if "\x00" in a.name:  # a name that could read as a hole: the dict, encoded
+            entities.append(_canonical(_actor_entity({"sec": sec, "nsec": nsec}, a)))
+            continue
+        back = SIZES[a.kind][0] / 2 if a.kind != "pedestrian" else 0.0
+        heading, half = a.heading, a.heading / 2
+        x, y, qz, qw = _numbers(
+            float(a.x - back * math.cos(heading)),
+            float(a.y - back * math.sin(heading)),
+            math.sin(half),
+            math.cos(half),
+        )
+        fill = _actor_template(a.name, a.kind)
+        entities.append(fill(sec=sec, nsec=nsec, x=x, y=y, qz=qz, qw=qw))
+    return ('{"deletions":[],"entities":[' + ",".join(entities) + "]}").encode()
+
+
+_TF_TEMPLATE = _template(
+    {
+        "timestamp": {"sec": _hole("sec"), "nsec": _hole("nsec")},
+        "parent_frame_id": MAP_FRAME,
+        "child_frame_id": SUT_FRAME,
+        "translation": {"x": _hole("x"), "y": _hole("y"), "z": 0.0},
+        "rotation": {"x": 0.0, "y": 0.0, "z": _hole("qz"), "w": _hole("qw")},
+    }
+)
+
+
+def frame_transform_bytes(seconds: float, sut: Actor) -> bytes:
+    """:func:`frame_transform` as its canonical JSON bytes (from a template)."""
+    sec, nsec = divmod(int(round(seconds * 1e9)), 1_000_000_000)
+    half = sut.heading / 2
+    x, y, qz, qw = _numbers(sut.x, sut.y, math.sin(half), math.cos(half))
+    return _TF_TEMPLATE(sec=sec, nsec=nsec, x=x, y=y, qz=qz, qw=qw).encode()
 
 
 def truth(

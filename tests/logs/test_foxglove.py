@@ -14,10 +14,12 @@ from pathlib import Path
 
 import jsonschema
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 
 from avtest.logs import foxglove
-from avtest.logs.mcap_log import RunLogWriter, TaggedWriter
+from avtest.logs.mcap_log import RunLogWriter, TaggedWriter, encode
 from avtest.sim.groundings import grounded_cases, run_case
 from avtest.sim.systems import make_sut
 
@@ -181,3 +183,47 @@ def test_stamp_splits_seconds_exactly():
     assert foxglove.stamp(0.0) == {"sec": 0, "nsec": 0}
     assert foxglove.stamp(2.55) == {"sec": 2, "nsec": 550_000_000}
     assert foxglove.stamp(12.000000001) == {"sec": 12, "nsec": 1}
+
+
+_coordinate = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False, width=64),
+    st.sampled_from([0.0, -0.0, 1e-7, 1e-4, 0.00012, 1e16, 1e20]),
+    st.integers(-(10**6), 10**6),
+)
+_actor = st.builds(
+    foxglove.Actor,
+    st.one_of(
+        st.text(min_size=1, max_size=8), st.sampled_from(["\x00x", "\x00qz", "%(x)r", "{x}"])
+    ),
+    st.sampled_from(sorted(foxglove.SIZES)),
+    _coordinate,
+    _coordinate,
+    st.floats(-10, 10, allow_nan=False),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.floats(0, 1e6, allow_nan=False),
+    st.lists(_actor, min_size=1, max_size=4, unique_by=lambda a: a.name),
+)
+def test_the_scene_bytes_from_templates_are_the_dicts_canonical_json(seconds, actors):
+    """The per-step bytes written from templates (actors_update_bytes, frame_transform_bytes)
+    are exactly the canonical encoding of the message dicts, for any numbers and names."""
+    assert foxglove.actors_update_bytes(seconds, actors) == encode(
+        foxglove.actors_update(seconds, actors)
+    )
+    assert foxglove.frame_transform_bytes(seconds, actors[0]) == encode(
+        foxglove.frame_transform(seconds, actors[0])
+    )
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_a_scene_number_that_is_not_json_is_refused_as_json_refuses_it(bad):
+    actor = foxglove.Actor("car1", "car", bad, 0.0, 0.0)
+    with pytest.raises(ValueError):
+        encode(foxglove.actors_update(1.0, [actor]))
+    with pytest.raises(ValueError):
+        foxglove.actors_update_bytes(1.0, [actor])
+    with pytest.raises(ValueError):
+        foxglove.frame_transform_bytes(1.0, actor)
