@@ -15,7 +15,7 @@ import math
 from avtest.logs.foxglove import SCENE_TOPIC
 from avtest.logs.mcap_log import RunLog
 
-__all__ = ["animation_html", "ANIMATION_SCRIPT", "scene_frames"]
+__all__ = ["animation_html", "ANIMATION_SCRIPT", "scene_frames", "road_polylines"]
 
 MARGIN = 20.0  # metres of road shown around where the actors go
 SIZE = 560  # pixels: the drawing's larger side
@@ -89,6 +89,23 @@ def scene_frames(log: RunLog) -> tuple[list[dict], list[list[list]], list[int], 
     return road, frames, steps, times
 
 
+def road_polylines(road: list[dict], box: tuple[float, float, float, float]) -> list[str]:
+    """The scene's road lines with a point inside ``box`` (x0, y0, x1, y1 in SVG coordinates:
+    y downwards) as SVG polylines, as wide and coloured as the scene draws them."""
+    x0, y0, x1, y1 = box
+    lines = []
+    for line in road:
+        points = [(p["x"], -p["y"]) for p in line["points"]]
+        if not any(x0 <= x <= x1 and y0 <= y <= y1 for x, y in points):
+            continue
+        coordinates = " ".join(f"{x:.2f},{y:.2f}" for x, y in points)
+        lines.append(
+            f'<polyline points="{coordinates}" fill="none" stroke="{_hex(line["color"])}" '
+            f'stroke-width="{line["thickness"]}" stroke-linecap="butt" opacity="0.9"/>'
+        )
+    return lines
+
+
 def animation_html(log: RunLog, ident: str) -> str:
     """The run's animation (an inline SVG, a slider and a play button), or "" when the log has
     no scene."""
@@ -103,16 +120,7 @@ def animation_html(log: RunLog, ident: str) -> str:
     y0, y1 = min(ys) - MARGIN, max(ys) + MARGIN
     scale = SIZE / max(x1 - x0, y1 - y0)
     width, height = round((x1 - x0) * scale), round((y1 - y0) * scale)
-    lines = []
-    for line in road:
-        points = [(p["x"], -p["y"]) for p in line["points"]]
-        if not any(x0 <= x <= x1 and y0 <= y <= y1 for x, y in points):
-            continue
-        coordinates = " ".join(f"{x:.2f},{y:.2f}" for x, y in points)
-        lines.append(
-            f'<polyline points="{coordinates}" fill="none" stroke="{_hex(line["color"])}" '
-            f'stroke-width="{line["thickness"]}" stroke-linecap="butt" opacity="0.9"/>'
-        )
+    lines = road_polylines(road, (x0, y0, x1, y1))
     data = {
         "frames": frames,
         "steps": steps,

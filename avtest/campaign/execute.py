@@ -13,7 +13,6 @@ from typing import Any
 
 from avtest import __version__
 from avtest.campaign.plan import HIGHWAY, PlannedRun
-from avtest.campaign.report import render_run_figures
 from avtest.campaign.verdict import judge
 from avtest.errors import AvtestError, Infeasible, LogError
 from avtest.logs.mcap_log import RunLog, RunLogWriter, TaggedWriter
@@ -158,12 +157,11 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
     log = _close(writer, tagged, pr, result, log_name)
     measures: dict[str, Any] = {}
     if log is not None:
-        try:  # read back once: the figures and the measures both draw on it
+        try:  # read back for the measures (the report draws its figures itself, quickly)
             run_log = RunLog.open(folder / log)
         except LogError:
             run_log = None
         if run_log is not None:
-            render_run_figures(folder / log, run_log)
             measures = run_measures(pr, run_log)
     diagnosis = None
     if result["verdict"] == "fail" and pr.system_file is not None and log is not None:

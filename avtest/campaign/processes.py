@@ -34,14 +34,15 @@ from avtest.sim.groundings import MODULES
 __all__ = ["CampaignInterrupted", "interruptible", "run_in_processes", "kill_children"]
 
 # imported once by the fork server, so that a run's process starts with them loaded (the SUMO
-# groundings; highway-env's load on first use, as in any process)
+# groundings; highway-env's load on first use, as in any process). No plotting library: a run's
+# process draws nothing (the report draws its figures as SVG), and Pacti loads only when a
+# system file's compositions are not on disk yet (avtest.diagnostics.graph.compositions).
 PRELOAD = (
     "avtest.campaign.execute",
     "avtest.sim.groundings",
     *MODULES["sumo"],
     "avtest.diagnostics.log_diagnosis",
     "libsumo",
-    "matplotlib.pyplot",
 )
 
 _PR_SET_PDEATHSIG = 1

@@ -8,12 +8,13 @@ import io
 from pathlib import Path
 
 from avtest.campaign.animation import ANIMATION_SCRIPT, animation_html
+from avtest.campaign.figures import speed_chart_svg, track_map_svg
 from avtest.errors import LogError
 from avtest.logs.mcap_log import RunLog
 
 __all__ = [
     "write_report",
-    "run_plot_png",
+    "run_figures_html",
     "run_map_png",
     "tester_decisions",
     "search_plot_png",
@@ -27,45 +28,6 @@ _COLOURS = {
     "error": "#6e7781",
     "invalid": "#6e7781",
 }
-
-
-def run_plot_png(log: RunLog) -> bytes:
-    """Position and speed of the system under test over time, the tester's actions marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t = [s["time"] for s in log.steps]
-    pos = [s["sut"].get("position", 0.0) for s in log.steps]
-    speed = [s["sut"].get("speed", 0.0) for s in log.steps]
-    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 4.2), sharex=True)
-    a.plot(t, pos, color="#0969da")
-    a.set_ylabel("position (m)")
-    b.plot(t, speed, color="#8250df")
-    b.set_ylabel("speed (m/s)")
-    b.set_xlabel("time (s)")
-    actions = [
-        s["time"]
-        for prev, s in zip(log.steps, log.steps[1:])
-        if _tester_state(prev) != _tester_state(s)
-    ]
-    for x in actions:
-        for ax in (a, b):
-            ax.axvline(x, color="#cf222e", linestyle="--", linewidth=1)
-    if actions:
-        a.annotate("tester acts", (actions[0], min(pos) if pos else 0), color="#cf222e", fontsize=8)
-    meta = log.meta or {}
-    crossing = meta.get("crossing_position")
-    if crossing:
-        a.axhline(crossing, color="#6e7781", linewidth=0.8)
-        a.annotate("crossing", (t[0] if t else 0, crossing), color="#6e7781", fontsize=8)
-    # fixed margins: tight_layout measured every tick label and cost a third of the figure
-    fig.subplots_adjust(left=0.11, right=0.98, top=0.97, bottom=0.12, hspace=0.08)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def run_map_png(log: RunLog) -> bytes | None:
@@ -132,36 +94,23 @@ def run_map_png(log: RunLog) -> bytes | None:
     return buf.getvalue()
 
 
-def figure_paths(log_path: Path) -> tuple[Path, Path]:
-    """Where a run's two figures are kept beside its log (rendered by the worker that ran it)."""
-    return log_path.with_suffix(".speed.png"), log_path.with_suffix(".map.png")
-
-
-def render_run_figures(log_path: Path, log: RunLog | None = None) -> None:
-    """Render a run's report figures next to its log, so a parallel campaign renders them in
-    its workers rather than all at the end; write_report reuses them (``log``: the log at
-    ``log_path``, already read)."""
-    try:
-        log = RunLog.open(log_path) if log is None else log
-        speed, where = run_plot_png(log), run_map_png(log)
-    except (LogError, KeyError, ValueError):
-        return
-    speed_path, map_path = figure_paths(log_path)
-    speed_path.write_bytes(speed)
+def run_figures_html(log: RunLog) -> str:
+    """A run's figures for the report: the position and speed chart and the map of the actors'
+    positions, as inline SVG (:mod:`avtest.campaign.figures`). A route test's map (closed roads
+    and the path driven) and a log without a scene keep the network drawing (a PNG)."""
+    out = []
+    chart = speed_chart_svg(log)
+    if chart is not None:
+        out.append(chart)
+    where = None if any("closures" in s for s in log.steps) else track_map_svg(log)
     if where is not None:
-        map_path.write_bytes(where)
-
-
-def run_figures(log_path: Path, log: RunLog) -> tuple[bytes, bytes | None]:
-    """The run's figures: the files rendered beside its log (removed once read), or new ones."""
-    speed_path, map_path = figure_paths(log_path)
-    if speed_path.is_file():
-        speed = speed_path.read_bytes()
-        where = map_path.read_bytes() if map_path.is_file() else None
-        speed_path.unlink()
-        map_path.unlink(missing_ok=True)
-        return speed, where
-    return run_plot_png(log), run_map_png(log)
+        out.append(where)
+    else:
+        png = run_map_png(log)
+        if png is not None:
+            data = base64.b64encode(png).decode()
+            out.append(f"<img alt='positions on the network' src='data:image/png;base64,{data}'>")
+    return "".join(out)
 
 
 def tester_decisions(log: RunLog) -> list[tuple[int, str, object, object]]:
@@ -382,10 +331,6 @@ def _blamed(r: dict) -> str:
     return html.escape(", ".join(d.get("blamed") or []) or "none")
 
 
-def _tester_state(step: dict) -> tuple:
-    return tuple(sorted((k, v.get("state")) for k, v in step.get("testers", {}).items()))
-
-
 def _notes_html(summary: dict) -> str:
     """The simulator (when not SUMO) and the notes of a run mode (``avtest quick``'s)."""
     sim = summary.get("simulator")
@@ -423,11 +368,7 @@ def write_report(summary: dict, folder: Path) -> Path:
         if r["log"]:
             try:
                 log = RunLog.open(folder / r["log"])
-                png, where = run_figures(folder / r["log"], log)
-                img = f"<img alt='positions and speeds' src='data:image/png;base64,{base64.b64encode(png).decode()}'>"
-                if where is not None:
-                    img += f"<img alt='positions on the network' src='data:image/png;base64,{base64.b64encode(where).decode()}'>"
-                img = animation_html(log, f"anim{i}") + img + _decisions_html(log)
+                img = animation_html(log, f"anim{i}") + run_figures_html(log) + _decisions_html(log)
             except (LogError, KeyError, ValueError):
                 img = "<p>(no plot: the log has no steps)</p>"
         structure = ""

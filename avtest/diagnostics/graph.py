@@ -17,6 +17,7 @@ with a path to ``s``.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -166,6 +167,134 @@ def _weights(ids: list[str], vertices: dict[str, Vertex], cheap: set[str]) -> li
     return out
 
 
+@dataclass(frozen=True)
+class Composed:
+    """One composition ``C_comp,m`` as Pacti computed it: its interface and its terms."""
+
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    assumptions: tuple[Term, ...]
+    guarantees: tuple[Term, ...]
+
+    def to_json(self) -> dict:
+        return {
+            "inputs": list(self.inputs),
+            "outputs": list(self.outputs),
+            "assumptions": [_term_json(t) for t in self.assumptions],
+            "guarantees": [_term_json(t) for t in self.guarantees],
+        }
+
+    @staticmethod
+    def from_json(data: dict) -> Composed:
+        return Composed(
+            tuple(data["inputs"]),
+            tuple(data["outputs"]),
+            tuple(_term_of(t) for t in data["assumptions"]),
+            tuple(_term_of(t) for t in data["guarantees"]),
+        )
+
+
+def _term_json(t: Term) -> list:
+    return [[[v, str(c)] for v, c in t.coeffs], str(t.const)]
+
+
+def _term_of(data: list) -> Term:
+    coeffs, const = data
+    return Term.make({v: Fraction(c) for v, c in coeffs}, Fraction(const))
+
+
+def _spec_json(spec: SystemSpec) -> str:
+    """What the compositions of a system file depend on: each component's interface and terms
+    in the order, and the variables kept."""
+    import json
+
+    return json.dumps(
+        {
+            "keep": spec.keep,
+            "components": [
+                [
+                    c.inputs,
+                    c.outputs,
+                    [_term_json(s.term) for s in c.assumptions],
+                    [_term_json(s.term) for s in c.guarantees],
+                ]
+                for c in spec.components
+            ],
+        },
+        sort_keys=True,
+    )
+
+
+def compositions(spec: SystemSpec) -> list[Composed]:
+    """Algorithm 5.2, lines 2–4: ``C_comp,m = C_comp,m-1 || C_m`` for m = 2, …, n, with Pacti.
+
+    Kept on disk (:mod:`avtest.diskcache`), keyed by the components' interfaces and terms, what
+    is kept, Pacti's version and this module's code: every failing run of a campaign diagnoses
+    against the same system file, and Pacti takes most of a diagnosis's time (measured: 0.7 of
+    1.0 s on the pedestrian's six components)."""
+    from importlib.metadata import version
+
+    from avtest.diskcache import DiskCache, module_files, source_version
+
+    cache = DiskCache(
+        "compositions", source_version(module_files(sys.modules[__name__])) + version("pacti")
+    )
+    key = cache.key([_spec_json(spec)])
+    stored = cache.get(key)
+    if isinstance(stored, list) and len(stored) == len(spec.components) - 1:
+        try:
+            return [Composed.from_json(step) for step in stored]
+        except (KeyError, TypeError, ValueError):
+            pass  # an entry of another shape: computed again
+    out = _compose_with_pacti(spec)
+    cache.put(key, [c.to_json() for c in out])
+    return out
+
+
+def _compose_with_pacti(spec: SystemSpec) -> list[Composed]:
+    first = spec.components[0]
+    left_name = first.name
+    left_outputs = list(first.outputs)
+    left_pacti = _to_pacti(
+        first.inputs,
+        first.outputs,
+        [s.term for s in first.assumptions],
+        [s.term for s in first.guarantees],
+    )
+    out: list[Composed] = []
+    for m, comp in enumerate(spec.components[1:], start=2):
+        right_pacti = _to_pacti(
+            comp.inputs,
+            comp.outputs,
+            [s.term for s in comp.assumptions],
+            [s.term for s in comp.guarantees],
+        )
+        keep = [
+            v
+            for v in keep_at(spec.components, spec.keep, m - 1)
+            if v in left_outputs or v in comp.outputs
+        ]
+        try:
+            result = left_pacti.compose(right_pacti, vars_to_keep=keep)
+        except Exception as e:  # Pacti raises its own error types (feedback, elimination)
+            detail = " ".join(str(e).split())
+            raise CampaignError(
+                f"Pacti cannot compose {left_name} with {comp.name} (step {m}): {detail[:300]}",
+                spec.path,
+                comp.line,
+            ) from None
+        composed = Composed(
+            tuple(str(v.name) for v in result.inputvars),
+            tuple(str(v.name) for v in result.outputvars),
+            tuple(_to_term(t) for t in result.a.terms),
+            tuple(_to_term(t) for t in result.g.terms),
+        )
+        out.append(composed)
+        left_pacti, left_outputs = result, list(composed.outputs)
+        left_name = "system" if m == len(spec.components) else f"C_comp,{m}"
+    return out
+
+
 def build_graph(spec: SystemSpec) -> DiagnosticsGraph:
     """Algorithm 5.2, lines 2–7: compose in order and build the diagnostics graph (Def. 5.5)."""
     vertices: dict[str, Vertex] = {}
@@ -183,53 +312,20 @@ def build_graph(spec: SystemSpec) -> DiagnosticsGraph:
             [s.id for s in c.guarantees],
         )
 
-    first = spec.components[0]
-    left = comp_terms(first)
-    left_pacti = _to_pacti(
-        first.inputs,
-        first.outputs,
-        [s.term for s in first.assumptions],
-        [s.term for s in first.guarantees],
-    )
+    left = comp_terms(spec.components[0])
     steps: list[Step] = []
-    for m, comp in enumerate(spec.components[1:], start=2):
+    for (m, comp), composed in zip(enumerate(spec.components[1:], start=2), compositions(spec)):
         right = comp_terms(comp)
-        right_pacti = _to_pacti(
-            comp.inputs,
-            comp.outputs,
-            [s.term for s in comp.assumptions],
-            [s.term for s in comp.guarantees],
-        )
-        keep = [
-            v
-            for v in keep_at(spec.components, spec.keep, m - 1)
-            if v in left.outputs or v in comp.outputs
-        ]
-        try:
-            result_pacti = left_pacti.compose(right_pacti, vars_to_keep=keep)
-        except Exception as e:  # Pacti raises its own error types (feedback, elimination)
-            detail = " ".join(str(e).split())
-            raise CampaignError(
-                f"Pacti cannot compose {left.name} with {comp.name} (step {m}): {detail[:300]}",
-                spec.path,
-                comp.line,
-            ) from None
         name = "system" if m == len(spec.components) else f"C_comp,{m}"
         rid = "sys" if name == "system" else f"comp{m}"
-        res = ContractTerms(
-            name,
-            [str(v.name) for v in result_pacti.inputvars],
-            [str(v.name) for v in result_pacti.outputvars],
-            [],
-            [],
-        )
-        for kind, plist, ids in (
-            ("assumption", result_pacti.a.terms, res.assumptions),
-            ("guarantee", result_pacti.g.terms, res.guarantees),
+        res = ContractTerms(name, list(composed.inputs), list(composed.outputs), [], [])
+        for kind, terms, ids in (
+            ("assumption", composed.assumptions, res.assumptions),
+            ("guarantee", composed.guarantees, res.guarantees),
         ):
-            for j, pt in enumerate(plist):
+            for j, term in enumerate(terms):
                 vid = f"{rid}.{kind[0]}{j}"
-                vertices[vid] = Vertex(vid, _to_term(pt), kind, name, m, None)
+                vertices[vid] = Vertex(vid, term, kind, name, m, None)
                 g.add_node(vid)
                 ids.append(vid)
         step = Step(m, left, right, res)
@@ -275,7 +371,7 @@ def build_graph(spec: SystemSpec) -> DiagnosticsGraph:
                 for u in cert.ids if cert is not None else []:
                     g.add_edge(u, t)
         steps.append(step)
-        left, left_pacti = res, result_pacti
+        left = res
     if not steps:
         system = left
     else:

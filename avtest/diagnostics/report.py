@@ -9,7 +9,6 @@ red (fails).
 from __future__ import annotations
 
 import html
-import io
 import os
 from pathlib import Path
 
@@ -54,67 +53,79 @@ def traced_edges(dg: DiagnosticsGraph, d: Diagnosis) -> set[tuple[str, str]]:
     return out
 
 
+# the drawing's measures in pixels: a monospace character, a row, the gap between columns
+_CHAR, _ROW, _GAP, _PAD, _TOP = 7.2, 26.0, 70.0, 5.0, 34.0
+_FACE = {"assumption": "#fff2a8", "guarantee": "#cfe3ff"}
+_OUTLINE = {True: "#2ca02c", False: "#d62728"}
+_RED, _GREY = "#d62728", "#b0b0b0"
+
+
 def draw_svg(dg: DiagnosticsGraph, d: Diagnosis | None = None) -> str:
-    """The diagnostics graph as an SVG string (matplotlib, Agg backend)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """The diagnostics graph as an SVG string, written directly (no plotting library): the
+    columns of :func:`layout`, each vertex a box with its statement (assumptions yellow,
+    guarantees blue, outlined green or red where checked), each edge an arrow from the right
+    of one box to the left of the next (red on the traced paths, drawn over the grey)."""
+    e = html.escape
     pos = layout(dg)
     hot = traced_edges(dg, d) if d is not None else set()
     checks = {c.statement.id: c.holds for c in d.checks} if d is not None else {}
+    violated = set(d.violated) if d is not None else set()
+    labels = {u: str(dg.vertices[u]) for u in pos}
+    widths = {u: len(text) * _CHAR + 2 * _PAD for u, text in labels.items()}
     n_cols = 1 + len(dg.steps)
-    height = max(-y for _, y in pos.values()) + 1
-    fig, ax = plt.subplots(figsize=(2.6 * n_cols + 1, 0.42 * height + 1))
-    for u, v in dg.graph.edges:
-        if u not in pos or v not in pos:
-            continue
-        (x0, y0), (x1, y1) = pos[u], pos[v]
-        red = (u, v) in hot
-        ax.annotate(
-            "",
-            xy=(x1 - 0.05, y1),
-            xytext=(x0 + 1.9, y0),
-            arrowprops={
-                "arrowstyle": "->",
-                "color": "#d62728" if red else "#b0b0b0",
-                "lw": 1.6 if red else 0.7,
-                "zorder": 2 if red else 1,
-            },
-        )
-    for u, (x, y) in pos.items():
+    column_of = {u: round(x / 3.0) for u, (x, _) in pos.items()}
+    col_width = [0.0] * n_cols
+    for u, c in column_of.items():
+        col_width[c] = max(col_width[c], widths[u])
+    left = [10.0]
+    for c in range(1, n_cols):
+        left.append(left[-1] + col_width[c - 1] + _GAP)
+    where = {u: (left[column_of[u]], _TOP + (-y) * _ROW) for u, (_, y) in pos.items()}
+    width = left[-1] + col_width[-1] + 10.0
+    height = _TOP + max((-y for _, y in pos.values()), default=0.0) * _ROW + _ROW
+    out = [
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
+        f'viewBox="0 0 {width:.0f} {height:.0f}" font-family="monospace" font-size="11">',
+        "<defs>",
+        *(
+            f'<marker id="arrow-{name}" viewBox="0 0 10 10" refX="10" refY="5" '
+            f'markerWidth="7" markerHeight="7" orient="auto-start-reverse">'
+            f'<path d="M0,0 L10,5 L0,10 z" fill="{colour}"/></marker>'
+            for name, colour in (("red", _RED), ("grey", _GREY))
+        ),
+        "</defs>",
+    ]
+    edges = [(u, v) for u, v in dg.graph.edges if u in where and v in where]
+    for red in (False, True):  # the traced paths over the rest
+        for u, v in edges:
+            if ((u, v) in hot) != red:
+                continue
+            (x0, y0), (x1, y1) = where[u], where[v]
+            colour, name, lw = (_RED, "red", 1.6) if red else (_GREY, "grey", 0.7)
+            out.append(
+                f'<line x1="{x0 + widths[u]:.1f}" y1="{y0:.1f}" x2="{x1 - 2:.1f}" y2="{y1:.1f}" '
+                f'stroke="{colour}" stroke-width="{lw}" marker-end="url(#arrow-{name})"/>'
+            )
+    for u, (x, y) in where.items():
         vert = dg.vertices[u]
-        face = "#fff2a8" if vert.kind == "assumption" else "#cfe3ff"
-        edge = {True: "#2ca02c", False: "#d62728"}.get(checks.get(u), "#777777")
-        if u in (d.violated if d is not None else []):
-            edge = "#d62728"
-        ax.text(
-            x,
-            y,
-            str(vert),
-            fontsize=7,
-            va="center",
-            ha="left",
-            family="monospace",
-            bbox={"boxstyle": "round,pad=0.25", "fc": face, "ec": edge, "lw": 1.2},
-            zorder=3,
+        outline = _RED if u in violated else _OUTLINE.get(checks.get(u), "#777777")
+        out.append(
+            f'<g><title>{e(u)}</title><rect x="{x:.1f}" y="{y - _ROW / 2 + 3:.1f}" '
+            f'width="{widths[u]:.1f}" height="{_ROW - 6:.1f}" rx="4" '
+            f'fill="{_FACE.get(vert.kind, "#eeeeee")}" stroke="{outline}" stroke-width="1.2"/>'
+            f'<text x="{x + _PAD:.1f}" y="{y + 4:.1f}">{e(labels[u])}</text></g>'
         )
     for c in range(n_cols):
         name = dg.spec.components[0].name if c == 0 else dg.steps[c - 1].result.name
-        ax.text(c * 3.0, 1.0, name, fontsize=8, weight="bold")
+        out.append(f'<text x="{left[c]:.1f}" y="16" font-weight="bold">{e(name)}</text>')
         if c < len(dg.steps) and dg.steps[c].right.all:
-            x, y = pos[dg.steps[c].right.all[0]]
-            ax.text(x, y + 0.6, dg.steps[c].right.name, fontsize=8, weight="bold")
-    ax.set_xlim(-0.3, 3.0 * n_cols)
-    ax.set_ylim(-height, 1.6)
-    ax.axis("off")
-    buf = io.StringIO()
-    with matplotlib.rc_context({"svg.hashsalt": "avtest"}):  # same inputs, same bytes
-        fig.savefig(buf, format="svg", bbox_inches="tight", metadata={"Date": None})
-    plt.close(fig)
-    svg = buf.getvalue()
-    return svg[svg.find("<svg") :]
+            x, y = where[dg.steps[c].right.all[0]]
+            label = e(dg.steps[c].right.name)
+            out.append(
+                f'<text x="{x:.1f}" y="{y - _ROW / 2 - 2:.1f}" font-weight="bold">{label}</text>'
+            )
+    out.append("</svg>")
+    return "\n".join(out)
 
 
 def render_html(dg: DiagnosticsGraph, d: Diagnosis, out: dict) -> str:

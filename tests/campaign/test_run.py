@@ -58,7 +58,11 @@ def test_demo_verdicts(demo):
     assert all(Path(r["log"]).is_file() for r in demo["runs"][:3])
     assert demo["runs"][3]["verdict"] == "invalid" and demo["runs"][3]["log"] is None
     report = (out / "report.html").read_text()
-    assert "<img" in report and "alt='positions on the network'" in report
+    # each run's chart and map, as inline SVG
+    logged = sum(r["log"] is not None for r in demo["runs"])
+    assert logged >= 3
+    assert report.count("<title>positions and speeds</title>") == logged
+    assert report.count("positions over time (dark: early, light: late)</title>") == logged
     assert "<b>Tester strategy</b>" in report
 
 

@@ -171,3 +171,21 @@ def test_two_independent_faults_are_both_blamed(graphs):
     d = run_values(dg, values)
     assert sorted(str(dg.vertices[u]) for u in d.violated) == ["safe_lights >= 1", "safe_v >= 1"]
     assert d.blamed == ["emergency", "lights"] and d.checked <= d.total
+
+
+def test_compositions_from_the_disk_cache_are_pactis(tmp_path, monkeypatch):
+    """The compositions kept on disk are exactly what Pacti computes; a damaged entry is
+    computed again."""
+    from avtest.diagnostics import graph as graph_module
+    from avtest.diagnostics.system_file import load_system
+
+    monkeypatch.setenv("AVTEST_CACHE_DIR", str(tmp_path))
+    spec = load_system(SYSTEMS / "component_av_pedestrian.toml")
+    fresh = graph_module._compose_with_pacti(spec)
+    assert graph_module.compositions(spec) == fresh  # computed, then stored
+    stored = list(tmp_path.rglob("*.json"))
+    assert len(stored) == 1
+    assert graph_module.compositions(spec) == fresh  # read back
+    stored[0].write_text('[{"inputs": 1}]')
+    assert graph_module.compositions(spec) == fresh  # damaged: computed again
+    assert len(fresh) == len(spec.components) - 1
