@@ -489,9 +489,7 @@ def solve_flow(
                     if v in Tn:
                         mu[v] = 0
                     else:
-                        mu[v] = _var(
-                            prob, f"mu{v}", 0, 1, os.environ.get("AVTEST_MU_CAT", "Continuous")
-                        )
+                        mu[v] = _var(prob, f"mu{v}", 0, 1)
                         n_cont += 1
         for k in sorted(region):
             u, v = G.edges[k]
