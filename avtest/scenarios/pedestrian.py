@@ -17,6 +17,7 @@ its network's cells (:class:`Geometry`).
 from __future__ import annotations
 
 import functools
+import sys
 from dataclasses import dataclass
 
 from avtest.contracts.algebra import Contract
@@ -269,23 +270,39 @@ class GR1StepOnStrategy:
         self.name = "agent: GR(1) pedestrian tester from the test objective, hardest step-on"
         self.stepped = False
         self.trigger: dict | None = None
-        self.visibility, self.goals, self.never = _weather(geometry, self.objective, visibility)
-        self._solve()
+        plan = tester_plan(geometry, self.objective, visibility)
+        self.visibility, self.never = plan["visibility"], plan["never"]
+        self.goals = frozenset(map(tuple, plan["goals"]))
+        self.step_on = frozenset(map(tuple, plan["step_on"]))
+        self._plan = plan
         self.seconds = time.perf_counter() - t0
+        if not plan["realizable"]:
+            from avtest.errors import Infeasible
 
-    def _solve(self) -> None:
-        from avtest.errors import Infeasible
-
-        self.game, self.solution, self.step_on = _tester_game(
-            self.geometry, speed_limit(self.visibility), self.goals, self.never
-        )
-        self.win = self.solution.winning
-        if not self.solution.realizable:
             raise Infeasible(
                 f"the pedestrian tester cannot force the test objective {self.objective} from "
                 f"the start at {self.visibility} visibility: no state the car must pass lets "
                 "it step on so that the objective holds"
             )
+
+    @property
+    def game(self):
+        """The tester's GR(1) game (solved once per process and geometry, on first use)."""
+        return self._solved()[0]
+
+    @property
+    def solution(self):
+        """The game's solution (its winning region ``winning``, ``realizable``)."""
+        return self._solved()[1]
+
+    @property
+    def win(self):
+        """The winning region W of the game, as a vector over its states."""
+        return self.solution.winning
+
+    def _solved(self):
+        limit = speed_limit(self.visibility)
+        return _tester_game(self.geometry, limit, self.goals, self.never)
 
     def decide(self, state: dict) -> dict:
         """Commanded tester state for the coming step: {"ped": "off" | "cw"}."""
@@ -308,13 +325,64 @@ class GR1StepOnStrategy:
             "visibility": self.visibility,
             "never_steps_on": self.never,
             "goal_states": [list(s) for s in sorted(self.goals)],
-            "game_states": self.game.n_states,
-            "winning_states": int(self.win.sum()),
-            "winning_from_start": bool(self.solution.realizable),
+            "game_states": self._plan["game_states"],
+            "winning_states": self._plan["winning_states"],
+            "winning_from_start": self._plan["realizable"],
         }
 
 
 _T2_T3_OBJECTIVE = None  # set below: the composed objective of t2 ‖ t3
+
+
+@functools.cache
+def _plan_cache():
+    """The testers' plans on disk, for this version of the code that makes them (this module,
+    the GR(1) solver, the logic and the contracts)."""
+    import avtest.contracts
+    import avtest.logic
+    from avtest.diskcache import DiskCache, module_files, source_version
+    from avtest.synthesis import gr1
+
+    files = module_files(sys.modules[__name__], gr1, avtest.logic, avtest.contracts)
+    return DiskCache("pedestrian-tester", source_version(files))
+
+
+def tester_plan(g: Geometry, objective: str, preferred: str) -> dict:
+    """What the GR(1) pedestrian tester plays for a geometry, test objective and preferred
+    weather: the run's ``visibility``, its ``goals`` and ``never`` (:func:`_weather`), the car
+    states it steps on at (``step_on``, Sec. 3.6's hardest step-on) and the size of its game
+    (``game_states``, ``winning_states``, ``realizable``). Kept on disk (:mod:`avtest.diskcache`):
+    every run of a campaign is its own process, and synthesizing took most of a pedestrian
+    run's time (0.3 of 0.45 s)."""
+    cache = _plan_cache()
+    key = cache.key([repr(g), objective, preferred])
+    stored = cache.get(key)
+    if isinstance(stored, dict) and set(stored) == _PLAN_KEYS:
+        return stored
+    visibility, goals, never = _weather(g, objective, preferred)
+    game, solution, step_on = _tester_game(g, speed_limit(visibility), goals, never)
+    plan = {
+        "visibility": visibility,
+        "goals": sorted(map(list, goals)),
+        "never": never,
+        "step_on": sorted(map(list, step_on)),
+        "game_states": game.n_states,
+        "winning_states": int(solution.winning.sum()),
+        "realizable": bool(solution.realizable),
+    }
+    cache.put(key, plan)
+    return plan
+
+
+_PLAN_KEYS = {
+    "visibility",
+    "goals",
+    "never",
+    "step_on",
+    "game_states",
+    "winning_states",
+    "realizable",
+}
 
 
 @functools.lru_cache(maxsize=64)

@@ -85,6 +85,7 @@ def test_testers_of_one_geometry_share_one_solved_game_but_not_their_decisions()
     g = Geometry(road_end=40, crosswalk=30)
     a, b = GR1StepOnStrategy(g), GR1StepOnStrategy(g)
     assert a.game is b.game
+    game, win = a.game, a.win
     for state in nominal_execution(g, "high", None):  # a steps on during a nominal approach
         if a.decide(state)["ped"] == "cw":
             break
@@ -92,4 +93,29 @@ def test_testers_of_one_geometry_share_one_solved_game_but_not_their_decisions()
     assert b.decide({"x_car": 0, "v": 0, "ped": "off", "vis": "high"}) == {"ped": "off"}
     pedestrian._tester_game.cache_clear()
     fresh = GR1StepOnStrategy(g)
-    assert fresh.game is not a.game and np.array_equal(fresh.win, a.win)
+    assert fresh.game is not game and np.array_equal(fresh.win, win)
+    assert int(win.sum()) == fresh.summary()["winning_states"]
+
+
+def test_the_testers_plan_from_disk_is_the_plan_synthesized(tmp_path, monkeypatch):
+    """A tester's plan kept on disk is exactly the one synthesized afresh (goals, step-on
+    states, game size), and a tester playing it decides as one that synthesized it."""
+    from avtest.scenarios import pedestrian
+    from avtest.scenarios.pedestrian import Geometry, GR1StepOnStrategy, nominal_execution
+
+    monkeypatch.setenv("AVTEST_CACHE_DIR", str(tmp_path))
+    g = Geometry(road_end=36, crosswalk=27)
+    computed = pedestrian.tester_plan(g, pedestrian._T2_T3_OBJECTIVE, "high")
+    assert len(list(tmp_path.rglob("*.json"))) == 1
+    pedestrian._weather.cache_clear()
+    pedestrian._tester_game.cache_clear()
+    assert pedestrian.tester_plan(g, pedestrian._T2_T3_OBJECTIVE, "high") == computed
+    assert computed["step_on"] and computed["realizable"]
+    from_disk = GR1StepOnStrategy(g)
+    monkeypatch.setenv("AVTEST_CACHE_DIR", "off")
+    synthesized = GR1StepOnStrategy(g)
+    assert from_disk.summary() == synthesized.summary()
+    run = nominal_execution(g, "high", None)
+    assert [from_disk.decide(st) for st in run] == [synthesized.decide(st) for st in run]
+    # the step-on states are the game's: where only stepping on stays in W
+    assert from_disk.step_on == synthesized._solved()[2]
