@@ -15,6 +15,7 @@ on, not the same instances). The defaults finish in a few minutes; the thesis's 
 from __future__ import annotations
 
 import json
+import math
 import random
 import statistics
 import time
@@ -126,8 +127,11 @@ def run_instance(
                 }
                 continue
             seconds = time.perf_counter() - t1
+            flow_proven, cuts_at_least = proven_terms(res)
             out["modes"][mode] = {
                 "status": res.status,
+                "flow_proven": flow_proven,
+                "cuts_at_least": cuts_at_least,
                 "seconds": seconds,
                 "solver_seconds": res.seconds,
                 "capped": res.status != "optimal",
@@ -140,6 +144,22 @@ def run_instance(
         if not replaced:
             return out
     return {"graph": None, "modes": {}, "failed": True}
+
+
+def proven_terms(res) -> tuple[bool, int | None]:
+    """What a (possibly capped) answer proves about the two terms of the objective (4.9):
+    whether its flow is the largest (the bound leaves no room for one more unit: any answer with
+    flow F + 1 scores above F + 1/(|E|+1)), and then the fewest cuts any answer with that flow
+    can have (from the bound, in whole cuts; the answer's own count when optimal)."""
+    if res.status == "optimal":
+        return True, res.n_cuts
+    weight = res.extra.get("weight")
+    if res.bound is None or not weight:
+        return False, None
+    if res.bound >= res.flow + weight - 1e-9:
+        return False, None
+    # objective = flow − weight × (cut edges); the bound caps it from above
+    return True, max(0, math.ceil((res.flow - res.bound) / weight - 1e-6))
 
 
 def run_flow_bench(
@@ -193,6 +213,9 @@ def run_flow_bench(
                 "instances": len(ms),
                 "optimal": sum(m["status"] == "optimal" for m in ms),
                 "capped_with_answer": sum(m["status"] == "feasible" for m in ms),
+                "capped_flow_proven": sum(
+                    m["status"] == "feasible" and bool(m.get("flow_proven")) for m in ms
+                ),
                 "capped_no_answer": sum(m["status"] == "none" for m in ms),
                 "infeasible": sum(m["status"] == "infeasible" for m in ms),
                 "certified": sum(bool(m.get("certified")) for m in ms),
@@ -258,6 +281,7 @@ def run_flow_bench(
             "75%",
             "optimal",
             "capped",
+            "flow proven",
             "no answer",
             "certified",
             "flow",
@@ -278,6 +302,7 @@ def run_flow_bench(
                     _capped(m["solve_iqr"][1], time_limit),
                     f"{m['optimal']}/{k}",
                     m["capped_with_answer"],
+                    m["capped_flow_proven"],
                     m["capped_no_answer"],
                     f"{m['certified']}/{k - m['capped_no_answer'] - m['infeasible']}",
                     _num(m["flow_median"]),
@@ -289,7 +314,9 @@ def run_flow_bench(
     print(
         "\nsolve s: model building and every solve, what the user waits for; a time at the "
         "limit (marked >=) is a capped run, counted under capped (an answer, not proven "
-        "optimal) or no answer; optimal: proven (flow and cuts, gap 0); certified: answers "
+        "optimal) or no answer; flow proven: capped answers whose flow the bound proves the "
+        "largest (only the fewest cuts left open); optimal: proven (flow and cuts, gap 0); "
+        "certified: answers "
         "that pass the graph-search certificate. * thesis: means over its own random grids "
         "(Gurobi, M2 Mac), modelled on, not the same instances."
     )

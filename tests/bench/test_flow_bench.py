@@ -21,6 +21,7 @@ def test_proven_answers_are_certified_and_counted(capsys):
                 m["optimal"] + m["capped_with_answer"] + m["capped_no_answer"] + m["infeasible"]
                 == m["instances"]
             )
+            assert 0 <= m["capped_flow_proven"] <= m["capped_with_answer"]
     # 5×5 reachability with one proposition is proven within the limit
     first = out["rows"][0]
     assert first["size"] == 5 and first["reactive"]["optimal"] == 1
@@ -44,3 +45,27 @@ def test_progress_lines_without_a_terminal(capsys):
         for _ in range(3):
             advance()
     assert capsys.readouterr().err.splitlines()[-1].startswith("work: 3/3 done")
+
+
+def test_what_a_capped_answer_proves_follows_from_its_bound():
+    """The flow is proven when the bound leaves no room for one more unit of flow; the cuts
+    then have a floor in whole cuts; an optimal answer proves both."""
+    from types import SimpleNamespace
+
+    from avtest.bench.flow import proven_terms
+
+    w = 1 / 101  # 100 edges
+    capped = SimpleNamespace(
+        status="feasible", flow=3, n_cuts=17, bound=3 - 15.3 * w, extra={"weight": w}
+    )
+    assert proven_terms(capped) == (True, 16)  # 3 − 16 w is the best objective the bound allows
+    unproven = SimpleNamespace(
+        status="feasible", flow=1, n_cuts=56, bound=2.98, extra={"weight": w}
+    )
+    assert proven_terms(unproven) == (False, None)
+    optimal = SimpleNamespace(
+        status="optimal", flow=2, n_cuts=9, bound=2 - 9 * w, extra={"weight": w}
+    )
+    assert proven_terms(optimal) == (True, 9)
+    no_bound = SimpleNamespace(status="feasible", flow=2, n_cuts=9, bound=None, extra={"weight": w})
+    assert proven_terms(no_bound) == (False, None)
