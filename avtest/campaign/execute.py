@@ -156,6 +156,7 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
         result = {"verdict": "error", "reason": reason, "monitors": [], "steps": 0}
     log = _close(writer, tagged, pr, result, log_name)
     measures: dict[str, Any] = {}
+    run_log = None
     if log is not None:
         try:  # read back for the measures (the report draws its figures itself, quickly)
             run_log = RunLog.open(folder / log)
@@ -166,7 +167,7 @@ def execute_run(campaign: CampaignRef, pr: PlannedRun, n: int, folder: str | Pat
     diagnosis = None
     if result["verdict"] == "fail" and pr.system_file is not None and log is not None:
         t2 = time.perf_counter()
-        diagnosis = _diagnose(pr.system_file, folder, log, _monitor_step(result))
+        diagnosis = _diagnose(pr.system_file, folder, log, _monitor_step(result), run_log)
         times["diagnosis"] = time.perf_counter() - t2
     where = "" if pr.simulator == "sumo" else f", {pr.simulator}"
     faults = " " + ",".join(pr.faults) if pr.faults else ""
@@ -232,7 +233,11 @@ def _monitor_step(result: dict) -> tuple[int, str] | None:
 
 
 def _diagnose(
-    system: Path, folder: Path, log: str, monitor: tuple[int, str] | None
+    system: Path,
+    folder: Path,
+    log: str,
+    monitor: tuple[int, str] | None,
+    run_log: RunLog | None = None,
 ) -> dict[str, Any]:
     """Chapter 5 on a failed run: which component is to blame (its report beside the log).
 
@@ -242,13 +247,17 @@ def _diagnose(
     while the system file's measures are instantaneous, and a component's fault may show
     before its effect: then it examines the nearest violating step on the side the failure
     rests on (:func:`avtest.diagnostics.diagnose.failure_for_monitor`), and ``examined`` says
-    which and why."""
+    which and why. ``run_log``: the log, already read."""
     from avtest.diagnostics.log_diagnosis import diagnose_file
 
     report = Path(log).with_suffix(".diagnosis.html").name
     try:
         d = diagnose_file(
-            system, run=folder / log, report=folder / "runs" / report, monitor=monitor
+            system,
+            run=folder / log,
+            report=folder / "runs" / report,
+            monitor=monitor,
+            log=run_log,
         )
     except AvtestError as e:  # paths relative to the results folder (this one is temporary)
         return {"error": e.one_line().replace(f"{folder}/", "")}

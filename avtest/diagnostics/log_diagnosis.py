@@ -30,13 +30,15 @@ def diagnose_file(
     step: int | None = None,
     report: str | Path | None = None,
     monitor: tuple[int, str] | None = None,
+    log: RunLog | None = None,
 ) -> dict:
     """Diagnose a run log (its component topics) or a values file against a system file (Alg.
     5.1, 5.2); with ``report``, write the HTML report there. The JSON of the diagnosis.
 
     The instant examined: ``step``; else, with ``monitor`` (the step a monitor reported and
     what its failure rests on, ``step`` or ``suffix``), :func:`failure_for_monitor`; else the
-    first step whose values violate a system-level guarantee. ``examined`` says which."""
+    first step whose values violate a system-level guarantee. ``examined`` says which.
+    ``log``: the run log at ``run``, already read (a campaign reads it once per run)."""
     spec = load_system(system)
     if (run is None) == (values is None):
         raise SpecError("give either a run log (RUN.mcap) or --values FILE, not both or neither")
@@ -47,7 +49,7 @@ def diagnose_file(
         assignment = assignment_from_values(spec, values)
         source = str(values)
     else:
-        log = RunLog.open(run)
+        log = RunLog.open(run) if log is None else log
         steps = assignments_from_log(spec, log)
         dg = build_graph(spec)
         source = str(run)
