@@ -55,7 +55,7 @@ def _hex(colour: dict) -> str:
 
 
 def scene_frames(log: RunLog) -> tuple[list[dict], list[list[list]], list[int], list[float]]:
-    """The road's lines and, per step, every actor's box [x, y, length, width, heading in
+    """The road's junction areas and lines and, per step, every actor's box [x, y, length, width, heading in
     degrees (SVG's: clockwise, y down), colour] from the log's scene topic; the steps' numbers
     and times."""
     if SCENE_TOPIC not in log.topics():
@@ -65,7 +65,9 @@ def scene_frames(log: RunLog) -> tuple[list[dict], list[list[list]], list[int], 
     for message in log.messages(SCENE_TOPIC):
         entities = message.get("entities", [])
         if any(e.get("id") == "road" for e in entities):
-            road = [line for e in entities for line in e.get("lines", [])]
+            # junction areas (triangle lists) first, so the lanes are drawn over them
+            road = [t for e in entities for t in e.get("triangles", [])]
+            road += [line for e in entities for line in e.get("lines", [])]
             continue
         boxes = []
         for e in entities:
@@ -90,20 +92,30 @@ def scene_frames(log: RunLog) -> tuple[list[dict], list[list[list]], list[int], 
 
 
 def road_polylines(road: list[dict], box: tuple[float, float, float, float]) -> list[str]:
-    """The scene's road lines with a point inside ``box`` (x0, y0, x1, y1 in SVG coordinates:
-    y downwards) as SVG polylines, as wide and coloured as the scene draws them."""
+    """The scene's road with a point inside ``box`` (x0, y0, x1, y1 in SVG coordinates: y
+    downwards) as SVG: each junction area's triangles as filled polygons, each lane, sidewalk
+    and crossing as a polyline as wide and coloured as the scene draws it."""
     x0, y0, x1, y1 = box
-    lines = []
-    for line in road:
-        points = [(p["x"], -p["y"]) for p in line["points"]]
+    out = []
+    for shape in road:
+        points = [(p["x"], -p["y"]) for p in shape["points"]]
         if not any(x0 <= x <= x1 and y0 <= y <= y1 for x, y in points):
             continue
+        colour = _hex(shape["color"])
+        if "thickness" not in shape:  # a triangle list: every three points one triangle
+            for i in range(0, len(points) - 2, 3):
+                corners = " ".join(f"{x:.2f},{y:.2f}" for x, y in points[i : i + 3])
+                out.append(
+                    f'<polygon points="{corners}" fill="{colour}" stroke="{colour}" '
+                    'stroke-width="0.05"/>'
+                )
+            continue
         coordinates = " ".join(f"{x:.2f},{y:.2f}" for x, y in points)
-        lines.append(
-            f'<polyline points="{coordinates}" fill="none" stroke="{_hex(line["color"])}" '
-            f'stroke-width="{line["thickness"]}" stroke-linecap="butt" opacity="0.9"/>'
+        out.append(
+            f'<polyline points="{coordinates}" fill="none" stroke="{colour}" '
+            f'stroke-width="{shape["thickness"]}" stroke-linecap="butt" opacity="0.9"/>'
         )
-    return lines
+    return out
 
 
 def animation_html(log: RunLog, ident: str) -> str:

@@ -105,6 +105,15 @@ def test_the_map_has_the_road_and_every_actors_positions(pedestrian_log):
     assert first == "#440154" and last == "#fde725"
     road = [p for p in root.findall(f"{SVG}polyline") if float(p.get("stroke-width")) >= 1.0]
     assert road  # lanes and sidewalks from the scene
+    # the junction areas, filled, as the scene's triangle lists give them
+    scene_triangles = sum(
+        len(t["points"]) // 3
+        for m in pedestrian_log.messages("/avtest/scene")
+        for e in m["entities"]
+        if e["id"] == "road"
+        for t in e["triangles"]
+    )
+    assert 0 < len(root.findall(f"{SVG}polygon")) <= scene_triangles
     assert {t.text for t in root.iter(f"{SVG}text")} >= {"SUT", "ped"}
 
 
