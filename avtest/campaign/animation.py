@@ -92,15 +92,16 @@ def scene_frames(log: RunLog) -> tuple[list[dict], list[list[list]], list[int], 
 
 
 def road_polylines(road: list[dict], box: tuple[float, float, float, float]) -> list[str]:
-    """The scene's road with a point inside ``box`` (x0, y0, x1, y1 in SVG coordinates: y
-    downwards) as SVG: each junction area's triangles as filled polygons, each lane, sidewalk
+    """The scene's road overlapping ``box`` (x0, y0, x1, y1 in SVG coordinates: y downwards)
+    as SVG: each junction area's triangles as filled polygons, each lane, sidewalk
     and crossing as a polyline as wide and coloured as the scene draws it."""
     x0, y0, x1, y1 = box
     out = []
     for shape in road:
         points = [(p["x"], -p["y"]) for p in shape["points"]]
-        if not any(x0 <= x <= x1 and y0 <= y <= y1 for x, y in points):
-            continue
+        xs, ys = [x for x, _ in points], [y for _, y in points]
+        if not points or max(xs) < x0 or min(xs) > x1 or max(ys) < y0 or min(ys) > y1:
+            continue  # wholly outside (a long straight lane may have no point inside)
         colour = _hex(shape["color"])
         if "thickness" not in shape:  # a triangle list: every three points one triangle
             for i in range(0, len(points) - 2, 3):

@@ -198,7 +198,8 @@ def track_map_svg(log: RunLog, margin: float = 12.0) -> str | None:
     last = max(p[2] for t in tracks.values() for p in t) or 1
     font = 11 / scale
     meta = log.meta or {}
-    title = f"{meta.get('network', 'road')}: positions over time (dark: early, light: late)"
+    where = meta.get("network") or meta.get("env") or "road"  # highway-env: its environment
+    title = f"{where}: positions over time (dark: early, light: late)"
     out = [
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height + 18}" '
         f'viewBox="{x0:.2f} {y0 - 18 / scale:.2f} {x1 - x0:.2f} {y1 - y0 + 18 / scale:.2f}" '

@@ -338,3 +338,28 @@ def test_quick_must_be_a_boolean(tmp_path):
     path = _campaign(tmp_path, LANE_CHANGE, quick='quick = "yes"')
     with pytest.raises(CampaignError, match="quick must be true or false"):
         run_campaign(path, tmp_path / "o")
+
+
+def test_the_scene_has_highway_envs_road_and_every_actor_is_on_it(tmp_path):
+    """The log's scene draws highway-env's lanes (its road network, as the actors' x/y use
+    it), and the system's car is on one of them at every step."""
+    from avtest.campaign.animation import scene_frames
+    from avtest.campaign.figures import track_map_svg
+
+    summary = run_quick(_campaign(tmp_path, LANE_CHANGE, "1"), tmp_path / "out")
+    log = _logs(summary)[0]
+    road, frames, _, _ = scene_frames(log)
+    lanes = [shape for shape in road if "thickness" in shape]
+    assert len(lanes) >= 2 and len(frames) == len(log.steps)
+
+    def on_a_lane(x: float, y: float) -> bool:
+        for lane in lanes:
+            (a, b) = lane["points"][0], lane["points"][-1]
+            lo, hi = sorted((a["x"], b["x"]))
+            straight = abs(a["y"] - b["y"]) < 1e-9
+            if straight and lo <= x <= hi and abs(y - a["y"]) <= lane["thickness"] / 2 + 1e-6:
+                return True
+        return False
+
+    assert all(on_a_lane(s["sut"]["x"], s["sut"]["y"]) for s in log.steps)
+    assert track_map_svg(log) is not None  # the report's map now has a road to draw on

@@ -223,6 +223,9 @@ def kinematics_view(env: Any, obs: np.ndarray) -> KinematicsView:
     return KinematicsView(obs, env.action_space, dict(env.unwrapped.action_type.actions))
 
 
+ROAD_SAMPLE = 2.0  # metres between the points of a curved lane in the run's scene
+
+
 class HighwayGrounding(Grounding):
     """A grounding in highway-env: the session builds the case's environment (rendering to
     arrays with the ``render`` option) and closes it; every observed step's scene is collected
@@ -260,10 +263,34 @@ class HighwayGrounding(Grounding):
     @contextmanager
     def session(self) -> Iterator[Any]:
         env = self.make_env(self.render)
+        self._env = env  # the road of the run's scene is read from it
         try:
             yield env
         finally:
             env.close()
+            self._env = None
+
+    def road(self) -> tuple[list, list] | None:
+        """The environment's lanes (highway-env's road network) for the run's scene: each lane
+        as its centre line (a straight lane its two ends, a curved one a point every
+        ROAD_SAMPLE metres) and as wide as the lane, in highway-env's own coordinates (those
+        of the actors' x/y)."""
+        from highway_env.road.lane import StraightLane
+
+        env = getattr(self, "_env", None)
+        if env is None:
+            return None
+        lanes = []
+        for lane in env.unwrapped.road.network.lanes_list():
+            length = float(lane.length)
+            if isinstance(lane, StraightLane) or length <= ROAD_SAMPLE:
+                at = [0.0, length]
+            else:
+                n = min(int(length // ROAD_SAMPLE) + 1, 400)
+                at = [length * i / n for i in range(n + 1)]
+            shape = [tuple(float(c) for c in lane.position(s, 0.0)) for s in at]
+            lanes.append((shape, float(lane.width_at(0.0)), "lane"))
+        return lanes, []
 
     def observe(self, env: Any, k: int) -> Step | None:
         step = self.read(env, k)
