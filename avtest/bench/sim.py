@@ -38,6 +38,8 @@ from avtest.sim.sumo.places import Place
 from avtest.sim.systems import make_sut
 
 TARGET_OVERHEAD = 0.25
+# where an avtest run's time goes (avtest.sim.engine.run_grounding's clock, and the rest)
+PARTS = ("simulator", "observe", "sut", "log", "other")
 CAR_EVERY = 1.5  # seconds between the busy street's cars (2400 cars/h, a full lane)
 WALKERS = 20  # pedestrians walking along each sidewalk of the busy street
 
@@ -65,21 +67,27 @@ def busy_street(ids: dict, horizon: float = 40.0) -> Setup:
 
 def _avtest_run(
     net_dir: Path, seed: int, folder: Path, setup: Setup | None = None
-) -> tuple[float, int]:
+) -> tuple[float, int, dict[str, float]]:
     """One avtest run, timed from making the system under test to the log's rename into
     ``folder`` (the bench's folder is made once; the log is deleted after the timing, as a
-    campaign keeps its logs)."""
+    campaign keeps its logs), and where its time went (seconds per part, ``other``: making the
+    system, the grounding and its scenario)."""
     path = folder / f"bench-{seed}.mcap"
+    clock: dict[str, float] = {}
     t0 = time.perf_counter()
     writer = RunLogWriter(path)
     sut = make_sut("component-av", {}, [])
     log = TaggedWriter(writer, campaign="bench", test="t2 ‖ t3")
-    trace = run_case("pedestrian", sut, seed, log, network=net_dir, setup=setup).trace
+    t1 = time.perf_counter()
+    trace = run_case("pedestrian", sut, seed, log, network=net_dir, setup=setup, clock=clock).trace
+    t2 = time.perf_counter()
     writer.verdict({"verdict": "pass"})
     writer.close()
     seconds = time.perf_counter() - t0
+    clock["log"] = clock.get("log", 0.0) + (t1 - t0) + (time.perf_counter() - t2)
+    clock["other"] = max(0.0, seconds - sum(v for k, v in clock.items() if k != "other"))
     path.unlink()
-    return seconds, len(trace)
+    return seconds, len(trace), clock
 
 
 def _bare_run(net_dir: Path, seed: int, steps: int, setup: Setup | None = None) -> float:
@@ -116,11 +124,13 @@ def _scene(net_dir: Path, name: str, setup: Setup | None, repeats: int, advance)
     the seed's scenario and the first imports are one-off costs (cached), not stepping costs
     (measured: 650 and 240 ms for the first two runs, 19 ms after)."""
     avtest_times, bare_times, steps = [], [], 0
+    clocks: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(1, repeats + 1):
             _avtest_run(net_dir, seed, Path(tmp), setup)  # warm-up
-            seconds, steps = _avtest_run(net_dir, seed, Path(tmp), setup)
+            seconds, steps, clock = _avtest_run(net_dir, seed, Path(tmp), setup)
             avtest_times.append(seconds)
+            clocks.append(clock)
             advance()
             bare_times.append(_bare_run(net_dir, seed, steps, setup))
             advance()
@@ -145,6 +155,12 @@ def _scene(net_dir: Path, name: str, setup: Setup | None, repeats: int, advance)
         "ratio": a / b,
         "overhead": a / b - 1,
         "overhead_us_per_step": 1e6 * (a - b) / steps,
+        # where an avtest run's time goes (medians over the runs), beside the bare run's
+        "parts_us_per_step": {
+            part: 1e6 * statistics.median(c.get(part, 0.0) for c in clocks) / steps
+            for part in PARTS
+        },
+        "bare_us_per_step": 1e6 * b / steps,
     }
 
 
@@ -193,6 +209,20 @@ def run_sim_bench(repeats: int = 5, as_json: bool = False) -> int:
             ],
         )
     )
+    print()
+    names = {
+        "simulator": "SUMO with the commands",
+        "observe": "observing",
+        "sut": "component-av",
+        "log": "logging",
+        "other": "the rest",
+    }
+    for s in scenes:
+        parts = ", ".join(f"{names[p]} {s['parts_us_per_step'][p]:.0f}" for p in PARTS)
+        print(
+            f"{s['scene']}, avtest's µs per discrete step: {parts} "
+            f"(bare libsumo: {s['bare_us_per_step']:.0f})"
+        )
     print()
     for s in scenes:
         verdict = "within" if s["overhead"] <= TARGET_OVERHEAD else "above"

@@ -21,7 +21,9 @@ and the verdict is judged on the labels of that trace with the case's arena
 from __future__ import annotations
 
 import math
+import time
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -199,13 +201,36 @@ class Grounding(ABC):
         return None
 
 
-def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
+def _ticker(clock: dict[str, float] | None) -> Callable[[str], None]:
+    """``tick(part)``: add the seconds since the last tick to ``clock[part]`` (nothing without
+    a clock)."""
+    if clock is None:
+        return lambda part: None
+    last = [time.perf_counter()]
+
+    def tick(part: str) -> None:
+        now = time.perf_counter()
+        clock[part] = clock.get(part, 0.0) + now - last[0]
+        last[0] = now
+
+    return tick
+
+
+def run_grounding(
+    grounding: Grounding, writer: Any, clock: dict[str, float] | None = None
+) -> RunResult:
     """One run (the loop of the module docstring): every step logged to ``writer`` (``meta``,
-    ``step``, ``component``), the discrete trace and the arena that judges it returned."""
+    ``step``, ``component``), the discrete trace and the arena that judges it returned.
+    ``clock``: where the run's time goes, in seconds per part (``simulator``: starting,
+    stepping and closing the simulation with the testers' and system's commands; ``observe``;
+    ``sut``: the system under test deciding; ``log``: every message of the run, and the arena
+    that will judge it), for benches."""
     sut = grounding.sut
     trace: list[dict] = []
+    tick = _ticker(clock)
     with grounding.session() as sim:
         meta = grounding.start(sim)
+        tick("simulator")
         writer.meta(
             {
                 "case": grounding.case,
@@ -224,12 +249,15 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
             if road is not None:
                 writer.road(*road)
             domains = _named_values(arena)
+        tick("log")
         for k in range(grounding.max_steps):
             step = grounding.observe(sim, k)
             if step is None:
                 break
             step = grounding.annotate(sim, step)
+            tick("observe")
             command = sut.act(step.observation) if step.observation is not None else None
+            tick("sut")
             stamp = round(step.time, 6)
             writer.step(
                 {
@@ -245,9 +273,13 @@ def run_grounding(grounding: Grounding, writer: Any) -> RunResult:
             if scene is not None:
                 scene(k, stamp, grounding.actors(step), step.labels, domains)
             trace.append(step.labels)
+            tick("log")
             if grounding.finished(step):
                 break
             grounding.apply(sim, step, command)
+            tick("simulator")
+        tick("observe")
+    tick("simulator")
     return RunResult(
         trace,
         arena,

@@ -87,13 +87,15 @@ def run_case(
     structure: Any = None,
     scenario: dict[str, Any] | None = None,
     place: str | None = None,
+    clock: dict[str, float] | None = None,
     **options: Any,
 ) -> RunResult:
     """One run of a case on a simulator (its shipped network unless ``network`` names a
     folder; ``structure``: the run's test structure, for testers synthesized from it;
     ``scenario``: parameters fixed or narrowed, the rest drawn for the seed; ``place``: where on
-    the network, by its id, else its first usable place); ``options`` are the grounding's own
-    (e.g. ``max_steps``, ``rollouts``)."""
+    the network, by its id, else its first usable place; ``clock``: where the run's time goes,
+    see :func:`~avtest.sim.engine.run_grounding`); ``options`` are the grounding's own (e.g.
+    ``max_steps``, ``rollouts``)."""
     cls = grounding_class(case, simulator)
     if network is None and cls.network is not None:
         from avtest.sim.networks import network_path
@@ -102,4 +104,4 @@ def run_case(
     setup = RunSetup(
         sut, seed, strategy, visibility, network, options, dict(scenario or {}), structure, place
     )
-    return run_grounding(cls(setup), writer)
+    return run_grounding(cls(setup), writer, clock)
