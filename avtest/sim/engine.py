@@ -231,24 +231,7 @@ def run_grounding(
     with grounding.session() as sim:
         meta = grounding.start(sim)
         tick("simulator")
-        writer.meta(
-            {
-                "case": grounding.case,
-                "simulator": grounding.simulator,
-                "seed": grounding.setup.seed,
-                "sut": sut.name,
-                "scenario": grounding.scenario,
-                **grounding.meta(sim),
-                **meta,
-            }
-        )
-        arena = grounding.library_case.trace_arena(grounding.model())  # judges the trace
-        scene = getattr(writer, "scene", None)  # a writer of a watchable log (Foxglove)
-        if scene is not None:
-            road = grounding.road()
-            if road is not None:
-                writer.road(*road)
-            domains = _named_values(arena)
+        arena, scene, domains = _begin_log(grounding, writer, sim, meta)
         tick("log")
         for k in range(grounding.max_steps):
             step = grounding.observe(sim, k)
@@ -288,6 +271,32 @@ def run_grounding(
         grounding.synthesis_seconds,
         grounding.scenario,
     )
+
+
+def _begin_log(grounding: Grounding, writer: Any, sim: Any, meta: dict) -> tuple:
+    """The run log's meta message and, for a writer of a watchable log (Foxglove), the road;
+    the arena that judges the trace, the writer's ``scene`` (None: it draws none) and the
+    named values of the arena's variables."""
+    writer.meta(
+        {
+            "case": grounding.case,
+            "simulator": grounding.simulator,
+            "seed": grounding.setup.seed,
+            "sut": grounding.sut.name,
+            "scenario": grounding.scenario,
+            **grounding.meta(sim),
+            **meta,
+        }
+    )
+    arena = grounding.library_case.trace_arena(grounding.model())
+    scene = getattr(writer, "scene", None)
+    domains: dict[str, tuple] = {}
+    if scene is not None:
+        road = grounding.road()
+        if road is not None:
+            writer.road(*road)
+        domains = _named_values(arena)
+    return arena, scene, domains
 
 
 def _named_values(arena: Arena) -> dict[str, tuple]:
