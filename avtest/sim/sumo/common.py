@@ -103,6 +103,12 @@ def road_of(network: RoadNetwork) -> tuple[list, list]:
 
 def _shipped(net_file: Path) -> bool:
     """Whether a network file is one of the networks that ship with avtest."""
+    return _shipped_path(str(net_file))
+
+
+@functools.lru_cache(maxsize=64)
+def _shipped_path(net_file: str) -> bool:
+    # resolving the two paths costs a file-system walk each (0.5 ms a run): once per process
     from avtest.sim.networks import networks_dir
 
     path = Path(net_file).resolve()
