@@ -29,22 +29,24 @@ _RAMP = [(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 3
 
 
 def nice_ticks(low: float, high: float, count: int = 5) -> list[float]:
-    """About ``count`` round tick values (1, 2 or 5 times a power of ten apart) covering
-    [low, high]."""
+    """About ``count`` round tick values (1, 2 or 5 times a power of ten apart) within
+    [low, high]: the smallest such step at least (high − low) / count, or a finer one where
+    that step puts fewer than two ticks in the range."""
     if not (math.isfinite(low) and math.isfinite(high)):
         return []
     if high <= low:
         return [low]
     raw = (high - low) / max(count, 1)
-    power = 10 ** math.floor(math.log10(raw))
-    step = next(m * power for m in (1, 2, 5, 10) if m * power >= raw)
-    first = math.ceil(low / step - 1e-9) * step
-    ticks = []
-    x = first
-    while x <= high + 1e-9 * step:
-        ticks.append(round(x, 10))
-        x += step
-    return ticks
+    mantissa, power = 1, 10.0 ** math.floor(math.log10(raw))
+    while mantissa * power < raw:
+        mantissa, power = {1: (2, power), 2: (5, power), 5: (1, power * 10)}[mantissa]
+    for _ in range(4):  # finer steps (5 → 2 → 1 → 0.5 …) until two ticks fit
+        step = mantissa * power
+        first, last = math.ceil(low / step - 1e-9), math.floor(high / step + 1e-9)
+        if last > first:
+            return [round(i * step, 10) for i in range(first, last + 1)]
+        mantissa, power = {5: (2, power), 2: (1, power), 1: (5, power / 10)}[mantissa]
+    return [low]
 
 
 def _label(x: float) -> str:
