@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from avtest.campaign.animation import road_polylines, scene_frames
 from avtest.logs.mcap_log import RunLog
 
-__all__ = ["speed_chart_svg", "track_map_svg", "nice_ticks", "tester_changes"]
+__all__ = ["speed_chart_svg", "track_map_svg", "actor_tracks", "nice_ticks", "tester_changes"]
 
 _BLUE, _PURPLE, _RED, _GREY = "#0969da", "#8250df", "#cf222e", "#6e7781"
 _TRACK_COLOURS = ["#0969da", "#cf222e", "#bf8700", "#8250df", "#1a7f37", "#e16f24"]
@@ -177,10 +177,8 @@ def _ramp(f: float) -> str:
     return "#{:02x}{:02x}{:02x}".format(*(round(x + (y - x) * w) for x, y in zip(a, b)))
 
 
-def track_map_svg(log: RunLog, margin: float = 12.0) -> str | None:
-    """The road (from the log's scene) with the positions over time of the system under test
-    and of every tester; None when the log has no road or no x/y positions."""
-    road, _, _, _ = scene_frames(log)
+def actor_tracks(log: RunLog) -> dict[str, list[tuple[float, float, int]]]:
+    """Each actor's logged positions (x, y, step), the system under test as ``SUT``."""
     tracks: dict[str, list[tuple[float, float, int]]] = {}
     for s in log.steps:
         sut = s.get("sut", {})
@@ -189,6 +187,14 @@ def track_map_svg(log: RunLog, margin: float = 12.0) -> str | None:
         for name, t in s.get("testers", {}).items():
             if isinstance(t, dict) and "x" in t and "y" in t:
                 tracks.setdefault(name, []).append((t["x"], t["y"], s["k"]))
+    return tracks
+
+
+def track_map_svg(log: RunLog, margin: float = 12.0) -> str | None:
+    """The road (from the log's scene) with the positions over time of the system under test
+    and of every tester; None when the log has no road or no x/y positions."""
+    road, _, _, _ = scene_frames(log)
+    tracks = actor_tracks(log)
     if not road or not tracks:
         return None
     xs = [p[0] for t in tracks.values() for p in t]

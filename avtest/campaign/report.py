@@ -8,7 +8,7 @@ import io
 from pathlib import Path
 
 from avtest.campaign.animation import ANIMATION_SCRIPT, animation_html
-from avtest.campaign.figures import speed_chart_svg, track_map_svg
+from avtest.campaign.figures import actor_tracks, speed_chart_svg, track_map_svg
 from avtest.errors import LogError
 from avtest.logs.mcap_log import RunLog
 
@@ -45,14 +45,7 @@ def run_map_png(log: RunLog) -> bytes | None:
     meta = log.meta or {}
     network = meta.get("network_file") or meta.get("network")  # a user's own network: its file
     steps = log.steps
-    tracks: dict[str, list[tuple[float, float, int]]] = {}
-    for s in steps:
-        sut = s.get("sut", {})
-        if "x" in sut and "y" in sut:
-            tracks.setdefault("SUT", []).append((sut["x"], sut["y"], s["k"]))
-        for name, t in s.get("testers", {}).items():
-            if isinstance(t, dict) and "x" in t and "y" in t:
-                tracks.setdefault(name, []).append((t["x"], t["y"], s["k"]))
+    tracks = actor_tracks(log)
     if not network or not tracks:
         return None
     fig, ax = plt.subplots(figsize=(7, 5))

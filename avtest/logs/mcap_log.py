@@ -288,22 +288,8 @@ class RunLogWriter:
         if self._state != "running":
             self._expect(("running",), SCENE_TOPIC, "comes after /avtest/meta")
         log_ns = self._time_ns(SCENE_TOPIC, {"k": k, "time": time})
-        topics = [SCENE_TOPIC, TRUTH_TOPIC]
-        channels = [self._channels.get(SCENE_TOPIC), self._channels.get(TRUTH_TOPIC)]
         sut = actors[0] if actors and actors[0].kind == "sut" else None
-        if sut is not None:
-            topics.append(TF_TOPIC)
-            channels.append(self._channels.get(TF_TOPIC))
-        if None in channels:  # the first step: register each channel before its message
-            messages = [
-                foxglove.actors_update(time, actors),
-                foxglove.truth(k, time, labels, domains or {}),
-            ]
-            if sut is not None:
-                messages.append(foxglove.frame_transform(time, sut))
-            for topic, data in zip(topics, messages):
-                self._add(topic, data, log_ns)
-            return
+        topics = [SCENE_TOPIC, TRUTH_TOPIC] + ([TF_TOPIC] if sut is not None else [])
         try:  # the same bytes as encode() of the dicts, from templates (foxglove.py)
             payloads = [
                 foxglove.actors_update_bytes(time, actors),
@@ -313,6 +299,7 @@ class RunLogWriter:
                 payloads.append(foxglove.frame_transform_bytes(time, sut))
         except (TypeError, ValueError) as e:
             raise LogError(f"{SCENE_TOPIC}: the message is not JSON ({e})") from None
+        channels = [self._channel(topic) for topic in topics]  # registered on first use
         self._writer.add_messages(channels, log_ns, payloads)
         self._last_ns = log_ns
 

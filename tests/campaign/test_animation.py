@@ -12,26 +12,15 @@ import pytest
 from avtest.campaign.animation import animation_html, scene_frames
 from avtest.campaign.report import readable
 from avtest.campaign.runner import run_campaign
-from avtest.logs.mcap_log import RunLog, RunLogWriter, TaggedWriter
-from avtest.sim.groundings import run_case
-from avtest.sim.systems import make_sut
+from avtest.logs.mcap_log import RunLog, RunLogWriter
+from tests.campaign.conftest import pedestrian_run_log
 
 REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
 def pedestrian_log(tmp_path_factory) -> RunLog:
-    path = tmp_path_factory.mktemp("anim") / "run.mcap"
-    writer = RunLogWriter(path)
-    run_case(
-        "pedestrian",
-        make_sut("component-av", {}, []),
-        2,
-        TaggedWriter(writer, campaign="c", test="t"),
-    )
-    writer.verdict({"verdict": "pass"})
-    writer.close()
-    return RunLog.open(path)
+    return pedestrian_run_log(tmp_path_factory.mktemp("anim") / "run.mcap", 2)
 
 
 def _data(page: str, ident: str) -> dict:

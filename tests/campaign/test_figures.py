@@ -13,26 +13,15 @@ from hypothesis import strategies as st
 from avtest.campaign.figures import nice_ticks, speed_chart_svg, track_map_svg
 from avtest.campaign.figures import tester_changes as changes_of
 from avtest.campaign.report import run_figures_html
-from avtest.logs.mcap_log import RunLog, RunLogWriter, TaggedWriter
-from avtest.sim.groundings import run_case
-from avtest.sim.systems import make_sut
+from avtest.logs.mcap_log import RunLog, RunLogWriter
+from tests.campaign.conftest import pedestrian_run_log
 
 SVG = "{http://www.w3.org/2000/svg}"
 
 
 @pytest.fixture(scope="module")
 def pedestrian_log(tmp_path_factory) -> RunLog:
-    path = tmp_path_factory.mktemp("figures") / "run.mcap"
-    writer = RunLogWriter(path)
-    run_case(
-        "pedestrian",
-        make_sut("component-av", {}, []),
-        3,
-        TaggedWriter(writer, campaign="c", test="t"),
-    )
-    writer.verdict({"verdict": "pass"})
-    writer.close()
-    return RunLog.open(path)
+    return pedestrian_run_log(tmp_path_factory.mktemp("figures") / "run.mcap", 3)
 
 
 @settings(max_examples=300, deadline=None)
