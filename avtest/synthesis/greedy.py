@@ -101,7 +101,10 @@ def greedy_static_cuts(
         # there: the next corridor avoids such walls, else the bypass's last one
         used = Counter(group_of[k] for k in corridor if k in group_of)
         twice = {gi for gi, n in used.items() if n > 1}
-        forbidden |= twice or {next(group_of[k] for k in reversed(path) if k in group_of)}
+        on_path = [group_of[k] for k in reversed(path) if k in group_of]
+        if not twice and not on_path:
+            return None  # a bypass that no wall can block: there is no static answer
+        forbidden |= twice or {on_path[0]}
     simple = _simple_corridor(pg)
     if simple is not None and not bypass(all_but(simple)):
         return thin(all_but(simple))
