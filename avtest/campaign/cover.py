@@ -221,7 +221,7 @@ def cheapest_cover(
     and the solver's name. Each unit must be covered by some candidate."""
     import pulp
 
-    from avtest.synthesis.flow import make_solver
+    from avtest.synthesis.milp import make_solver
 
     model = pulp.LpProblem("campaign_cover", pulp.LpMinimize)
     x = [pulp.LpVariable(f"x{i}", cat="Binary") for i in range(len(candidates))]

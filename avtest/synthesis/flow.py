@@ -59,11 +59,6 @@ have spent the time on a level above the answer.
 
 from __future__ import annotations
 
-import contextlib
-import functools
-import math
-import os
-import sys
 import time
 from collections.abc import Container, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -71,11 +66,12 @@ from dataclasses import dataclass, field
 from avtest.errors import Inconsistent, Infeasible, SynthesisError
 from avtest.synthesis import static_walls
 from avtest.synthesis.cut_decisions import cut_key, physical_move, sys_move_walls
+from avtest.synthesis.milp import new_var as _var
+from avtest.synthesis.milp import run_solver as _run_solver
 from avtest.synthesis.product import ProductGraphs, max_flow
 from avtest.synthesis.static_region import flow_after_i_outside_region
 
 MODES = ("static", "reactive", "mixed")
-SOLVERS = ("auto", "highs", "cbc", "gurobi")
 METHODS = ("auto", "levels", "direct")
 
 
@@ -283,65 +279,6 @@ def unbuildable_moves(pg: ProductGraphs, bidirectional: bool = False) -> frozens
 # Solvers
 
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    """Silence the solver's native banner on file descriptor 1 (it would corrupt --json output)."""
-    sys.stdout.flush()
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):
-        yield
-        return
-    saved = os.dup(fd)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, fd)
-        yield
-    finally:
-        os.dup2(saved, fd)
-        os.close(saved)
-        os.close(devnull)
-
-
-def make_solver(
-    name: str,
-    time_limit: float | None,
-    gap_abs: float,
-    threads: int | None,
-    start: Mapping[str, float] | None = None,
-):
-    """The PuLP solver object; ``start``: values of variables by name, handed to HiGHS as a
-    (partial) starting solution it completes or drops."""
-    import pulp
-
-    if name not in SOLVERS:
-        raise SynthesisError(f"unknown solver {name!r}: use {', '.join(SOLVERS)}")
-    available = set(pulp.listSolvers(onlyAvailable=True))
-    if name == "auto":
-        name = "highs" if "HiGHS" in available else "cbc"
-    if name == "highs":
-        if "HiGHS" not in available:
-            raise SynthesisError("solver highs is not available (pip install highspy)")
-        kw = {"threads": threads} if threads else {}
-        cls = _highs_with_start() if start else pulp.HiGHS
-        solver_obj = cls(
-            msg=False, timeLimit=time_limit, gapRel=0.0, gapAbs=gap_abs, random_seed=0, **kw
-        )
-        solver_obj.start = dict(start or {})
-        return "highs", solver_obj
-    if name == "cbc":
-        if "PULP_CBC_CMD" not in available:
-            raise SynthesisError("solver cbc is not available (PuLP's bundled CBC is missing)")
-        return "cbc", pulp.PULP_CBC_CMD(
-            msg=False, timeLimit=time_limit, gapRel=0.0, gapAbs=gap_abs, threads=threads
-        )
-    for cls in ("GUROBI", "GUROBI_CMD"):
-        if cls in available:
-            solver_cls = getattr(pulp, cls)
-            return "gurobi", solver_cls(msg=False, timeLimit=time_limit, gapRel=0.0, gapAbs=gap_abs)
-    raise SynthesisError("solver gurobi is not installed (gurobipy or gurobi_cl not found)")
-
-
 # ---------------------------------------------------------------------------------------------
 # The MILP
 
@@ -365,6 +302,7 @@ def solve_flow(
     flow_at_most: int | None = None,
     fix_cuts: Iterable[int] | None = None,
     region_classes: bool | None = None,
+    visit_labels: bool = True,
 ) -> FlowResult:
     """Solve MILP-STATIC (4.14), MILP-REACTIVE (4.13) or MILP-MIXED (4.15) on the product graphs.
 
@@ -397,6 +335,9 @@ def solve_flow(
     ``flow_at_most``: a bound on the flow proven by an earlier solve of a less constrained model
     (a loop that only adds constraints: exclusions, nogoods, dead ends); ``levels`` starts there
     instead of proving the levels above empty again.
+    ``visit_labels``: where the test asks for visits to places in any order and the walls are
+    static, solve over labels of places first (:mod:`avtest.synthesis.visit_labels`: the same
+    optimum, proven where MILP-STATIC's bound stays open); False: MILP-STATIC alone.
     Raises Inconsistent (Sec. 4.5) and Infeasible (no cut vector satisfies the constraints, or
     none was found in time; then ``timed_out`` is set on the error).
     """
@@ -615,10 +556,17 @@ def solve_flow(
     start: dict[str, float] = {}
     plain = fix_cuts is None and not exclude and not nogoods and not state_penalty and not live
     sat_seconds = 0.0
+    labels = None  # the answer by visit labels (visit_labels.py), where they apply
     if plain and mode == "static" and undoable:
         from avtest.synthesis.greedy import greedy_static_cuts
 
         chosen, source = greedy_static_cuts(pg, groups, region), "greedy"
+        if visit_labels and not bidirectional:
+            labels = _by_visit_labels(pg, groups, solver, time_limit, threads)
+        if labels is not None:
+            sat_seconds = labels.seconds  # what the labels took the MILP has no more
+            if labels.flow_proven:
+                flow_at_most = min(flow_at_most or labels.flow, labels.flow)
     elif plain and mode == "static":
         # walls that can trap the system: decided exactly by SAT (static_walls.py), the
         # levels above its answer proven empty
@@ -640,16 +588,24 @@ def solve_flow(
         if walls_answer is not None:
             chosen, source = walls_answer.groups, "walls-sat"
             flow_at_most = min(flow_at_most or walls_answer.flow_bound, walls_answer.flow_bound)
-    if chosen is not None:
-        on = set(chosen)
-        start_values = [1.0 if gi in on else 0.0 for gi in range(len(groups))]
-        heuristic = _result(
-            pg, mode, groups, start_values, static, bidirectional, weight,
-            state_penalty=False, status="feasible", solver_name=source, bound=None,
-            gap=None, model={}, seconds=0.0, raw=source, extra={},
+    candidates = [] if chosen is None else [(chosen, source)]
+    if labels is not None:
+        candidates.append((labels.groups, "visit-labels"))
+    for on, name in candidates:
+        values = [1.0 if gi in set(on) else 0.0 for gi in range(len(groups))]
+        answer = _result(
+            pg, mode, groups, values, static, bidirectional, weight,
+            state_penalty=False, status="feasible", solver_name=name, bound=None,
+            gap=None, model={}, seconds=0.0, raw=name, extra={},
         )  # fmt: skip
-        start = {x.name: v for x, v in zip(d, start_values)}
+        if heuristic is None or answer.objective > heuristic.objective + 1e-12:
+            heuristic = answer
+            start = {x.name: v for x, v in zip(d, values)}
     build = time.perf_counter() - t0
+    # the bound the labels prove: no answer with more flow, none with fewer cuts at theirs
+    label_bound = None
+    if labels is not None and labels.flow_proven:
+        label_bound = labels.flow - weight * labels.cuts_at_least
 
     # an absolute gap below the smallest objective difference between two cut sets
     gap_abs = weight / (4 * len(G.nodes)) if state_penalty else weight / 4
@@ -659,6 +615,14 @@ def solve_flow(
         "constraints": n_cons,
         "system_flows": n_sys_flows,
     }
+    if labels is not None and labels.proven and heuristic.objective >= label_bound - 1e-12:
+        # proven by the labels in both terms: no MILP-STATIC solve needed
+        heuristic.status, heuristic.bound, heuristic.gap = "optimal", heuristic.objective, 0.0
+        heuristic.seconds, heuristic.model = labels.seconds, model
+        heuristic.solver_status = f"visit labels: {len(labels.solves)} solves"
+        heuristic.extra = {"build_seconds": build, "weight": weight, "method": "labels"}
+        heuristic.extra["levels"] = labels.solves
+        return heuristic
     t1 = time.perf_counter()
     if method == "auto":
         method = "levels" if time_limit is None else "direct"
@@ -704,7 +668,7 @@ def solve_flow(
         # cut short before the solver had a bound: the max flow of G without cuts is one
         bound = float(max_flow(len(G.nodes), G.edges, {src}, set(Tn), set(range(nE))))
     if status == "none":  # nothing from the solver, but a starting answer (checked above)
-        return _kept(heuristic, bound, seconds, model, raw, extra)
+        return _bounded(_kept(heuristic, bound, seconds, model, raw, extra), label_bound)
     result = _result(
         pg,
         mode,
@@ -726,7 +690,34 @@ def solve_flow(
     if status == "feasible" and gap is None:
         result.gap = _relative_gap(bound, result.objective)
     if heuristic is not None and result.objective < heuristic.objective - 1e-9:
-        return _kept(heuristic, bound, seconds, model, raw, extra)
+        result = _kept(heuristic, bound, seconds, model, raw, extra)
+    return _bounded(result, label_bound)
+
+
+def _by_visit_labels(pg: ProductGraphs, groups, solver: str, time_limit, threads):
+    """MILP-STATIC by visit labels (:mod:`avtest.synthesis.visit_labels`) where its structure
+    applies, else None."""
+    from avtest.synthesis.visit_labels import solve_visit_labels, visit_structure
+
+    visits = visit_structure(pg)
+    if visits is None:
+        return None
+    G = pg.G
+    upper = max_flow(len(G.nodes), G.edges, {pg.source}, set(pg.T), set(range(len(G.edges))))
+    return solve_visit_labels(pg, visits, groups, upper, solver, time_limit, threads)
+
+
+def _bounded(result: FlowResult, bound: float | None) -> FlowResult:
+    """The result under a bound proven elsewhere (the visit labels'): the lower of the two
+    bounds, and optimal when the answer reaches it."""
+    if bound is None:
+        return result
+    if result.bound is None or bound < result.bound:
+        result.bound = bound
+    if result.objective >= result.bound - 1e-12:
+        result.status, result.gap = "optimal", 0.0
+    else:
+        result.gap = _relative_gap(result.bound, result.objective)
     return result
 
 
@@ -806,42 +797,6 @@ def _result(
         bidirectional=bidirectional,
         extra=extra,
     )
-
-
-@functools.cache
-def _highs_with_start():
-    """PuLP's HiGHS interface, handing HiGHS a starting solution (``start``, by variable name)
-    before it runs: PuLP's own ``warmStart`` is for the command-line HiGHS only."""
-    import numpy as np
-    import pulp
-
-    class HiGHSWithStart(pulp.HiGHS):
-        start: dict[str, float] = {}
-
-        def callSolver(self, lp):
-            index = {v.name: v.index for v in lp.variables()}
-            named = sorted((index[n], x) for n, x in self.start.items() if n in index)
-            if named:
-                cols = np.array([i for i, _ in named], dtype=np.int32)
-                vals = np.array([x for _, x in named], dtype=np.float64)
-                # a start HiGHS cannot complete to a feasible solution it ignores
-                lp.solverModel.setSolution(len(named), cols, vals)
-            lp.solverModel.run()
-
-    return HiGHSWithStart
-
-
-def _run_solver(prob, solver: str, time_limit, gap_abs: float, threads, start=None):
-    """Solve prob once: (the solver's name, :func:`_status`)."""
-    import pulp
-
-    name, solver_obj = make_solver(solver, time_limit, gap_abs, threads, start)
-    try:
-        with _quiet_stdout():
-            prob.solve(solver_obj)
-    except pulp.PulpSolverError as e:
-        raise SynthesisError(f"solver {name} failed: {e}") from None
-    return name, _status(prob, name)
 
 
 def _solve_by_levels(
@@ -1235,49 +1190,6 @@ def _region_classes(
         )
         n_cons += 1
     return n_cons, n_cont
-
-
-def _var(prob, name: str, low: float, up: float, cat: str = "Continuous"):
-    """A PuLP variable attached to prob (PuLP ≥ 3.3 API, older constructor otherwise)."""
-    import pulp
-
-    if hasattr(prob, "add_variable"):
-        return prob.add_variable(name, lowBound=low, upBound=up, cat=cat)
-    return pulp.LpVariable(name, lowBound=low, upBound=up, cat=cat)
-
-
-def _status(prob, solver_name: str) -> tuple[str, float | None, float | None, str]:
-    """(status, dual bound, relative gap, raw solver status)."""
-    import pulp
-
-    if solver_name == "highs" and getattr(prob, "solverModel", None) is not None:
-        import highspy
-
-        h = prob.solverModel
-        ms = h.getModelStatus()
-        raw = h.modelStatusToString(ms)
-        info = h.getInfo()
-        # PuLP hands HiGHS the minimization of −objective: flip the dual bound back
-        bound = -info.mip_dual_bound if math.isfinite(info.mip_dual_bound) else None
-        gap = info.mip_gap if math.isfinite(info.mip_gap) else None
-        if ms == highspy.HighsModelStatus.kOptimal:
-            return "optimal", bound, gap, raw
-        if ms in (highspy.HighsModelStatus.kInfeasible,):
-            return "infeasible", None, None, raw
-        if info.primal_solution_status == 2:  # kSolutionStatusFeasible
-            return "feasible", bound, gap, raw
-        return "none", None, None, raw
-    raw = pulp.LpStatus[prob.status]
-    sol = getattr(prob, "sol_status", None)
-    if prob.status == pulp.LpStatusInfeasible:
-        return "infeasible", None, None, raw
-    if sol == pulp.LpSolutionOptimal or (prob.status == pulp.LpStatusOptimal and sol is None):
-        return "optimal", None, 0.0, raw
-    if sol == pulp.LpSolutionIntegerFeasible:
-        return "feasible", None, None, raw
-    if prob.status == pulp.LpStatusOptimal:
-        return "optimal", None, 0.0, raw
-    return "none", None, None, raw
 
 
 def reactive_map(pg: ProductGraphs, cuts: list[int]) -> dict[int, list[tuple[str, str]]]:

@@ -1,0 +1,273 @@
+"""MILP-STATIC where the test asks for visits in any order, solved over labels of places.
+
+Where the test objective is ``F p1 & … & F pk`` (2 ≤ k ≤ MAX_VISITS places, each proposition
+true at exactly one state, neither the start nor a goal), the system's objective is to reach
+its goal (``F goal``, goals are sinks), states are places (no fuel) and the walls are static
+(MILP-STATIC (4.14): one decision per move, in every history), the walls that block every
+bypass (Thm. 4.4) are those of a *labelling*:
+
+* every run to a goal visits each place; states on every path to a goal (its dominators) are
+  met in one order along every path, so there is an order p_σ1, …, p_σk of the places in which
+  every run first meets them;
+* a state's label ℓ(s) is the number of places a run that reaches s has seen at least (0 at S,
+  i at p_σi, k at the goals). An open move never raises the label, except the move into the
+  next place: ℓ(v) ≤ ℓ(u), or v = p_σ(ℓ(u)+1). Conversely, walls on every other move that
+  raises a labelling block every bypass (a run can only climb through the places, in order);
+* the flow (Lemma 4.7) is the least of the max flows in each label's region, from the place
+  that enters it to the next one (a history of G changes only at the places, and a flow path
+  that leaves its region can only come back through the place it left from: a cycle).
+
+So for each order σ and flow level F: binary thresholds x_t(s) = [ℓ(s) ≥ t], a wall
+w_m ≥ x_t(v) − x_t(u) on every move (but for t on the move into p_σt), a flow of F in every
+region under f ≤ [ℓ = r] at both ends and f ≤ 1 − w, and the fewest cut edges Σ |group(m)| w_m
+(the objective (4.9) counts edges of G). The same optimum as MILP-STATIC (tests/synthesis:
+against exhaustive search and the plain model); the solver branches on where places lie instead
+of on walls, and a flow level no labelling can carry (a place on the border has three moves:
+a flow of 1 through it at most) is empty at the root.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from avtest.logic.ltl import And, Finally, Prop, parse
+from avtest.synthesis.milp import new_var, run_solver
+from avtest.synthesis.product import ProductGraphs
+
+MAX_VISITS = 3  # orders tried: k! (6 for three places)
+
+
+@dataclass(frozen=True)
+class Visits:
+    """The structure :mod:`visit_labels <avtest.synthesis.visit_labels>` needs: the start, the
+    state of each place to visit (in the objective's order) and the goals."""
+
+    start: str
+    places: tuple[str, ...]
+    goals: frozenset[str]
+
+
+@dataclass
+class LabelAnswer:
+    """The best labelling found: its cut groups, flow, whether it is proven optimal in both
+    terms of (4.9) and whether its flow is proven the largest, the fewest cut edges any answer
+    with that flow can have (the solver's bound), and a record per solve."""
+
+    groups: list[int]
+    flow: int
+    proven: bool
+    flow_proven: bool
+    cuts_at_least: int
+    seconds: float
+    solves: list[dict] = field(default_factory=list)
+
+
+def visit_structure(pg: ProductGraphs) -> Visits | None:
+    """The places and goals where the labelling applies (module docstring), else None."""
+    ts = pg.ts
+    try:
+        test, system = parse(pg.phi_test), parse(pg.phi_sys)
+    except Exception:  # pragma: no cover - the product graphs parsed them already
+        return None
+    terms = test.args if isinstance(test, And) else (test,)
+    if not 2 <= len(terms) <= MAX_VISITS or not _is_visit(system):
+        return None
+    if not all(_is_visit(t) for t in terms):
+        return None
+    names = [t.arg.name for t in terms]
+    goal = system.arg.name
+    if len(set(names)) != len(names) or goal in names:
+        return None
+    if any(ts.position(s) != s for s in ts.states):
+        return None  # a state variable (fuel): a place is several states
+    goals = frozenset(s for s in ts.states if goal in ts.labels.get(s, ()))
+    if not goals or ts.initial in goals:
+        return None
+    if any(t != s for s in goals for t in ts.successors(s)):
+        return None  # the system's goal must end its run
+    places = []
+    for name in names:
+        at = [s for s in ts.states if name in ts.labels.get(s, ())]
+        if len(at) != 1 or at[0] == ts.initial or at[0] in goals:
+            return None
+        places.append(at[0])
+    if len(set(places)) != len(places):
+        return None
+    return Visits(ts.initial, tuple(places), goals)
+
+
+def _is_visit(f) -> bool:
+    return isinstance(f, Finally) and isinstance(f.arg, Prop)
+
+
+def solve_visit_labels(
+    pg: ProductGraphs,
+    visits: Visits,
+    groups: Sequence[Sequence[int]],
+    upper: int,
+    solver: str = "auto",
+    time_limit: float | None = None,
+    threads: int | None = None,
+) -> LabelAnswer | None:
+    """MILP-STATIC's optimum by labels (module docstring): flow levels F = ``upper``, …, 1,
+    every order of the places at each; the first level with an answer has the optimum once the
+    levels above are proven empty and every order at it is solved. ``groups``: the cut groups
+    of MILP-STATIC (one per wall; a move without one cannot be walled). None when no labelling
+    was found (every level empty, or the time ran out first)."""
+    t0 = time.perf_counter()
+    G = pg.G
+    move_group: dict[tuple[str, str], int] = {}
+    for gi, group in enumerate(groups):
+        for k in group:
+            move_group[G.transition(k)] = gi
+    moves = sorted({m for m in map(G.transition, range(len(G.edges))) if m[0] != m[1]})
+    orders = list(itertools.permutations(visits.places))
+    solves: list[dict] = []
+    unknown_above = False
+    for level in range(upper, 0, -1):
+        found: list[tuple[float, list[int], float | None]] = []  # (cut edges, groups, bound)
+        unsolved = False
+        for i, order in enumerate(orders):
+            budget = None
+            if time_limit is not None:
+                budget = (time_limit - (time.perf_counter() - t0)) / (len(orders) - i)
+                if budget <= 0.05:
+                    unsolved = True
+                    continue
+            t = time.perf_counter()
+            # after an answer at this level, only a better one is asked for (cut edges are
+            # whole numbers): an order that has none is proven so, usually much faster
+            cutoff = min(c for c, _, _ in found) - 1 if found else None
+            status, walls, cost, bound = _solve_order(
+                visits, order, moves, move_group, groups, level, solver, budget, threads, cutoff
+            )
+            if cutoff is not None and status == "infeasible":
+                status = "no better"  # its bound is at least the answer's cut edges
+            solves.append(
+                {
+                    "flow": level,
+                    "order": list(order),
+                    "status": status,
+                    "seconds": time.perf_counter() - t,
+                }
+            )
+            if status in ("optimal", "feasible"):
+                found.append((cost, walls, cost if status == "optimal" else bound))
+            if status in ("feasible", "none"):
+                unsolved = True
+        if not found:
+            unknown_above = unknown_above or unsolved
+            continue
+        cost, walls, _ = min(found, key=lambda x: x[0])
+        # every order's bound, and 0 for an order left without one
+        bounds = [b if b is not None else 0.0 for _, _, b in found] + ([0.0] if unsolved else [])
+        at_least = min(int(math.ceil(min(bounds) - 1e-6)), int(round(cost)))
+        return LabelAnswer(
+            groups=walls,
+            flow=level,
+            proven=not unknown_above and not unsolved,
+            flow_proven=not unknown_above,
+            cuts_at_least=max(at_least, 0),
+            seconds=time.perf_counter() - t0,
+            solves=solves,
+        )
+    return None
+
+
+def _solve_order(
+    visits: Visits,
+    order: tuple[str, ...],
+    moves: list[tuple[str, str]],
+    move_group: dict[tuple[str, str], int],
+    groups: Sequence[Sequence[int]],
+    flow: int,
+    solver: str,
+    time_limit: float | None,
+    threads: int | None,
+    cutoff: float | None = None,
+) -> tuple[str, list[int], float, float | None]:
+    """One order and flow level: (status, cut groups, cut edges, the solver's bound on them);
+    ``cutoff``: at most that many cut edges."""
+    import pulp
+
+    k = len(order)
+    prob = pulp.LpProblem("visit_labels", pulp.LpMinimize)
+    states = sorted({s for m in moves for s in m} | {visits.start, *order, *visits.goals})
+    fixed = {visits.start: 0, **{p: i + 1 for i, p in enumerate(order)}}
+    fixed.update({g: k for g in visits.goals})
+    x: dict[tuple[int, str], object] = {}  # x[t, s] = [label(s) >= t]
+    for s in states:
+        for t in range(1, k + 1):
+            if s in fixed:
+                x[t, s] = 1 if fixed[s] >= t else 0
+            else:
+                x[t, s] = new_var(prob, f"x{t}_{len(x)}", 0, 1, "Binary")
+            if t > 1 and not isinstance(x[t, s], int):
+                prob += x[t, s] <= x[t - 1, s]
+    wall: dict[tuple[str, str], object] = {}
+    cost = []
+    for m in moves:
+        gi = move_group.get(m)
+        if gi is None:
+            wall[m] = 0  # a move no wall may block: its labels may not rise
+        else:
+            wall[m] = w = new_var(prob, f"w{len(wall)}", 0, 1)
+            cost.append(len(groups[gi]) * w)
+    for (u, v), w in wall.items():
+        for t in range(1, k + 1):
+            if v == order[t - 1]:
+                continue  # the move into the t-th place raises the label to t
+            rise = x[t, v] - x[t, u]
+            if isinstance(rise, int) and isinstance(w, int):
+                if rise > w:
+                    return "infeasible", [], 0.0, None
+                continue
+            prob += w >= rise
+
+    def in_region(r: int, s: str):
+        upper_part = x[r, s] if r >= 1 else 1
+        return upper_part - (x[r + 1, s] if r < k else 0)
+
+    for r in range(k + 1):
+        source = visits.start if r == 0 else order[r - 1]
+        sinks = {order[r]} if r < k else set(visits.goals)
+        f = {}
+        for u, v in moves:
+            if v == source or u in sinks:
+                continue
+            f[u, v] = y = new_var(prob, f"f{r}_{len(f)}", 0, 1)
+            prob += y <= in_region(r, u)
+            if v not in sinks:
+                prob += y <= in_region(r, v)
+            if not isinstance(wall[u, v], int):
+                prob += y <= 1 - wall[u, v]
+            elif wall[u, v] == 1:  # pragma: no cover - walls are variables or 0
+                y.upBound = 0
+        net: dict[str, list] = {}
+        for (u, v), y in f.items():
+            net.setdefault(u, []).append(y)
+            net.setdefault(v, []).append(-y)
+        for s, terms in net.items():
+            if s == source:
+                prob += pulp.lpSum(terms) == flow
+            elif s not in sinks:
+                prob += pulp.lpSum(terms) == 0
+        prob += pulp.lpSum(-y for s in sinks for y in net.get(s, ())) == flow
+    prob += pulp.lpSum(cost)
+    if cutoff is not None:
+        prob += pulp.lpSum(cost) <= cutoff
+    # cut edges are whole numbers: a bound within 1 of the incumbent proves it
+    name, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads)
+    if status not in ("optimal", "feasible"):
+        return status, [], 0.0, None
+    chosen = sorted(
+        {move_group[m] for m, w in wall.items() if not isinstance(w, int) and w.value() > 0.5}
+    )
+    edges = float(sum(len(groups[gi]) for gi in chosen))
+    if bound is not None:
+        bound = -bound  # solver_status flips the bound back for a maximization
+    return status, chosen, edges, bound
