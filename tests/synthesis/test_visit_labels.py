@@ -77,7 +77,9 @@ def _grid(text: str, labels: dict[str, list[str]], phi_sys="F goal", phi_test="F
         ("F goal", "F p1 & F p2", {"1,1": ["p1"], "2,3": ["p2"], "3,3": ["p2"]}, False),  # 2 cells
     ],
 )
-def test_visit_structure_applies_only_to_visits_of_single_places(phi_sys, phi_test, labels, applies):
+def test_visit_structure_applies_only_to_visits_of_single_places(
+    phi_sys, phi_test, labels, applies
+):
     text = "S...\n....\n....\n...T"
     pg = _grid(text, labels, phi_sys, phi_test)
     found = visit_structure(pg)
