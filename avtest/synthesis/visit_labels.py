@@ -125,57 +125,83 @@ def solve_visit_labels(
         for k in group:
             move_group[G.transition(k)] = gi
     moves = sorted({m for m in map(G.transition, range(len(G.edges))) if m[0] != m[1]})
-    orders = list(itertools.permutations(visits.places))
+    orders = sorted(itertools.permutations(visits.places), key=lambda o: _tour(pg, visits, o))
     solves: list[dict] = []
     unknown_above = False
+
+    def left() -> float | None:
+        return None if time_limit is None else time_limit - (time.perf_counter() - t0)
+
+    def attempt(level: int, order, budget, cutoff) -> dict:
+        t = time.perf_counter()
+        status, walls, cost, bound = _solve_order(
+            visits, order, moves, move_group, groups, level, solver, budget, threads, cutoff
+        )
+        if status not in ("optimal", "feasible"):
+            walls, cost = None, math.inf  # no answer from this solve
+        if cutoff is not None and status == "infeasible":
+            status, bound = "no better", cutoff + 1  # none with fewer cut edges than cutoff + 1
+        elif status == "optimal":
+            bound = cost
+        elif status == "infeasible":
+            bound = math.inf
+        solves.append(
+            {
+                "flow": level,
+                "order": list(order),
+                "status": status,
+                "seconds": time.perf_counter() - t,
+            }
+        )
+        return {"status": status, "walls": walls, "cost": cost, "bound": bound}
+
     for level in range(upper, 0, -1):
-        found: list[tuple[float, list[int], float | None]] = []  # (cut edges, groups, bound)
-        unsolved = False
+        # one order after the other, the shortest tour first (the cheapest walls, as measured),
+        # each later one asked only for a better answer than the best so far (cut edges are
+        # whole numbers): an order with none is proven so, usually much faster
+        state: dict[tuple, dict] = {}
         for i, order in enumerate(orders):
-            budget = None
-            if time_limit is not None:
-                budget = (time_limit - (time.perf_counter() - t0)) / (len(orders) - i)
-                if budget <= 0.05:
-                    unsolved = True
-                    continue
-            t = time.perf_counter()
-            # after an answer at this level, only a better one is asked for (cut edges are
-            # whole numbers): an order that has none is proven so, usually much faster
-            cutoff = min(c for c, _, _ in found) - 1 if found else None
-            status, walls, cost, bound = _solve_order(
-                visits, order, moves, move_group, groups, level, solver, budget, threads, cutoff
-            )
-            if cutoff is not None and status == "infeasible":
-                status = "no better"  # its bound is at least the answer's cut edges
-            solves.append(
-                {
-                    "flow": level,
-                    "order": list(order),
-                    "status": status,
-                    "seconds": time.perf_counter() - t,
-                }
-            )
-            if status in ("optimal", "feasible"):
-                found.append((cost, walls, cost if status == "optimal" else bound))
-            if status in ("feasible", "none"):
-                unsolved = True
+            rest = left()
+            budget = None if rest is None else rest / (len(orders) - i)
+            if budget is not None and budget <= 0.05:
+                state[order] = {"status": "none", "walls": None, "cost": math.inf, "bound": None}
+                continue
+            best = min((x["cost"] for x in state.values()), default=math.inf)
+            state[order] = attempt(level, order, budget, None if best == math.inf else best - 1)
+        found = [x for x in state.values() if x["walls"] is not None]
         if not found:
-            unknown_above = unknown_above or unsolved
+            if any(x["status"] != "infeasible" for x in state.values()):
+                unknown_above = True
             continue
-        cost, walls, _ = min(found, key=lambda x: x[0])
-        # every order's bound, and 0 for an order left without one
-        bounds = [b if b is not None else 0.0 for _, _, b in found] + ([0.0] if unsolved else [])
-        at_least = min(int(math.ceil(min(bounds) - 1e-6)), int(round(cost)))
+        answer = min(found, key=lambda x: x["cost"])
+        solved = all(x["status"] in ("optimal", "infeasible", "no better") for x in state.values())
+        bounds = [x["bound"] if x["bound"] is not None else 0.0 for x in state.values()]
+        at_least = min(int(math.ceil(min(bounds) - 1e-6)), int(round(answer["cost"])))
         return LabelAnswer(
-            groups=walls,
+            groups=answer["walls"],
             flow=level,
-            proven=not unknown_above and not unsolved,
+            proven=solved and not unknown_above,
             flow_proven=not unknown_above,
             cuts_at_least=max(at_least, 0),
             seconds=time.perf_counter() - t0,
             solves=solves,
         )
     return None
+
+
+def _tour(pg: ProductGraphs, visits: Visits, order: tuple[str, ...]) -> float:
+    """The moves of the shortest run from the start through the places in this order to a goal."""
+    ts, total, here = pg.ts, 0, visits.start
+    for there in (*order, None):
+        seen, frontier, steps = {here}, [here], 0
+        while frontier and not (there in seen if there else seen & visits.goals):
+            steps += 1
+            frontier = [t for s in frontier for t in ts.successors(s) if t not in seen]
+            seen.update(frontier)
+        if not frontier and not (there in seen if there else seen & visits.goals):
+            return math.inf
+        total, here = total + steps, there
+    return total
 
 
 def _solve_order(
