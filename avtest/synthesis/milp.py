@@ -141,7 +141,7 @@ def solver_status(prob, solver_name: str) -> tuple[str, float | None, float | No
             return "infeasible", None, None, raw
         if info.primal_solution_status == 2:  # kSolutionStatusFeasible
             return "feasible", bound, gap, raw
-        return "none", None, None, raw
+        return "none", bound, None, raw  # no answer yet, but the bound holds
     raw = pulp.LpStatus[prob.status]
     sol = getattr(prob, "sol_status", None)
     if prob.status == pulp.LpStatusInfeasible:

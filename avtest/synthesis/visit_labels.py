@@ -145,6 +145,8 @@ def solve_visit_labels(
             bound = cost
         elif status == "infeasible":
             bound = math.inf
+        elif status == "none" and bound is not None and cutoff is not None:
+            bound = min(bound, cutoff + 1)  # answers above the cutoff were not asked for
         solves.append(
             {
                 "flow": level,
