@@ -290,12 +290,12 @@ def _solve_order(
         prob += pulp.lpSum(cost) <= cutoff
     # cut edges are whole numbers: a bound within 1 of the incumbent proves it
     name, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads)
+    if bound is not None:
+        bound = -bound  # solver_status flips the bound back for a maximization
     if status not in ("optimal", "feasible"):
-        return status, [], 0.0, None
+        return status, [], 0.0, bound
     chosen = sorted(
         {move_group[m] for m, w in wall.items() if not isinstance(w, int) and w.value() > 0.5}
     )
     edges = float(sum(len(groups[gi]) for gi in chosen))
-    if bound is not None:
-        bound = -bound  # solver_status flips the bound back for a maximization
     return status, chosen, edges, bound
