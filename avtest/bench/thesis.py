@@ -99,7 +99,8 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         flow=1,
         cuts=148,
         obstacles=10,
-        note="the thesis's answer was unproven (stopped after 5 minutes without improvement)",
+        note="the thesis's answer was unproven (stopped after 5 minutes without improvement); "
+        "its 148 cuts are the optimum (proven by visit labels, README)",
     ),
     Experiment(
         "Exp. 4.5 (refueling)",

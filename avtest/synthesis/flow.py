@@ -561,7 +561,7 @@ def solve_flow(
         from avtest.synthesis.greedy import greedy_static_cuts
 
         chosen, source = greedy_static_cuts(pg, groups, region), "greedy"
-        if visit_labels and not bidirectional:
+        if visit_labels:
             labels = _by_visit_labels(pg, groups, solver, time_limit, threads)
         if labels is not None:
             sat_seconds = labels.seconds  # what the labels took the MILP has no more

@@ -3,8 +3,8 @@
 Where the test objective is ``F p1 & … & F pk`` (2 ≤ k ≤ MAX_VISITS places, each proposition
 true at exactly one state, neither the start nor a goal), the system's objective is to reach
 its goal (``F goal``, goals are sinks), states are places (no fuel) and the walls are static
-(MILP-STATIC (4.14): one decision per move, in every history), the walls that block every
-bypass (Thm. 4.4) are those of a *labelling*:
+(MILP-STATIC (4.14): one decision per move, in every history; one-way, or tied both ways as in
+(c14)), the walls that block every bypass (Thm. 4.4) are those of a *labelling*:
 
 * every run to a goal visits each place; states on every path to a goal (its dominators) are
   met in one order along every path, so there is an order p_σ1, …, p_σk of the places in which
@@ -17,10 +17,10 @@ bypass (Thm. 4.4) are those of a *labelling*:
   that enters it to the next one (a history of G changes only at the places, and a flow path
   that leaves its region can only come back through the place it left from: a cycle).
 
-So for each order σ and flow level F: binary thresholds x_t(s) = [ℓ(s) ≥ t], a wall
-w_m ≥ x_t(v) − x_t(u) on every move (but for t on the move into p_σt), a flow of F in every
-region under f ≤ [ℓ = r] at both ends and f ≤ 1 − w, and the fewest cut edges Σ |group(m)| w_m
-(the objective (4.9) counts edges of G). The same optimum as MILP-STATIC (tests/synthesis:
+So for each order σ and flow level F: binary thresholds x_t(s) = [ℓ(s) ≥ t], a wall per cut
+group, w_g ≥ x_t(v) − x_t(u) on each of its moves (but for t on the move into p_σt), a flow
+of F in every region under f ≤ [ℓ = r] at both ends and f ≤ 1 − w, and the fewest cut edges
+Σ |g| w_g (the objective (4.9) counts edges of G). The same optimum as MILP-STATIC (tests/synthesis:
 against exhaustive search and the plain model); the solver branches on where places lie instead
 of on walls, and a flow level no labelling can carry (a place on the border has three moves:
 a flow of 1 through it at most) is empty at the root.
@@ -236,15 +236,18 @@ def _solve_order(
                 x[t, s] = new_var(prob, f"x{t}_{len(x)}", 0, 1, "Binary")
             if t > 1 and not isinstance(x[t, s], int):
                 prob += x[t, s] <= x[t - 1, s]
+    # one wall per cut group: a move's own, or a move and its reverse tied (c14, bidirectional)
+    by_group: dict[int, object] = {}
     wall: dict[tuple[str, str], object] = {}
-    cost = []
     for m in moves:
         gi = move_group.get(m)
         if gi is None:
             wall[m] = 0  # a move no wall may block: its labels may not rise
-        else:
-            wall[m] = w = new_var(prob, f"w{len(wall)}", 0, 1)
-            cost.append(len(groups[gi]) * w)
+            continue
+        if gi not in by_group:
+            by_group[gi] = new_var(prob, f"w{gi}", 0, 1)
+        wall[m] = by_group[gi]
+    cost = [len(groups[gi]) * w for gi, w in by_group.items()]
     for (u, v), w in wall.items():
         for t in range(1, k + 1):
             if v == order[t - 1]:
@@ -294,8 +297,6 @@ def _solve_order(
         bound = -bound  # solver_status flips the bound back for a maximization
     if status not in ("optimal", "feasible"):
         return status, [], 0.0, bound
-    chosen = sorted(
-        {move_group[m] for m, w in wall.items() if not isinstance(w, int) and w.value() > 0.5}
-    )
+    chosen = sorted(gi for gi, w in by_group.items() if w.value() > 0.5)
     edges = float(sum(len(groups[gi]) for gi in chosen))
     return status, chosen, edges, bound

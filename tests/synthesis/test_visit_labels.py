@@ -58,8 +58,22 @@ def test_visit_labels_give_the_exhaustive_optimum_proven_and_certified():
         plain = solve_flow(pg, "static", visit_labels=False)
         assert (plain.flow, plain.n_cuts) == truth
         by_labels += res.extra.get("method") == "labels"
+        # walls both ways (c14): one wall per tied pair of moves, against the plain model
+        both, plain = _both_ways(pg, True), _both_ways(pg, False)
+        assert (both is None) == (plain is None), f"seed {seed}"
+        if both is not None:
+            assert (both.flow, both.n_cuts) == (plain.flow, plain.n_cuts), f"seed {seed}"
+            assert both.status == "optimal" and certify_result(pg, both).holds
     # the labels proved the optimum themselves, without MILP-STATIC, on every instance
     assert by_labels == sum(1 for _, pg in cases if exhaustive(pg, "static", frozenset()))
+
+
+def _both_ways(pg, labels: bool):
+    """MILP-STATIC with walls both ways (c14), by labels or alone; None: no such test."""
+    try:
+        return solve_flow(pg, "static", bidirectional=True, visit_labels=labels)
+    except Infeasible:
+        return None
 
 
 def _grid(text: str, labels: dict[str, list[str]], phi_sys="F goal", phi_test="F p1 & F p2"):
