@@ -276,9 +276,6 @@ def unbuildable_moves(pg: ProductGraphs, bidirectional: bool = False) -> frozens
 
 
 # ---------------------------------------------------------------------------------------------
-# Solvers
-
-
 # ---------------------------------------------------------------------------------------------
 # The MILP
 
@@ -592,7 +589,8 @@ def solve_flow(
     if labels is not None:
         candidates.append((labels.groups, "visit-labels"))
     for on, name in candidates:
-        values = [1.0 if gi in set(on) else 0.0 for gi in range(len(groups))]
+        on = set(on)
+        values = [1.0 if gi in on else 0.0 for gi in range(len(groups))]
         answer = _result(
             pg, mode, groups, values, static, bidirectional, weight,
             state_penalty=False, status="feasible", solver_name=name, bound=None,
@@ -666,7 +664,7 @@ def solve_flow(
     extra = {"build_seconds": build, "weight": weight, "method": method, "levels": levels}
     if bound is None and status in ("feasible", "none"):
         # cut short before the solver had a bound: the max flow of G without cuts is one
-        bound = float(max_flow(len(G.nodes), G.edges, {src}, set(Tn), set(range(nE))))
+        bound = float(uncut_max_flow(pg))
     if status == "none":  # nothing from the solver, but a starting answer (checked above)
         return _bounded(_kept(heuristic, bound, seconds, model, raw, extra), label_bound)
     result = _result(
@@ -702,9 +700,13 @@ def _by_visit_labels(pg: ProductGraphs, groups, solver: str, time_limit, threads
     visits = visit_structure(pg)
     if visits is None:
         return None
+    return solve_visit_labels(pg, visits, groups, uncut_max_flow(pg), solver, time_limit, threads)
+
+
+def uncut_max_flow(pg: ProductGraphs) -> int:
+    """The max flow S → T of G without cuts (Lemma 4.7): every answer's flow is at most it."""
     G = pg.G
-    upper = max_flow(len(G.nodes), G.edges, {pg.source}, set(pg.T), set(range(len(G.edges))))
-    return solve_visit_labels(pg, visits, groups, upper, solver, time_limit, threads)
+    return max_flow(len(G.nodes), G.edges, {pg.source}, set(pg.T), set(range(len(G.edges))))
 
 
 def _bounded(result: FlowResult, bound: float | None) -> FlowResult:
@@ -828,9 +830,8 @@ def _solve_by_levels(
     bound, gap, raw status, cut values, per-level record)."""
     import pulp
 
-    G = pg.G
     start = time.perf_counter()
-    upper = max_flow(len(G.nodes), G.edges, {pg.source}, set(pg.T), set(range(len(G.edges))))
+    upper = uncut_max_flow(pg)
     levels: list[dict] = []
     if flow_at_most is not None and flow_at_most < upper:
         # proven empty by an earlier solve of a less constrained model

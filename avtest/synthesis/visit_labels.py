@@ -195,13 +195,14 @@ def _tour(pg: ProductGraphs, visits: Visits, order: tuple[str, ...]) -> float:
     """The moves of the shortest run from the start through the places in this order to a goal."""
     ts, total, here = pg.ts, 0, visits.start
     for there in (*order, None):
-        seen, frontier, steps = {here}, [here], 0
-        while frontier and not (there in seen if there else seen & visits.goals):
+        targets = visits.goals if there is None else {there}
+        seen, frontier, steps = {here}, {here}, 0
+        while not seen & targets:
+            if not frontier:
+                return math.inf
             steps += 1
-            frontier = [t for s in frontier for t in ts.successors(s) if t not in seen]
-            seen.update(frontier)
-        if not frontier and not (there in seen if there else seen & visits.goals):
-            return math.inf
+            frontier = {t for s in frontier for t in ts.successors(s)} - seen
+            seen |= frontier
         total, here = total + steps, there
     return total
 
