@@ -299,7 +299,7 @@ def solve_flow(
     flow_at_most: int | None = None,
     fix_cuts: Iterable[int] | None = None,
     region_classes: bool | None = None,
-    visit_labels: bool = True,
+    labels: bool = True,
 ) -> FlowResult:
     """Solve MILP-STATIC (4.14), MILP-REACTIVE (4.13) or MILP-MIXED (4.15) on the product graphs.
 
@@ -332,9 +332,11 @@ def solve_flow(
     ``flow_at_most``: a bound on the flow proven by an earlier solve of a less constrained model
     (a loop that only adds constraints: exclusions, nogoods, dead ends); ``levels`` starts there
     instead of proving the levels above empty again.
-    ``visit_labels``: where the test asks for visits to places in any order and the walls are
-    static, solve over labels of places first (:mod:`avtest.synthesis.visit_labels`: the same
-    optimum, proven where MILP-STATIC's bound stays open); False: MILP-STATIC alone.
+    ``labels``: solve over labels of states first where the structure allows — visits to
+    places in any order behind static walls (:mod:`avtest.synthesis.visit_labels`), or a test
+    objective met at one node of G, static or reactive (:mod:`avtest.synthesis.single_entry`):
+    the same optimum, proven where the MILP's bound stays open, else its warm start and a
+    bound; False: the MILP alone.
     Raises Inconsistent (Sec. 4.5) and Infeasible (no cut vector satisfies the constraints, or
     none was found in time; then ``timed_out`` is set on the error).
     """
@@ -553,17 +555,17 @@ def solve_flow(
     start: dict[str, float] = {}
     plain = fix_cuts is None and not exclude and not nogoods and not state_penalty and not live
     sat_seconds = 0.0
-    labels = None  # the answer by visit labels (visit_labels.py), where they apply
+    by_labels = None  # the answer by labels of states (visit_labels.py, single_entry.py)
+    if plain and labels and (mode == "reactive" or (mode == "static" and undoable)):
+        by_labels = _by_labels(pg, mode, groups, solver, time_limit, threads)
+        if by_labels is not None:
+            sat_seconds = by_labels.seconds  # what the labels took the MILP has no more
+            if by_labels.flow_proven:
+                flow_at_most = min(flow_at_most or by_labels.flow, by_labels.flow)
     if plain and mode == "static" and undoable:
         from avtest.synthesis.greedy import greedy_static_cuts
 
         chosen, source = greedy_static_cuts(pg, groups, region), "greedy"
-        if visit_labels:
-            labels = _by_visit_labels(pg, groups, solver, time_limit, threads)
-        if labels is not None:
-            sat_seconds = labels.seconds  # what the labels took the MILP has no more
-            if labels.flow_proven:
-                flow_at_most = min(flow_at_most or labels.flow, labels.flow)
     elif plain and mode == "static":
         # walls that can trap the system: decided exactly by SAT (static_walls.py), the
         # levels above its answer proven empty
@@ -586,8 +588,8 @@ def solve_flow(
             chosen, source = walls_answer.groups, "walls-sat"
             flow_at_most = min(flow_at_most or walls_answer.flow_bound, walls_answer.flow_bound)
     candidates = [] if chosen is None else [(chosen, source)]
-    if labels is not None:
-        candidates.append((labels.groups, "visit-labels"))
+    if by_labels is not None:
+        candidates.append((by_labels.groups, "labels"))
     for on, name in candidates:
         on = set(on)
         values = [1.0 if gi in on else 0.0 for gi in range(len(groups))]
@@ -602,8 +604,8 @@ def solve_flow(
     build = time.perf_counter() - t0
     # the bound the labels prove: no answer with more flow, none with fewer cuts at theirs
     label_bound = None
-    if labels is not None and labels.flow_proven:
-        label_bound = labels.flow - weight * labels.cuts_at_least
+    if by_labels is not None and by_labels.flow_proven:
+        label_bound = by_labels.flow - weight * by_labels.cuts_at_least
 
     # an absolute gap below the smallest objective difference between two cut sets
     gap_abs = weight / (4 * len(G.nodes)) if state_penalty else weight / 4
@@ -613,13 +615,13 @@ def solve_flow(
         "constraints": n_cons,
         "system_flows": n_sys_flows,
     }
-    if labels is not None and labels.proven and heuristic.objective >= label_bound - 1e-12:
-        # proven by the labels in both terms: no MILP-STATIC solve needed
+    if by_labels is not None and by_labels.proven and heuristic.objective >= label_bound - 1e-12:
+        # proven by the labels in both terms: no MILP solve needed
         heuristic.status, heuristic.bound, heuristic.gap = "optimal", heuristic.objective, 0.0
-        heuristic.seconds, heuristic.model = labels.seconds, model
-        heuristic.solver_status = f"visit labels: {len(labels.solves)} solves"
+        heuristic.seconds, heuristic.model = by_labels.seconds, model
+        heuristic.solver_status = f"labels of states: {len(by_labels.solves)} solves"
         heuristic.extra = {"build_seconds": build, "weight": weight, "method": "labels"}
-        heuristic.extra["levels"] = labels.solves
+        heuristic.extra["levels"] = by_labels.solves
         return heuristic
     t1 = time.perf_counter()
     if method == "auto":
@@ -692,15 +694,21 @@ def solve_flow(
     return _bounded(result, label_bound)
 
 
-def _by_visit_labels(pg: ProductGraphs, groups, solver: str, time_limit, threads):
-    """MILP-STATIC by visit labels (:mod:`avtest.synthesis.visit_labels`) where its structure
-    applies, else None."""
+def _by_labels(pg: ProductGraphs, mode: str, groups, solver: str, time_limit, threads):
+    """The MILP by labels of states where a structure for them applies, else None: visits in any
+    order behind static walls (:mod:`avtest.synthesis.visit_labels`), or a test objective met at
+    one node of G (:mod:`avtest.synthesis.single_entry`)."""
+    from avtest.synthesis.single_entry import single_entry_structure, solve_single_entry
     from avtest.synthesis.visit_labels import solve_visit_labels, visit_structure
 
-    visits = visit_structure(pg)
-    if visits is None:
+    upper = uncut_max_flow(pg)
+    visits = visit_structure(pg) if mode == "static" else None
+    if visits is not None:
+        return solve_visit_labels(pg, visits, groups, upper, solver, time_limit, threads)
+    entry = single_entry_structure(pg)
+    if entry is None:
         return None
-    return solve_visit_labels(pg, visits, groups, uncut_max_flow(pg), solver, time_limit, threads)
+    return solve_single_entry(pg, entry, mode, groups, upper, solver, time_limit, threads)
 
 
 def uncut_max_flow(pg: ProductGraphs) -> int:
@@ -710,7 +718,7 @@ def uncut_max_flow(pg: ProductGraphs) -> int:
 
 
 def _bounded(result: FlowResult, bound: float | None) -> FlowResult:
-    """The result under a bound proven elsewhere (the visit labels'): the lower of the two
+    """The result under a bound proven elsewhere (the labels'): the lower of the two
     bounds, and optimal when the answer reaches it."""
     if bound is None:
         return result

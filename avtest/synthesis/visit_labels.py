@@ -31,7 +31,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from avtest.logic.ltl import And, Finally, Prop, parse
@@ -118,7 +118,6 @@ def solve_visit_labels(
     levels above are proven empty and every order at it is solved. ``groups``: the cut groups
     of MILP-STATIC (one per wall; a move without one cannot be walled). None when no labelling
     was found (every level empty, or the time ran out first)."""
-    t0 = time.perf_counter()
     G = pg.G
     move_group: dict[tuple[str, str], int] = {}
     for gi, group in enumerate(groups):
@@ -126,6 +125,27 @@ def solve_visit_labels(
             move_group[G.transition(k)] = gi
     moves = sorted({m for m in map(G.transition, range(len(G.edges))) if m[0] != m[1]})
     orders = sorted(itertools.permutations(visits.places), key=lambda o: _tour(pg, visits, o))
+
+    def solve(order, level: int, budget, cutoff):
+        return _solve_order(
+            visits, order, moves, move_group, groups, level, solver, budget, threads, cutoff
+        )
+
+    return solve_levels(orders, solve, upper, time_limit)
+
+
+Solve = Callable[[object, int, "float | None", "float | None"], tuple]
+
+
+def solve_levels(
+    orders: Sequence[object], solve: Solve, upper: int, time_limit: float | None = None
+) -> LabelAnswer | None:
+    """The level loop of a labels model: flow levels F = ``upper``, …, 1, every order at each
+    (``solve(order, F, seconds, cutoff)`` → status, cut groups, cut edges, the solver's bound);
+    the first level with an answer has the optimum once the levels above are proven empty and
+    every order at it is solved. None when no level has an answer (every level empty, or the
+    time ran out first)."""
+    t0 = time.perf_counter()
     solves: list[dict] = []
     unknown_above = False
 
@@ -134,9 +154,7 @@ def solve_visit_labels(
 
     def attempt(level: int, order, budget, cutoff) -> dict:
         t = time.perf_counter()
-        status, walls, cost, bound = _solve_order(
-            visits, order, moves, move_group, groups, level, solver, budget, threads, cutoff
-        )
+        status, walls, cost, bound = solve(order, level, budget, cutoff)
         if status not in ("optimal", "feasible"):
             walls, cost = None, math.inf  # no answer from this solve
         if cutoff is not None and status == "infeasible":
@@ -150,7 +168,7 @@ def solve_visit_labels(
         solves.append(
             {
                 "flow": level,
-                "order": list(order),
+                "order": list(order) if order is not None else None,
                 "status": status,
                 "seconds": time.perf_counter() - t,
             }
@@ -161,15 +179,15 @@ def solve_visit_labels(
         # one order after the other, the shortest tour first (the cheapest walls, as measured),
         # each later one asked only for a better answer than the best so far (cut edges are
         # whole numbers): an order with none is proven so, usually much faster
-        state: dict[tuple, dict] = {}
+        state: dict[int, dict] = {}
         for i, order in enumerate(orders):
             rest = left()
             budget = None if rest is None else rest / (len(orders) - i)
             if budget is not None and budget <= 0.05:
-                state[order] = {"status": "none", "walls": None, "cost": math.inf, "bound": None}
+                state[i] = {"status": "none", "walls": None, "cost": math.inf, "bound": None}
                 continue
             best = min((x["cost"] for x in state.values()), default=math.inf)
-            state[order] = attempt(level, order, budget, None if best == math.inf else best - 1)
+            state[i] = attempt(level, order, budget, None if best == math.inf else best - 1)
         found = [x for x in state.values() if x["walls"] is not None]
         if not found:
             if any(x["status"] != "infeasible" for x in state.values()):

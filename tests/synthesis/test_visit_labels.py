@@ -55,7 +55,7 @@ def test_visit_labels_give_the_exhaustive_optimum_proven_and_certified():
         assert (res.flow, res.n_cuts) == truth, f"seed {seed}"
         assert res.status == "optimal" and res.gap == 0.0
         assert certify_result(pg, res).holds or truth is not None
-        plain = solve_flow(pg, "static", visit_labels=False)
+        plain = solve_flow(pg, "static", labels=False)
         assert (plain.flow, plain.n_cuts) == truth
         by_labels += res.extra.get("method") == "labels"
         # walls both ways (c14): one wall per tied pair of moves, against the plain model
@@ -71,7 +71,7 @@ def test_visit_labels_give_the_exhaustive_optimum_proven_and_certified():
 def _both_ways(pg, labels: bool):
     """MILP-STATIC with walls both ways (c14), by labels or alone; None: no such test."""
     try:
-        return solve_flow(pg, "static", bidirectional=True, visit_labels=labels)
+        return solve_flow(pg, "static", bidirectional=True, labels=labels)
     except Infeasible:
         return None
 
