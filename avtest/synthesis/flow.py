@@ -67,6 +67,7 @@ from avtest.errors import Inconsistent, Infeasible, SynthesisError
 from avtest.synthesis import static_walls
 from avtest.synthesis.cut_decisions import cut_key, physical_move, sys_move_walls
 from avtest.synthesis.milp import new_var as _var
+from avtest.synthesis.milp import resolve_solver
 from avtest.synthesis.milp import run_solver as _run_solver
 from avtest.synthesis.product import ProductGraphs, max_flow
 from avtest.synthesis.static_region import flow_after_i_outside_region
@@ -332,11 +333,12 @@ def solve_flow(
     ``flow_at_most``: a bound on the flow proven by an earlier solve of a less constrained model
     (a loop that only adds constraints: exclusions, nogoods, dead ends); ``levels`` starts there
     instead of proving the levels above empty again.
-    ``labels``: solve over labels of states first where the structure allows — visits to
-    places in any order behind static walls (:mod:`avtest.synthesis.visit_labels`), or a test
-    objective met at one node of G, static or reactive (:mod:`avtest.synthesis.single_entry`):
-    the same optimum, proven where the MILP's bound stays open, else its warm start and a
-    bound; False: the MILP alone.
+    ``labels``: solve over labels first — of the nodes before I for reactive cuts
+    (:mod:`avtest.synthesis.reactive_labels`), of states for static walls where the structure
+    allows (visits to places in any order, :mod:`avtest.synthesis.visit_labels`; a test
+    objective met at one node of G, :mod:`avtest.synthesis.single_entry`): the same optimum,
+    proven where the MILP's bound stays open, else its warm start and a bound; False: the MILP
+    alone.
     Raises Inconsistent (Sec. 4.5) and Infeasible (no cut vector satisfies the constraints, or
     none was found in time; then ``timed_out`` is set on the error).
     """
@@ -596,8 +598,10 @@ def solve_flow(
         answer = _result(
             pg, mode, groups, values, static, bidirectional, weight,
             state_penalty=False, status="feasible", solver_name=name, bound=None,
-            gap=None, model={}, seconds=0.0, raw=name, extra={},
+            gap=None, model={}, seconds=0.0, raw=name, extra={"source": name},
         )  # fmt: skip
+        if name == "labels":  # named by the solver that solved them
+            answer.solver = resolve_solver(solver)
         if heuristic is None or answer.objective > heuristic.objective + 1e-12:
             heuristic = answer
             start = {x.name: v for x, v in zip(d, values)}
@@ -626,8 +630,11 @@ def solve_flow(
     t1 = time.perf_counter()
     if method == "auto":
         method = "levels" if time_limit is None else "direct"
-    if time_limit is not None:  # what the SAT search took is the MILP's no more
-        time_limit = max(time_limit - sat_seconds, 1.0)
+    if time_limit is not None:  # what the SAT search or the labels took is the MILP's no more
+        # but where neither gave an answer, the MILP keeps a quarter of the limit for its own
+        # anytime answer (the labels solve level by level: a level left open has none)
+        least = 0.25 * time_limit if heuristic is None else 1.0
+        time_limit = max(time_limit - sat_seconds, least, 1.0)
     if method == "levels":
         solver_name, (status, bound, gap, raw, values, levels) = _solve_by_levels(
             prob,
@@ -695,20 +702,24 @@ def solve_flow(
 
 
 def _by_labels(pg: ProductGraphs, mode: str, groups, solver: str, time_limit, threads):
-    """The MILP by labels of states where a structure for them applies, else None: visits in any
-    order behind static walls (:mod:`avtest.synthesis.visit_labels`), or a test objective met at
-    one node of G (:mod:`avtest.synthesis.single_entry`)."""
+    """The MILP by labels where they apply, else None: reactive cuts (any structure,
+    :mod:`avtest.synthesis.reactive_labels`); static walls for visits in any order
+    (:mod:`avtest.synthesis.visit_labels`) or for a test objective met at one node of G
+    (:mod:`avtest.synthesis.single_entry`)."""
+    from avtest.synthesis.reactive_labels import solve_reactive_labels
     from avtest.synthesis.single_entry import single_entry_structure, solve_single_entry
     from avtest.synthesis.visit_labels import solve_visit_labels, visit_structure
 
     upper = uncut_max_flow(pg)
-    visits = visit_structure(pg) if mode == "static" else None
+    if mode == "reactive":
+        return solve_reactive_labels(pg, groups, upper, solver, time_limit, threads)
+    visits = visit_structure(pg)
     if visits is not None:
         return solve_visit_labels(pg, visits, groups, upper, solver, time_limit, threads)
     entry = single_entry_structure(pg)
     if entry is None:
         return None
-    return solve_single_entry(pg, entry, mode, groups, upper, solver, time_limit, threads)
+    return solve_single_entry(pg, entry, groups, upper, solver, time_limit, threads)
 
 
 def uncut_max_flow(pg: ProductGraphs) -> int:
@@ -743,8 +754,9 @@ def _kept(
     top = max(bound, start.objective)
     start.status, start.bound, start.seconds = "feasible", top, seconds
     start.gap = _relative_gap(top, start.objective)
-    start.model, start.solver_status = model, f"{raw}; the {start.solver} answer kept"
-    start.extra = extra | {"greedy": start.solver == "greedy", "start": start.solver}
+    source = start.extra.get("source", start.solver)
+    start.model, start.solver_status = model, f"{raw}; the {source} answer kept"
+    start.extra = extra | {"greedy": source == "greedy", "start": source}
     return start
 
 

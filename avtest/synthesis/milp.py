@@ -48,11 +48,8 @@ def make_solver(
     (partial) starting solution it completes or drops."""
     import pulp
 
-    if name not in SOLVERS:
-        raise SynthesisError(f"unknown solver {name!r}: use {', '.join(SOLVERS)}")
-    available = set(pulp.listSolvers(onlyAvailable=True))
-    if name == "auto":
-        name = "highs" if "HiGHS" in available else "cbc"
+    name = resolve_solver(name)
+    available = _available()
     if name == "highs":
         if "HiGHS" not in available:
             raise SynthesisError("solver highs is not available (pip install highspy)")
@@ -74,6 +71,22 @@ def make_solver(
             solver_cls = getattr(pulp, cls)
             return "gurobi", solver_cls(msg=False, timeLimit=time_limit, gapRel=0.0, gapAbs=gap_abs)
     raise SynthesisError("solver gurobi is not installed (gurobipy or gurobi_cl not found)")
+
+
+@functools.cache
+def _available() -> frozenset[str]:
+    import pulp
+
+    return frozenset(pulp.listSolvers(onlyAvailable=True))
+
+
+def resolve_solver(name: str) -> str:
+    """The solver a name stands for: ``auto`` is HiGHS where it is installed, else CBC."""
+    if name not in SOLVERS:
+        raise SynthesisError(f"unknown solver {name!r}: use {', '.join(SOLVERS)}")
+    if name == "auto":
+        return "highs" if "HiGHS" in _available() else "cbc"
+    return name
 
 
 @functools.cache
@@ -153,3 +166,36 @@ def solver_status(prob, solver_name: str) -> tuple[str, float | None, float | No
     if prob.status == pulp.LpStatusOptimal:
         return "optimal", None, 0.0, raw
     return "none", None, None, raw
+
+
+def add_unit_flow(prob, name: str, edges, ks, sources, sinks, value, bounds) -> dict:
+    """A flow of ``value`` on unit-capacity edges ``ks`` (ids into ``edges``) out of the
+    ``sources`` together into the ``sinks`` (no flow into a source or out of a sink, (2.4)),
+    each edge's flow at most every term of ``bounds(k)`` (a number or a variable expression);
+    the flow variables into each sink."""
+    import pulp
+
+    sources, sinks = set(sources), set(sinks)
+    net: dict[int, list] = {}
+    into: dict[int, list] = {}
+    for k in ks:
+        u, v = edges[k]
+        if v in sources or u in sinks or u == v:
+            continue
+        y = new_var(prob, f"{name}{k}", 0, 1)
+        for term in bounds(k):
+            if isinstance(term, (int, float)):
+                if term <= 0:
+                    y.upBound = 0
+                continue
+            prob += y <= term
+        net.setdefault(u, []).append(y)
+        net.setdefault(v, []).append(-y)
+        if v in sinks:
+            into.setdefault(v, []).append(y)
+    prob += pulp.lpSum(y for s in sources for y in net.get(s, ())) == value
+    for node, terms in net.items():
+        if node not in sources and node not in sinks:
+            prob += pulp.lpSum(terms) == 0
+    prob += pulp.lpSum(y for ys in into.values() for y in ys) == value
+    return into

@@ -1,30 +1,25 @@
-"""MILP-STATIC and MILP-REACTIVE where the test objective is met at one node: labels of states.
+"""MILP-STATIC where the test objective is met at one node of G: labels of states.
 
 Where every run meets the test objective (enters I) at one node P of G, at one place p (a visit
 ``F p``, with any system objective: safety terms ``G !a``, reactions ``G(p -> F q)``), and the
 part of G a run passes before it (reachable from S without I, with a path to T) has one node
-per state of the system, the cuts that block every bypass (Thm. 4.4) are those of a *labelling*
-of those states: ℓ(s) = 0 where a run reaches s before p, 1 elsewhere (S at 0, the goals a run
-could reach before p at 1). An open move never raises the label, except the move into p; the
-cuts are exactly the other moves that raise a labelling, and conversely cuts on them block
-every bypass (a run at label 0 can only leave it through p). Every flow path passes P, so the
-flow (Lemma 4.7) is the smaller of the max flow S → P in the label-0 part and the max flow
-P → T after it:
+per state of the system, the walls that block every bypass (Thm. 4.4) are those of a
+*labelling* of those states: ℓ(s) = 0 where a run reaches s before p, 1 elsewhere (S at 0, the
+goals a run could reach before p at 1). An open move never raises the label, except the move
+into p; the walls are exactly the other moves that raise a labelling, and conversely walls on
+them block every bypass (a run at label 0 can only leave it through p). Every flow path passes
+P, so the flow (Lemma 4.7) is the smaller of the max flow S → P in the label-0 part and the max
+flow P → T after it. Walls (MILP-STATIC (4.14), one-way or tied both ways (c14)) stand after p
+too: a flow path after P that enters a label-0 state can only come back through P (a cycle),
+so the flow after P stays on label-1 states (where every state it passes has a label and every
+goal a run could reach there is at label 1; else it is only kept from the walls).
 
-* static walls (MILP-STATIC (4.14), one-way or tied both ways (c14)) stand after p too; a flow
-  path after P that enters a label-0 state can only come back through P (a cycle), so the flow
-  after P stays on label-1 states (where every state it passes has a label and every goal a
-  run could reach there is at label 1; else it is only kept from the walls);
-* reactive cuts (MILP-REACTIVE (4.13)) are needed only before p (after it, a cut only removes
-  flow): the flow after P is G's uncut max flow there, and the system must keep a path from S to
-  its goal under the cuts (c6)–(c8), a unit flow on G_sys that crosses no cut.
-
-So per flow level F: a binary label per state, a cut variable per cut group implied by the
-labels, a flow of F in the label-0 part (and, for static walls, after P), and the fewest cut
-edges Σ |g| d_g, as (4.9) counts them. The same optimum as the MILPs on G (tests/synthesis:
-against exhaustive search and the plain models); the solver branches on where the region the
-test reaches before p ends instead of on cuts, whose relaxation leaves the bound far below
-(15×15 bench instance: the plain model's bound 20 after 60 s, the labels prove 28 in 22 s).
+So per flow level F: a binary label per state, a wall per cut group implied by the labels, a
+flow of F in the label-0 part and one after P, and the fewest cut edges Σ |g| w_g, as (4.9)
+counts them. The same optimum as MILP-STATIC (tests/synthesis: against exhaustive search and
+the plain model); the solver branches on where the region the test reaches before p ends
+instead of on walls (15×15 bench instance: MILP-STATIC's bound 20 after 60 s, the labels prove
+28 cuts in 22 s). Reactive cuts: :mod:`avtest.synthesis.reactive_labels`.
 """
 
 from __future__ import annotations
@@ -32,12 +27,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from avtest.synthesis.cut_decisions import physical_move
-from avtest.synthesis.milp import new_var, run_solver
-from avtest.synthesis.product import ProductGraphs, coreachable, max_flow
+from avtest.synthesis.milp import add_unit_flow, new_var, run_solver
+from avtest.synthesis.product import ProductGraphs, coreachable
 from avtest.synthesis.visit_labels import LabelAnswer, solve_levels
-
-MODES = ("static", "reactive")
 
 
 @dataclass(frozen=True)
@@ -109,26 +101,18 @@ def single_entry_structure(pg: ProductGraphs) -> SingleEntry | None:
 def solve_single_entry(
     pg: ProductGraphs,
     entry: SingleEntry,
-    mode: str,
     groups: Sequence[Sequence[int]],
     upper: int,
     solver: str = "auto",
     time_limit: float | None = None,
     threads: int | None = None,
 ) -> LabelAnswer | None:
-    """MILP-STATIC's or MILP-REACTIVE's optimum by labels (module docstring), flow level by
-    level from ``upper``. ``groups``: the MILP's cut groups (a move without one cannot be
-    cut). None when no labelling was found (every level empty, or the time ran out)."""
-    if mode not in MODES:
-        raise ValueError(f"labels of states are for {' and '.join(MODES)} cuts, not {mode!r}")
-    G = pg.G
-    if mode == "reactive":
-        usable = {k for k, (u, v) in enumerate(G.edges) if u in entry.after and v in entry.after}
-        after_flow = max_flow(len(G.nodes), G.edges, {entry.entry}, set(pg.T), usable)
-        upper = min(upper, after_flow)
+    """MILP-STATIC's optimum by labels (module docstring), flow level by level from ``upper``.
+    ``groups``: MILP-STATIC's cut groups (a move without one cannot be walled). None when no
+    labelling was found (every level empty, or the time ran out)."""
 
     def solve(_order, level: int, budget, cutoff):
-        return _solve_level(pg, entry, mode, groups, level, solver, budget, threads, cutoff)
+        return _solve_level(pg, entry, groups, level, solver, budget, threads, cutoff)
 
     return solve_levels([None], solve, upper, time_limit)
 
@@ -136,7 +120,6 @@ def solve_single_entry(
 def _solve_level(
     pg: ProductGraphs,
     entry: SingleEntry,
-    mode: str,
     groups: Sequence[Sequence[int]],
     flow: int,
     solver: str,
@@ -184,33 +167,27 @@ def _solve_level(
             continue
         prob += w >= rise
     # the flow before I, on label-0 states, from S to P
-    _unit_flow(
+    add_unit_flow(
         prob,
         "f",
         G.edges,
         inner + into,
-        pg.source,
+        {pg.source},
         {P},
         flow,
         lambda k: [1 - x[state[e]] for e in G.edges[k] if e != P] + [1 - wall(k)],
     )
-    if mode == "static":
-        on = [
-            k
-            for k, (u, v) in enumerate(G.edges)
-            if u in after and v in after and u not in T and v != P
-        ]
+    on = [
+        k for k, (u, v) in enumerate(G.edges) if u in after and v in after and u not in T and v != P
+    ]
 
-        def bounds(k: int) -> list:
-            out = [1 - wall(k)]
-            if entry.after_on_labels:
-                out += [x[state[e]] for e in G.edges[k] if e != P]
-            return out
+    def bounds(k: int) -> list:
+        out = [1 - wall(k)]
+        if entry.after_on_labels:
+            out += [x[state[e]] for e in G.edges[k] if e != P]
+        return out
 
-        _unit_flow(prob, "z", G.edges, on, P, set(after) & T, flow, bounds)
-    else:
-        if not _keeps_a_way(prob, pg, entry, x, cut, group_of):
-            return "infeasible", [], 0.0, None
+    add_unit_flow(prob, "z", G.edges, on, {P}, set(after) & T, flow, bounds)
     cost = pulp.lpSum(len(groups[gi]) * d for gi, d in cut.items())
     prob += cost
     if cutoff is not None:
@@ -223,77 +200,3 @@ def _solve_level(
         return status, [], 0.0, bound
     chosen = sorted(gi for gi, d in cut.items() if d.value() > 0.5)
     return status, chosen, float(sum(len(groups[gi]) for gi in chosen)), bound
-
-
-def _unit_flow(prob, name: str, edges, ks: list[int], source: int, sinks: set[int], value, ub):
-    """A flow of ``value`` from ``source`` to ``sinks`` over edges ``ks`` (no flow into the
-    source), each edge's flow at most every term of ``ub(k)``."""
-    import pulp
-
-    net: dict[int, list] = {}
-    for k in ks:
-        u, v = edges[k]
-        if v == source or u in sinks:
-            continue
-        y = new_var(prob, f"{name}{k}", 0, 1)
-        for term in ub(k):
-            if isinstance(term, int):
-                if term <= 0:
-                    y.upBound = 0
-                continue
-            prob += y <= term
-        net.setdefault(u, []).append(y)
-        net.setdefault(v, []).append(-y)
-    for node, terms in net.items():
-        if node == source:
-            prob += pulp.lpSum(terms) == value
-        elif node not in sinks:
-            prob += pulp.lpSum(terms) == 0
-    prob += pulp.lpSum(-y for s in sinks for y in net.get(s, ())) == value
-
-
-def _keeps_a_way(prob, pg: ProductGraphs, entry: SingleEntry, x, cut, group_of) -> bool:
-    """(c6)–(c8) for the history before I, the only one with cuts: from each of its sources on
-    G_sys a path to T_sys that crosses no cut (a unit flow per source); False if a source has
-    none even without cuts. Such a path passes p (else it is a bypass), and where G_sys has one
-    node at p it goes on from there on label-1 states only (a step back to label 0 returns
-    through that node: a cycle), a second unit flow that the solver's relaxation feels."""
-    G, Gs = pg.G, pg.G_sys
-    state = [s for s, _ in Gs.nodes]
-    wall_of: dict[tuple[str, str], object] = {}
-    for k in group_of:
-        if G.edges[k][0] in entry.before and group_of[k] in cut:
-            wall_of[physical_move(pg, G.transition(k))] = cut[group_of[k]]
-    harness = pg.ts.harness
-
-    def crossing(k: int) -> list:
-        a, b = Gs.edges[k]
-        tr = (state[a], state[b])
-        w = wall_of.get(physical_move(pg, tr)) if tr in harness else None
-        return [] if w is None else [1 - w]
-
-    p = G.nodes[entry.entry][0]
-    for i, s in enumerate(pg.S_Gsys.get(entry.history, ())):
-        if s in pg.T_sys:
-            continue
-        reach, stack = {s}, [s]
-        while stack:
-            a = stack.pop()
-            for k in Gs.out[a]:
-                b = Gs.edges[k][1]
-                if b not in reach and b in pg.sys_live:
-                    reach.add(b)
-                    stack.append(b)
-        targets = reach & pg.T_sys
-        if not targets:
-            return False
-        ks = [k for k, (a, b) in enumerate(Gs.edges) if a in reach and b in reach]
-        _unit_flow(prob, f"g{i}_", Gs.edges, ks, s, targets, 1, crossing)
-        at_p = [a for a in reach if state[a] == p]
-        if len(at_p) == 1 and all(state[a] in x for a in reach if state[a] != p):
-
-            def on_labels(k: int) -> list:
-                return crossing(k) + [x[state[a]] for a in Gs.edges[k] if state[a] != p]
-
-            _unit_flow(prob, f"h{i}_", Gs.edges, ks, at_p[0], targets, 1, on_labels)
-    return True

@@ -30,10 +30,13 @@ def _certify(pg, res):
 @pytest.mark.parametrize("solver", ["highs", "cbc"])
 def test_example_4_2_reactive_flow_2_with_4_cuts(solver):
     pg = example_4_2()
-    res = solve_flow(pg, "reactive", solver=solver)
+    res = solve_flow(pg, "reactive", solver=solver, labels=False)  # MILP-REACTIVE itself
     assert (res.status, res.flow, res.n_cuts) == ("optimal", 2, 4)  # Table A.2
     assert res.model["binary"] == 25  # Table A.3
     assert res.solver == solver
+    by_labels = solve_flow(pg, "reactive", solver=solver)  # reactive_labels.py
+    assert (by_labels.status, by_labels.flow, by_labels.n_cuts) == ("optimal", 2, 4)
+    assert by_labels.extra["method"] == "labels"
     cert = _certify(pg, res)
     assert cert.holds and cert.bypass_flow == 0 and cert.max_flow == 2
     # every restriction is a move of the harness out of a node of its history
@@ -167,8 +170,8 @@ def test_levels_prove_the_levels_above_the_optimum_empty():
     """Solved level by level (the default), the answer is the one-shot MILP's, and each flow
     level above it was proven empty before the optimum's level was solved."""
     for pg, mode in ((example_4_2(), "reactive"), (example_4_1(), "static")):
-        direct = solve_flow(pg, mode, method="direct")
-        by_levels = solve_flow(pg, mode)
+        direct = solve_flow(pg, mode, method="direct", labels=False)
+        by_levels = solve_flow(pg, mode, labels=False)
         assert by_levels.extra["method"] == "levels"
         assert (by_levels.status, by_levels.flow, by_levels.n_cuts) == (
             direct.status,

@@ -1,5 +1,5 @@
-"""MILP-STATIC and MILP-REACTIVE by labels of states (single_entry.py) against exhaustive search,
-the plain models and the certificate."""
+"""MILP-STATIC by labels of states (single_entry.py) against exhaustive search, the plain model
+and the certificate; its reactive counterpart (reactive_labels.py) on the same instances."""
 
 from __future__ import annotations
 
@@ -57,6 +57,7 @@ def _instances(mode: str):
 
 @pytest.mark.parametrize("mode", ["static", "reactive"])
 def test_labels_give_the_exhaustive_optimum_proven_and_certified(mode):
+    # reactive: reactive_labels.py on the instances where single_entry.py's structure holds
     cases = _instances(mode)
     assert len(cases) == N_INSTANCES
     answers = by_labels = 0
