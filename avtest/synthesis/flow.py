@@ -559,9 +559,10 @@ def solve_flow(
     sat_seconds = 0.0
     by_labels = None  # the answer by labels of states (visit_labels.py, single_entry.py)
     if plain and labels and (mode == "reactive" or (mode == "static" and undoable)):
+        t_labels = time.perf_counter()
         by_labels = _by_labels(pg, mode, groups, solver, time_limit, threads)
+        sat_seconds = time.perf_counter() - t_labels  # what the labels took the MILP has no more
         if by_labels is not None:
-            sat_seconds = by_labels.seconds  # what the labels took the MILP has no more
             if by_labels.flow_proven:
                 flow_at_most = min(flow_at_most or by_labels.flow, by_labels.flow)
     if plain and mode == "static" and undoable:

@@ -112,10 +112,15 @@ def _highs_with_start():
     return HiGHSWithStart
 
 
-def run_solver(prob, solver: str, time_limit, gap_abs: float, threads, start=None):
-    """Solve prob once: (the solver's name, :func:`solver_status`)."""
+def run_solver(prob, solver: str, time_limit, gap_abs: float, threads, start=None, since=None):
+    """Solve prob once: (the solver's name, :func:`solver_status`). ``since``: the
+    ``time.perf_counter()`` the time limit counts from (building the model included)."""
+    import time
+
     import pulp
 
+    if since is not None and time_limit is not None:
+        time_limit = max(time_limit - (time.perf_counter() - since), 0.5)
     name, solver_obj = make_solver(solver, time_limit, gap_abs, threads, start)
     try:
         with quiet_stdout():

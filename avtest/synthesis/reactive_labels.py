@@ -27,6 +27,7 @@ minute.
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Sequence
 
 from avtest.synthesis.cut_decisions import physical_move
@@ -110,6 +111,8 @@ def _solve_level(
     """One flow level: (status, cut groups, cut edges, the solver's bound on them)."""
     import pulp
 
+    started = time.perf_counter()
+
     G, T, src = pg.G, pg.T, pg.source
     before, in_i = parts
     group_of = {k: gi for gi, g in enumerate(groups) for k in g}
@@ -161,7 +164,7 @@ def _solve_level(
     if cutoff is not None:
         prob += cost <= cutoff
     # cut edges are whole numbers: a bound within 1 of the incumbent proves it
-    _, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads)
+    _, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads, since=started)
     if bound is not None:
         bound = -bound  # solver_status flips the bound back for a maximization
     if status not in ("optimal", "feasible"):

@@ -24,6 +24,7 @@ instead of on walls (15×15 bench instance: MILP-STATIC's bound 20 after 60 s, t
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -130,6 +131,8 @@ def _solve_level(
     """One flow level: (status, cut groups, cut edges, the solver's bound on them)."""
     import pulp
 
+    started = time.perf_counter()
+
     G, T = pg.G, pg.T
     state = [s for s, _ in G.nodes]
     group_of = {k: gi for gi, g in enumerate(groups) for k in g}
@@ -193,7 +196,7 @@ def _solve_level(
     if cutoff is not None:
         prob += cost <= cutoff
     # cut edges are whole numbers: a bound within 1 of the incumbent proves it
-    _, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads)
+    _, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads, since=started)
     if bound is not None:
         bound = -bound  # solver_status flips the bound back for a maximization
     if status not in ("optimal", "feasible"):

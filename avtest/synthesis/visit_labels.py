@@ -241,6 +241,8 @@ def _solve_order(
     ``cutoff``: at most that many cut edges."""
     import pulp
 
+    started = time.perf_counter()
+
     k = len(order)
     prob = pulp.LpProblem("visit_labels", pulp.LpMinimize)
     states = sorted({s for m in moves for s in m} | {visits.start, *order, *visits.goals})
@@ -311,7 +313,7 @@ def _solve_order(
     if cutoff is not None:
         prob += pulp.lpSum(cost) <= cutoff
     # cut edges are whole numbers: a bound within 1 of the incumbent proves it
-    name, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads)
+    name, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads, since=started)
     if bound is not None:
         bound = -bound  # solver_status flips the bound back for a maximization
     if status not in ("optimal", "feasible"):
