@@ -69,7 +69,7 @@ from avtest.synthesis.cut_decisions import cut_key, physical_move, sys_move_wall
 from avtest.synthesis.milp import new_var as _var
 from avtest.synthesis.milp import resolve_solver
 from avtest.synthesis.milp import run_solver as _run_solver
-from avtest.synthesis.product import ProductGraphs, max_flow
+from avtest.synthesis.product import ProductGraphs, max_flow, sys_reach
 from avtest.synthesis.static_region import flow_after_i_outside_region
 
 MODES = ("static", "reactive", "mixed")
@@ -1061,16 +1061,7 @@ def _feasibility(
             continue  # already at the goal
         batches = [[s] for s in sources] if per_source else [sources]
         for bi, batch in enumerate(batches):
-            # the part of G_sys that flow from these sources can use
-            reach = set(batch)
-            stack = list(batch)
-            while stack:
-                x = stack.pop()
-                for k in Gs.out[x]:
-                    y = Gs.edges[k][1]
-                    if y not in reach and y in pg.sys_live:
-                        reach.add(y)
-                        stack.append(y)
+            reach = sys_reach(pg, batch)  # the part of G_sys flow from these sources can use
             cap = len(batch)
             srcset = set(batch)
             ks = [

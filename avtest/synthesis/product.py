@@ -180,6 +180,20 @@ def coreachable(n: int, edges: list[tuple[int, int]], targets: set[int]) -> set[
     return seen
 
 
+def sys_reach(pg: ProductGraphs, sources) -> set[int]:
+    """The nodes of G_sys reachable from the sources through live nodes (``sys_live``)."""
+    Gs = pg.G_sys
+    seen, stack = set(sources), list(sources)
+    while stack:
+        a = stack.pop()
+        for k in Gs.out[a]:
+            b = Gs.edges[k][1]
+            if b not in seen and b in pg.sys_live:
+                seen.add(b)
+                stack.append(b)
+    return seen
+
+
 def _columns(ts: TransitionSystem, auto: Automaton) -> dict[str, int]:
     return {s: auto.column(ts.letter(s)) for s in ts.states}
 

@@ -31,9 +31,9 @@ import time
 from collections.abc import Sequence
 
 from avtest.synthesis.cut_decisions import physical_move
-from avtest.synthesis.milp import add_unit_flow, new_var, run_solver
-from avtest.synthesis.product import ProductGraphs, coreachable, max_flow
-from avtest.synthesis.visit_labels import LabelAnswer, solve_levels
+from avtest.synthesis.milp import add_unit_flow, new_var
+from avtest.synthesis.product import ProductGraphs, coreachable, max_flow, sys_reach
+from avtest.synthesis.visit_labels import LabelAnswer, fewest_cuts, solve_levels
 
 MAX_ENTRIES = 6  # nodes of I entered from before it, for the flow after I without variables
 
@@ -159,18 +159,7 @@ def _solve_level(
             prob += pulp.lpSum(y for v in a for y in into.get(v, ())) <= most
     if not _keeps_a_way(prob, pg, before, x, cut, group_of):
         return "infeasible", [], 0.0, None
-    cost = pulp.lpSum(len(groups[gi]) * d for gi, d in cut.items())
-    prob += cost
-    if cutoff is not None:
-        prob += cost <= cutoff
-    # cut edges are whole numbers: a bound within 1 of the incumbent proves it
-    _, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads, since=started)
-    if bound is not None:
-        bound = -bound  # solver_status flips the bound back for a maximization
-    if status not in ("optimal", "feasible"):
-        return status, [], 0.0, bound
-    chosen = sorted(gi for gi, d in cut.items() if d.value() > 0.5)
-    return status, chosen, float(sum(len(groups[gi]) for gi in chosen)), bound
+    return fewest_cuts(prob, cut, groups, solver, time_limit, threads, cutoff, started)
 
 
 def _keeps_a_way(prob, pg: ProductGraphs, before, x, cut, group_of) -> bool:
@@ -188,7 +177,8 @@ def _keeps_a_way(prob, pg: ProductGraphs, before, x, cut, group_of) -> bool:
         sources = [s for s in pg.S_Gsys.get(q, ()) if s not in pg.T_sys]
         if not sources or pg.components[q][0] in pg.b_sys.accepting:
             continue
-        if not all(_reach(pg, [s]) & pg.T_sys for s in sources):
+        own = {s: sys_reach(pg, [s]) for s in sources}
+        if not all(own[s] & pg.T_sys for s in sources):
             return False  # as MILP-REACTIVE: a history that can be cut keeps its sources live
         wall_of = walls[q]
         if not wall_of:
@@ -213,29 +203,14 @@ def _keeps_a_way(prob, pg: ProductGraphs, before, x, cut, group_of) -> bool:
         def off_label_0(k: int, label=label, crossing=crossing) -> list:
             return crossing(k) + [label[state[a]] for a in Gs.edges[k] if state[a] in label]
 
-        reach = _reach(pg, sources)
+        reach = sys_reach(pg, sources)
         targets = reach & pg.T_sys
         for i, s in enumerate(sources):
-            own = _reach(pg, [s])
-            ks = [k for k, (a, b) in enumerate(Gs.edges) if a in own and b in own]
-            add_unit_flow(prob, f"g{q}_{i}_", Gs.edges, ks, {s}, own & pg.T_sys, 1, crossing)
+            ks = [k for k, (a, b) in enumerate(Gs.edges) if a in own[s] and b in own[s]]
+            add_unit_flow(prob, f"g{q}_{i}_", Gs.edges, ks, {s}, own[s] & pg.T_sys, 1, crossing)
         starts = set(sources) | {a for a in reach if state[a] in leave}
         if starts & targets:
             continue  # a path may end where it leaves q: nothing more to say
         ks = [k for k, (a, b) in enumerate(Gs.edges) if a in reach and b in reach]
         add_unit_flow(prob, f"h{q}_", Gs.edges, ks, starts, targets, 1, off_label_0)
     return True
-
-
-def _reach(pg: ProductGraphs, sources) -> set[int]:
-    """The live nodes of G_sys reachable from the sources."""
-    Gs = pg.G_sys
-    seen, stack = set(sources), list(sources)
-    while stack:
-        a = stack.pop()
-        for k in Gs.out[a]:
-            b = Gs.edges[k][1]
-            if b not in seen and b in pg.sys_live:
-                seen.add(b)
-                stack.append(b)
-    return seen

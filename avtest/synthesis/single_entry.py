@@ -28,21 +28,20 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from avtest.synthesis.milp import add_unit_flow, new_var, run_solver
+from avtest.synthesis.milp import add_unit_flow, new_var
 from avtest.synthesis.product import ProductGraphs, coreachable
-from avtest.synthesis.visit_labels import LabelAnswer, solve_levels
+from avtest.synthesis.visit_labels import LabelAnswer, fewest_cuts, solve_levels
 
 
 @dataclass(frozen=True)
 class SingleEntry:
     """The parts of G a labelling needs: the nodes before I (``before``: one per state), the
-    node P where every run enters I, the nodes after it (``after``), the history of the nodes
-    before I, and whether the flow after P may be kept on label-1 states (module docstring)."""
+    node P where every run enters I, the nodes after it (``after``), and whether the flow after
+    P may be kept on label-1 states (module docstring)."""
 
     before: frozenset[int]
     entry: int
     after: frozenset[int]
-    history: int
     after_on_labels: bool
 
 
@@ -96,7 +95,7 @@ def single_entry_structure(pg: ProductGraphs) -> SingleEntry | None:
     on_labels = all(G.nodes[u][0] in label_states for u in after if u != entry) and all(
         G.nodes[u][0] in goal_states for u in after if u in T
     )
-    return SingleEntry(frozenset(before), entry, frozenset(after), history, on_labels)
+    return SingleEntry(frozenset(before), entry, frozenset(after), on_labels)
 
 
 def solve_single_entry(
@@ -191,15 +190,4 @@ def _solve_level(
         return out
 
     add_unit_flow(prob, "z", G.edges, on, {P}, set(after) & T, flow, bounds)
-    cost = pulp.lpSum(len(groups[gi]) * d for gi, d in cut.items())
-    prob += cost
-    if cutoff is not None:
-        prob += cost <= cutoff
-    # cut edges are whole numbers: a bound within 1 of the incumbent proves it
-    _, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads, since=started)
-    if bound is not None:
-        bound = -bound  # solver_status flips the bound back for a maximization
-    if status not in ("optimal", "feasible"):
-        return status, [], 0.0, bound
-    chosen = sorted(gi for gi, d in cut.items() if d.value() > 0.5)
-    return status, chosen, float(sum(len(groups[gi]) for gi in chosen)), bound
+    return fewest_cuts(prob, cut, groups, solver, time_limit, threads, cutoff, started)

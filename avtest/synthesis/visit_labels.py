@@ -35,7 +35,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from avtest.logic.ltl import And, Finally, Prop, parse
-from avtest.synthesis.milp import new_var, run_solver
+from avtest.synthesis.milp import add_unit_flow, new_var, run_solver
 from avtest.synthesis.product import ProductGraphs
 
 MAX_VISITS = 3  # orders tried: k! (6 for three places)
@@ -268,7 +268,6 @@ def _solve_order(
         if gi not in by_group:
             by_group[gi] = new_var(prob, f"w{gi}", 0, 1)
         wall[m] = by_group[gi]
-    cost = [len(groups[gi]) * w for gi, w in by_group.items()]
     for (u, v), w in wall.items():
         for t in range(1, k + 1):
             if v == order[t - 1]:
@@ -287,37 +286,40 @@ def _solve_order(
     for r in range(k + 1):
         source = visits.start if r == 0 else order[r - 1]
         sinks = {order[r]} if r < k else set(visits.goals)
-        f = {}
-        for u, v in moves:
-            if v == source or u in sinks:
-                continue
-            f[u, v] = y = new_var(prob, f"f{r}_{len(f)}", 0, 1)
-            prob += y <= in_region(r, u)
-            if v not in sinks:
-                prob += y <= in_region(r, v)
-            if not isinstance(wall[u, v], int):
-                prob += y <= 1 - wall[u, v]
-            elif wall[u, v] == 1:  # pragma: no cover - walls are variables or 0
-                y.upBound = 0
-        net: dict[str, list] = {}
-        for (u, v), y in f.items():
-            net.setdefault(u, []).append(y)
-            net.setdefault(v, []).append(-y)
-        for s, terms in net.items():
-            if s == source:
-                prob += pulp.lpSum(terms) == flow
-            elif s not in sinks:
-                prob += pulp.lpSum(terms) == 0
-        prob += pulp.lpSum(-y for s in sinks for y in net.get(s, ())) == flow
-    prob += pulp.lpSum(cost)
+
+        def bounds(i: int, r=r, sinks=sinks) -> list:
+            u, v = moves[i]
+            out = [in_region(r, u), 1 - wall[u, v]]
+            return out if v in sinks else [*out, in_region(r, v)]
+
+        add_unit_flow(prob, f"f{r}_", moves, range(len(moves)), {source}, sinks, flow, bounds)
+    return fewest_cuts(prob, by_group, groups, solver, time_limit, threads, cutoff, started)
+
+
+def fewest_cuts(
+    prob,
+    cuts: dict[int, object],
+    groups: Sequence[Sequence[int]],
+    solver: str,
+    time_limit: float | None,
+    threads: int | None,
+    cutoff: float | None,
+    since: float,
+) -> tuple[str, list[int], float, float | None]:
+    """Solve a labels model for the fewest cut edges Σ |g| d_g ((4.9); ``cuts``: the variable
+    of each cut group), at most ``cutoff`` of them: (status, cut groups, cut edges, the
+    solver's bound on them); the time limit counts from ``since``."""
+    import pulp
+
+    cost = pulp.lpSum(len(groups[gi]) * d for gi, d in cuts.items())
+    prob += cost
     if cutoff is not None:
-        prob += pulp.lpSum(cost) <= cutoff
+        prob += cost <= cutoff
     # cut edges are whole numbers: a bound within 1 of the incumbent proves it
-    name, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads, since=started)
+    _, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads, since=since)
     if bound is not None:
         bound = -bound  # solver_status flips the bound back for a maximization
     if status not in ("optimal", "feasible"):
         return status, [], 0.0, bound
-    chosen = sorted(gi for gi, w in by_group.items() if w.value() > 0.5)
-    edges = float(sum(len(groups[gi]) for gi in chosen))
-    return status, chosen, edges, bound
+    chosen = sorted(gi for gi, d in cuts.items() if d.value() > 0.5)
+    return status, chosen, float(sum(len(groups[gi]) for gi in chosen)), bound
