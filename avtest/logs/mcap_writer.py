@@ -68,10 +68,18 @@ class McapWriter:
         self._new_chunk()
 
     def _new_chunk(self) -> None:
-        self._chunk = bytearray()
+        # the chunk's records as pieces (joined when it is written) and its length so far
+        self._pieces: list[bytes] = []
+        self._chunk_length = 0
         # channel -> its messages in the chunk as flat [time, offset, ...]: the message index,
         # and the source of the chunk's and the file's counts and time range
         self._indexes: dict[int, list[int]] = {}
+
+    def _add_record(self, record: bytes) -> None:
+        self._pieces.append(record)
+        self._chunk_length += len(record)
+        if self._chunk_length > self._chunk_size:
+            self._finish_chunk()
 
     def start(self, profile: str = "", library: str = "") -> None:
         """The magic and the header record."""
@@ -83,8 +91,7 @@ class McapWriter:
         body = struct.pack("<H", schema_id) + _string(name) + _string(encoding)
         record = _record(_SCHEMA, body + struct.pack("<I", len(data)) + data)
         self._schemas.append(record)
-        self._chunk += record
-        self._maybe_finish_chunk()
+        self._add_record(record)
         return schema_id
 
     def register_channel(self, topic: str, message_encoding: str, schema_id: int) -> int:
@@ -93,53 +100,44 @@ class McapWriter:
         body = struct.pack("<HH", channel_id, schema_id) + _string(topic)
         record = _record(_CHANNEL, body + _string(message_encoding) + struct.pack("<I", 0))
         self._channels.append(record)
-        self._chunk += record
-        self._maybe_finish_chunk()
+        self._add_record(record)
         return channel_id
 
     def add_message(
         self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0
     ) -> None:
         """Append one message record to the current chunk."""
-        chunk = self._chunk
         index = self._indexes.get(channel_id)
         if index is None:
             index = self._indexes[channel_id] = []
-        index += (log_time, len(chunk))
-        chunk += _MESSAGE_HEAD.pack(
-            _MESSAGE,
-            _MESSAGE_HEAD_SIZE + len(data),
-            channel_id,
-            sequence,
-            log_time,
-            publish_time,
+        length = self._chunk_length
+        index += (log_time, length)
+        size = _MESSAGE_HEAD_SIZE + len(data)
+        self._pieces += (
+            _MESSAGE_HEAD.pack(_MESSAGE, size, channel_id, sequence, log_time, publish_time),
+            data,
         )
-        chunk += data
-        if len(chunk) > self._chunk_size:
+        self._chunk_length = length = length + 9 + size
+        if length > self._chunk_size:
             self._finish_chunk()
 
     def add_messages(self, channels: list[list[int]], log_time: int, payloads: list[bytes]) -> None:
         """:meth:`add_message` for each ``[channel id, sequence]`` and payload, all at
         ``log_time`` (publish time too), each channel's sequence counted on: the same bytes,
-        one call."""
-        chunk, indexes, pack = self._chunk, self._indexes, _MESSAGE_HEAD.pack
+        one call (a chunk that grows past its size is written after that message, as there)."""
+        pack, limit = _MESSAGE_HEAD.pack, self._chunk_size
         for channel, data in zip(channels, payloads):
-            channel_id = channel[0]
-            index = indexes.get(channel_id)
+            channel_id, length = channel[0], self._chunk_length
+            index = self._indexes.get(channel_id)
             if index is None:
-                index = indexes[channel_id] = []
-            index += (log_time, len(chunk))
-            chunk += pack(
-                _MESSAGE, _MESSAGE_HEAD_SIZE + len(data), channel_id, channel[1], log_time, log_time
-            )
+                index = self._indexes[channel_id] = []
+            index += (log_time, length)
+            size = _MESSAGE_HEAD_SIZE + len(data)
+            self._pieces += (pack(_MESSAGE, size, channel_id, channel[1], log_time, log_time), data)
             channel[1] += 1
-            chunk += data
-        if len(chunk) > self._chunk_size:
-            self._finish_chunk()
-
-    def _maybe_finish_chunk(self) -> None:
-        if len(self._chunk) > self._chunk_size:
-            self._finish_chunk()
+            self._chunk_length = length = length + 9 + size  # opcode, record length, fields
+            if length > limit:
+                self._finish_chunk()
 
     def _finish_chunk(self) -> None:
         """Write the chunk (compressed) and its message indexes; a chunk without messages waits."""
@@ -156,7 +154,7 @@ class McapWriter:
         else:
             self._start_time = min(self._start_time, start)
             self._end_time = max(self._end_time, end)
-        data = bytes(self._chunk)
+        data = b"".join(self._pieces)
         compressed = _compress(data)
         times = struct.pack("<QQ", start, end)
         body = times + struct.pack("<QI", len(data), zlib.crc32(data)) + _string("zstd")

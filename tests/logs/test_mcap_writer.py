@@ -50,6 +50,48 @@ def _play(writer, calls: list[tuple]) -> None:
     writer.finish()
 
 
+def _play_batched(writer: McapWriter, calls: list[tuple]) -> None:
+    """The calls to avtest's writer with each run of messages at one time in one
+    ``add_messages`` (the sequences: each channel's count of messages so far)."""
+    channels: dict[int, list[int]] = {}  # channel -> [id, next sequence], as the run log keeps
+    run: list[tuple] = []
+
+    def flush() -> None:
+        if run:
+            ids = [channels.setdefault(c[1], [c[1], 0]) for c in run]
+            writer.add_messages(ids, run[0][2], [c[3] for c in run])
+            run.clear()
+
+    for call in calls:
+        if call[0] == "message":
+            if run and run[0][2] != call[2]:
+                flush()
+            run.append(call)
+            continue
+        flush()
+        if call[0] == "start":
+            writer.start(profile=call[1], library=call[2])
+        elif call[0] == "schema":
+            writer.register_schema(name=call[1], encoding=call[2], data=call[3])
+        else:
+            writer.register_channel(topic=call[1], message_encoding=call[2], schema_id=call[3])
+    flush()
+    writer.finish()
+
+
+def _counted(calls: list[tuple]) -> list[tuple]:
+    """The calls with each message's sequence its channel's count of messages before it."""
+    counts: dict[int, int] = {}
+    out = []
+    for call in calls:
+        if call[0] == "message":
+            out.append((*call[:4], counts.get(call[1], 0)))
+            counts[call[1]] = out[-1][4] + 1
+        else:
+            out.append(call)
+    return out
+
+
 @pytest.mark.parametrize("chunk_size", [1024 * 1024, 700, 1])
 @pytest.mark.parametrize("seed", range(12))
 def test_same_bytes_as_the_mcap_library(seed, chunk_size):
@@ -61,6 +103,20 @@ def test_same_bytes_as_the_mcap_library(seed, chunk_size):
     ours.seek(0)
     messages = [m.data for _, _, m in make_reader(ours).iter_messages(log_time_order=False)]
     assert messages == [c[3] for c in calls if c[0] == "message"]
+
+
+@pytest.mark.parametrize("chunk_size", [1024 * 1024, 700, 1])
+@pytest.mark.parametrize("seed", range(6))
+def test_batched_messages_are_the_same_bytes(seed, chunk_size):
+    """add_messages writes the bytes the mcap library's Writer writes for the same messages
+    one by one."""
+    calls = _counted(_script(seed))
+    pairs = zip(calls, calls[1:])
+    assert any(a[0] == b[0] == "message" and a[2] == b[2] for a, b in pairs)  # real batches
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    _play_batched(McapWriter(ours, chunk_size=chunk_size), calls)
+    _play(Writer(theirs, chunk_size=chunk_size, compression=CompressionType.ZSTD), calls)
+    assert ours.getvalue() == theirs.getvalue()
 
 
 def test_a_file_without_messages_is_the_same_too():

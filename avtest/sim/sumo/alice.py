@@ -162,10 +162,10 @@ class _Tester:
         return (rising + self.speed * (n - ramp)) * SIM_STEP
 
     def read(self, sim: SumoSession) -> dict | None:
-        return sim.vehicle_state(self.name) if self.name in sim.vehicles() else None
+        return sim.vehicle_state(self.name) if sim.has_vehicle(self.name) else None
 
     def command(self, sim: SumoSession, k: int, go: bool) -> None:
-        if self.name not in sim.vehicles():
+        if not sim.has_vehicle(self.name):
             return
         if go and self.released_at is None:
             self.released_at = k
@@ -277,7 +277,7 @@ class AliceGrounding(SumoGrounding):
         return {"grounding": grounding, "strategy": self.strategy.summary()}
 
     def observe(self, sim: SumoSession, k: int) -> Step | None:
-        if "ego" not in sim.vehicles():
+        if not sim.has_vehicle("ego"):
             return None
         car = sim.vehicle_state("ego")
         car["angle"] = float(sim.ts.vehicle.getAngle("ego"))

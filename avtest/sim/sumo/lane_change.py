@@ -327,7 +327,7 @@ class LaneChangeGrounding(SumoGrounding):
             )
         sim.step()
         for vid in ("ego", *TESTERS):
-            if vid not in sim.vehicles():
+            if not sim.has_vehicle(vid):
                 raise SimulationError(f"SUMO did not insert {vid}")
         for name in TESTERS:  # driven by avtest: no lane changes, no speed checks
             sim.ts.vehicle.setLaneChangeMode(name, 0)
@@ -339,7 +339,7 @@ class LaneChangeGrounding(SumoGrounding):
         return GeometricTrack(self.track)
 
     def observe(self, sim: SumoSession, k: int) -> Step | None:
-        if not all(v in sim.vehicles() for v in ("ego", *TESTERS)):
+        if not all(sim.has_vehicle(v) for v in ("ego", *TESTERS)):
             return None
         ego = sim.vehicle_state("ego")
         states = {n: sim.vehicle_state(n) for n in TESTERS}
@@ -557,7 +557,7 @@ class LaneChangeGrounding(SumoGrounding):
     def _ask_to_merge(self, sim: SumoSession) -> None:
         """SUMO's own driver: once its front is in the merge zone, its lane changes are SUMO's
         again and it is asked to be on the target lane (it merges when its gap rules allow)."""
-        if self.asked_to_merge or "ego" not in sim.vehicles():
+        if self.asked_to_merge or not sim.has_vehicle("ego"):
             return
         if float(sim.ts.vehicle.getLanePosition("ego")) >= ORIGIN:
             sim.ts.vehicle.setLaneChangeMode("ego", SUMO_LANE_CHANGES)

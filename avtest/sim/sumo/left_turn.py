@@ -637,7 +637,7 @@ class LeftTurnGrounding(SumoGrounding):
         }
 
     def observe(self, sim: SumoSession, k: int) -> Step | None:
-        if "ego" not in sim.vehicles():
+        if not sim.has_vehicle("ego"):
             return None
         ego = sim.vehicle_state("ego")
         position = self.sut_start + ego["distance"]
@@ -684,9 +684,9 @@ class LeftTurnGrounding(SumoGrounding):
         for _ in range(self.substeps):
             _steer(sim, self.cells, self.commanded)
             sim.step()
-            if "ego" in sim.vehicles():
+            if sim.has_vehicle("ego"):
                 self.slowest = min(self.slowest, sim.ts.vehicle.getSpeed("ego"))
-            if "car" in sim.vehicles():
+            if sim.has_vehicle("car"):
                 accel = float(sim.ts.vehicle.getAcceleration("car"))
                 low, high = min(low, accel), max(high, accel)
         self.car_accel = (low, high)
@@ -811,7 +811,7 @@ def _options(game: Any, s2: tuple, t: tuple) -> list[tuple]:
 
 
 def _testers(sim: SumoSession) -> dict[str, dict]:
-    if "car" not in sim.vehicles() or "ped" not in sim.persons():
+    if not sim.has_vehicle("car") or not sim.has_person("ped"):
         raise SimulationError(f"a tester left the simulation at {sim.time:.2f} s")
     car = sim.vehicle_state("car")
     ped = sim.person_state("ped")

@@ -206,11 +206,11 @@ class PedestrianGrounding(SumoGrounding):
         return self.cells.geometry
 
     def observe(self, sim: SumoSession, k: int) -> Step | None:
-        if "ego" not in sim.vehicles():
+        if not sim.has_vehicle("ego"):
             return None
         car = sim.vehicle_state("ego")
         position = self.car_start + car["distance"]
-        person = sim.person_state("ped") if "ped" in sim.persons() else None
+        person = sim.person_state("ped") if sim.has_person("ped") else None
         on_crossing = person is not None and person["edge"] == self.cross_edge
         if self.phase == "approach" and person is not None and person["edge"] == self.kerb:
             if _walk_towards(sim, self.kerb_sign * (self.hold_at - person["lane_pos"])):

@@ -201,7 +201,7 @@ class RouteGrounding(SumoGrounding):
         }
 
     def observe(self, sim: SumoSession, k: int) -> Step | None:
-        if "ego" not in sim.vehicles():  # it arrived at the end of its route (the goal)
+        if not sim.has_vehicle("ego"):  # it arrived at the end of its route (the goal)
             return None
         lib = sim.ts
         car = sim.vehicle_state("ego")

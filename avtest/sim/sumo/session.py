@@ -225,6 +225,14 @@ class SumoSession:
     def persons(self) -> tuple[str, ...]:
         return tuple(self.ts.person.getIDList())
 
+    def has_vehicle(self, vid: str) -> bool:
+        """Whether the vehicle is on the network now (departed and not arrived)."""
+        return vid in self.ts.vehicle.getIDList()
+
+    def has_person(self, pid: str) -> bool:
+        """Whether the pedestrian is on the network now."""
+        return pid in self.ts.person.getIDList()
+
     def vehicle_state(self, vid: str) -> dict:
         """Lane, lane position, distance driven, speed, x/y of its front bumper and heading
         (``angle``: SUMO's degrees clockwise from north) of a vehicle."""

@@ -81,7 +81,7 @@ class StopSignGrounding(SumoGrounding):
         }
 
     def observe(self, sim: SumoSession, k: int) -> Step | None:
-        if "ego" not in sim.vehicles():
+        if not sim.has_vehicle("ego"):
             return None
         car = sim.vehicle_state("ego")
         position = self.sut_start + car["distance"]
