@@ -211,7 +211,12 @@ def run_flow_bench(
                 "solve_median": s50,
                 "solve_iqr": [s25, s75],
                 "instances": len(ms),
-                "optimal": sum(m["status"] == "optimal" for m in ms),
+                # proven within the time limit; proven after it (a MILP given extra time
+                # where the labels found nothing) counted apart
+                "optimal": sum(m["status"] == "optimal" and m["seconds"] <= time_limit for m in ms),
+                "optimal_late": sum(
+                    m["status"] == "optimal" and m["seconds"] > time_limit for m in ms
+                ),
                 "capped_with_answer": sum(m["status"] == "feasible" for m in ms),
                 "capped_flow_proven": sum(
                     m["status"] == "feasible" and bool(m.get("flow_proven")) for m in ms
@@ -219,7 +224,10 @@ def run_flow_bench(
                 "capped_no_answer": sum(m["status"] == "none" for m in ms),
                 "infeasible": sum(m["status"] == "infeasible" for m in ms),
                 "certified": sum(bool(m.get("certified")) for m in ms),
-                "optimal_share": (sum(m["status"] == "optimal" for m in ms) / len(ms))
+                "optimal_share": (
+                    sum(m["status"] == "optimal" and m["seconds"] <= time_limit for m in ms)
+                    / len(ms)
+                )
                 if ms
                 else None,
                 "flow_median": statistics.median(flows) if flows else None,
@@ -300,7 +308,8 @@ def run_flow_bench(
                     _capped(m["solve_median"], time_limit),
                     _capped(m["solve_iqr"][0], time_limit),
                     _capped(m["solve_iqr"][1], time_limit),
-                    f"{m['optimal']}/{k}",
+                    f"{m['optimal']}/{k}"
+                    + (f" +{m['optimal_late']} late" if m["optimal_late"] else ""),
                     m["capped_with_answer"],
                     m["capped_flow_proven"],
                     m["capped_no_answer"],
@@ -315,7 +324,8 @@ def run_flow_bench(
         "\nsolve s: model building and every solve, what the user waits for; a time at the "
         "limit (marked >=) is a capped run, counted under capped (an answer, not proven "
         "optimal) or no answer; flow proven: capped answers whose flow the bound proves the "
-        "largest (only the fewest cuts left open); optimal: proven (flow and cuts, gap 0); "
+        "largest (only the fewest cuts left open); optimal: proven (flow and cuts, gap 0) "
+        "within the time limit (+k late: proven only after it); "
         "certified: answers "
         "that pass the graph-search certificate. * thesis: means over its own random grids "
         "(Gurobi, M2 Mac), modelled on, not the same instances."

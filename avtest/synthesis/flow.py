@@ -371,6 +371,25 @@ def solve_flow(
     for gi, g in enumerate(groups):
         for k in g:
             group_of[k] = gi
+    # the time limit counts from here: the labels, building the MILP and solving it
+    deadline = None if time_limit is None else t0 + time_limit
+    live = {q: frozenset(v) for q, v in (keep_live or {}).items() if v}
+    plain = fix_cuts is None and not exclude and not nogoods and not state_penalty and not live
+    by_labels = None  # the answer by labels (reactive_labels, visit_labels, single_entry)
+    if plain and labels and (mode == "reactive" or (mode == "static" and undoable)):
+        # before the MILP is built: an answer the labels prove needs no MILP at all
+        by_labels = _by_labels(pg, mode, groups, solver, _left(deadline), threads)
+        if by_labels is not None and by_labels.proven:
+            answer = _labels_optimum(pg, mode, groups, static, bidirectional, weight, by_labels)
+            if answer is not None:
+                answer.solver = resolve_solver(solver)
+                answer.extra["build_seconds"] = time.perf_counter() - t0 - by_labels.seconds
+                return answer
+        if by_labels is None and deadline is not None:
+            # no answer from the labels: the MILP (built and solved) keeps a quarter of the
+            # limit for its own anytime answer (a level the labels left open has none), past
+            # the limit: such an answer is capped, and says so
+            deadline = max(deadline, time.perf_counter() + 0.25 * time_limit)
 
     prob = pulp.LpProblem("flow_test_synthesis", pulp.LpMaximize)
     d = [_var(prob, f"d{gi}", 0, 1, "Binary") for gi in range(len(groups))]
@@ -514,7 +533,6 @@ def solve_flow(
     # (c6)–(c8) system-perspective feasibility (reactive and mixed settings; static too when
     # the system cannot undo its moves, where Lemma 4.3 does not hold: fuel, one-way roads)
     n_sys_flows = 0
-    live = {q: frozenset(v) for q, v in (keep_live or {}).items() if v}
     reached = _reachability(prob, pg, d, group_of, live) if live and not static_liveness else {}
     n_cont += len(reached)
     if static_liveness:
@@ -555,16 +573,8 @@ def solve_flow(
     heuristic: FlowResult | None = None
     chosen: list[int] | None = None
     start: dict[str, float] = {}
-    plain = fix_cuts is None and not exclude and not nogoods and not state_penalty and not live
-    sat_seconds = 0.0
-    by_labels = None  # the answer by labels of states (visit_labels.py, single_entry.py)
-    if plain and labels and (mode == "reactive" or (mode == "static" and undoable)):
-        t_labels = time.perf_counter()
-        by_labels = _by_labels(pg, mode, groups, solver, time_limit, threads)
-        sat_seconds = time.perf_counter() - t_labels  # what the labels took the MILP has no more
-        if by_labels is not None:
-            if by_labels.flow_proven:
-                flow_at_most = min(flow_at_most or by_labels.flow, by_labels.flow)
+    if by_labels is not None and by_labels.flow_proven:
+        flow_at_most = min(flow_at_most or by_labels.flow, by_labels.flow)
     if plain and mode == "static" and undoable:
         from avtest.synthesis.greedy import greedy_static_cuts
 
@@ -573,7 +583,6 @@ def solve_flow(
         # walls that can trap the system: decided exactly by SAT (static_walls.py), the
         # levels above its answer proven empty
         budget = None if time_limit is None else time_limit / 2
-        t_sat = time.perf_counter()
         try:
             walls_answer = static_walls.search_static_walls(
                 pg, groups, region, budget, bidirectional
@@ -586,7 +595,6 @@ def solve_flow(
                 f"paths of up to {proof.path_bound} moves, is unsatisfiable; "
                 f"{proof.seconds:.1f} s)"
             ) from None
-        sat_seconds = time.perf_counter() - t_sat
         if walls_answer is not None:
             chosen, source = walls_answer.groups, "walls-sat"
             flow_at_most = min(flow_at_most or walls_answer.flow_bound, walls_answer.flow_bound)
@@ -620,22 +628,11 @@ def solve_flow(
         "constraints": n_cons,
         "system_flows": n_sys_flows,
     }
-    if by_labels is not None and by_labels.proven and heuristic.objective >= label_bound - 1e-12:
-        # proven by the labels in both terms: no MILP solve needed
-        heuristic.status, heuristic.bound, heuristic.gap = "optimal", heuristic.objective, 0.0
-        heuristic.seconds, heuristic.model = by_labels.seconds, model
-        heuristic.solver_status = f"labels of states: {len(by_labels.solves)} solves"
-        heuristic.extra = {"build_seconds": build, "weight": weight, "method": "labels"}
-        heuristic.extra["levels"] = by_labels.solves
-        return heuristic
     t1 = time.perf_counter()
     if method == "auto":
         method = "levels" if time_limit is None else "direct"
-    if time_limit is not None:  # what the SAT search or the labels took is the MILP's no more
-        # but where neither gave an answer, the MILP keeps a quarter of the limit for its own
-        # anytime answer (the labels solve level by level: a level left open has none)
-        least = 0.25 * time_limit if heuristic is None else 1.0
-        time_limit = max(time_limit - sat_seconds, least, 1.0)
+    if deadline is not None:  # what the labels, the SAT search and the build took is gone
+        time_limit = max(_left(deadline), 1.0)
     if method == "levels":
         solver_name, (status, bound, gap, raw, values, levels) = _solve_by_levels(
             prob,
@@ -721,6 +718,41 @@ def _by_labels(pg: ProductGraphs, mode: str, groups, solver: str, time_limit, th
     if entry is None:
         return None
     return solve_single_entry(pg, entry, groups, upper, solver, time_limit, threads)
+
+
+def _left(deadline: float | None) -> float | None:
+    """Seconds left until a ``time.perf_counter()`` deadline (None: no limit)."""
+    return None if deadline is None else max(deadline - time.perf_counter(), 0.0)
+
+
+def _labels_optimum(
+    pg: ProductGraphs, mode: str, groups, static, bidirectional: bool, weight: float, by_labels
+) -> FlowResult | None:
+    """The labels' answer where they prove it optimal in both terms of (4.9) (the MILP is not
+    built): its flow and cuts as the graph search counts them, or None if those differ from
+    the labels' (then the MILP decides)."""
+    on = set(by_labels.groups)
+    values = [1.0 if gi in on else 0.0 for gi in range(len(groups))]
+    answer = _result(
+        pg, mode, groups, values, static, bidirectional, weight,
+        state_penalty=False, status="optimal", solver_name="labels", bound=None, gap=0.0,
+        model=_largest_model(by_labels.solves), seconds=by_labels.seconds, raw="labels",
+        extra={},
+    )  # fmt: skip
+    bound = by_labels.flow - weight * by_labels.cuts_at_least
+    if answer.objective < bound - 1e-12:
+        return None
+    answer.bound = answer.objective
+    answer.solver_status = f"labels of states: {len(by_labels.solves)} solves"
+    answer.extra = {"weight": weight, "method": "labels", "levels": by_labels.solves}
+    return answer
+
+
+def _largest_model(solves: list[dict]) -> dict:
+    """The size of the largest model the labels solved (binary and continuous variables,
+    constraints), as a result's ``model``."""
+    sizes = [s["model"] for s in solves if s.get("model")]
+    return max(sizes, key=lambda m: (m["binary"], m["constraints"]), default={"binary": 0})
 
 
 def uncut_max_flow(pg: ProductGraphs) -> int:

@@ -43,9 +43,12 @@ def make_solver(
     gap_abs: float,
     threads: int | None,
     start: Mapping[str, float] | None = None,
+    deadline: float | None = None,
 ):
     """The PuLP solver object; ``start``: values of variables by name, handed to HiGHS as a
-    (partial) starting solution it completes or drops."""
+    (partial) starting solution it completes or drops; ``deadline``: the
+    ``time.perf_counter()`` HiGHS stops at, its time limit set when it starts (after PuLP has
+    handed it the model, which takes seconds on large models)."""
     import pulp
 
     name = resolve_solver(name)
@@ -54,11 +57,12 @@ def make_solver(
         if "HiGHS" not in available:
             raise SynthesisError("solver highs is not available (pip install highspy)")
         kw = {"threads": threads} if threads else {}
-        cls = _highs_with_start() if start else pulp.HiGHS
+        cls = _highs_with_start() if start or deadline is not None else pulp.HiGHS
         solver_obj = cls(
             msg=False, timeLimit=time_limit, gapRel=0.0, gapAbs=gap_abs, random_seed=0, **kw
         )
         solver_obj.start = dict(start or {})
+        solver_obj.deadline = deadline
         return "highs", solver_obj
     if name == "cbc":
         if "PULP_CBC_CMD" not in available:
@@ -92,14 +96,21 @@ def resolve_solver(name: str) -> str:
 @functools.cache
 def _highs_with_start():
     """PuLP's HiGHS interface, handing HiGHS a starting solution (``start``, by variable name)
-    before it runs: PuLP's own ``warmStart`` is for the command-line HiGHS only."""
+    before it runs: PuLP's own ``warmStart`` is for the command-line HiGHS only; and its time
+    limit from ``deadline`` (a ``time.perf_counter()``) as it starts."""
+    import time
+
     import numpy as np
     import pulp
 
     class HiGHSWithStart(pulp.HiGHS):
         start: dict[str, float] = {}
+        deadline: float | None = None
 
         def callSolver(self, lp):
+            if self.deadline is not None:
+                left = max(self.deadline - time.perf_counter(), 0.5)
+                lp.solverModel.setOptionValue("time_limit", float(left))
             index = {v.name: v.index for v in lp.variables()}
             named = sorted((index[n], x) for n, x in self.start.items() if n in index)
             if named:
@@ -114,14 +125,18 @@ def _highs_with_start():
 
 def run_solver(prob, solver: str, time_limit, gap_abs: float, threads, start=None, since=None):
     """Solve prob once: (the solver's name, :func:`solver_status`). ``since``: the
-    ``time.perf_counter()`` the time limit counts from (building the model included)."""
+    ``time.perf_counter()`` the time limit counts from (building the model included; without
+    it, from now); handing the model to HiGHS counts too."""
     import time
 
     import pulp
 
-    if since is not None and time_limit is not None:
-        time_limit = max(time_limit - (time.perf_counter() - since), 0.5)
-    name, solver_obj = make_solver(solver, time_limit, gap_abs, threads, start)
+    deadline = None
+    if time_limit is not None:
+        now = time.perf_counter()
+        deadline = (now if since is None else since) + time_limit
+        time_limit = max(deadline - now, 0.5)
+    name, solver_obj = make_solver(solver, time_limit, gap_abs, threads, start, deadline)
     try:
         with quiet_stdout():
             prob.solve(solver_obj)

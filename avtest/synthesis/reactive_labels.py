@@ -139,7 +139,7 @@ def _solve_level(
             rise, d = x[v] - x[u], cut_of(k)
             if isinstance(rise, int) and isinstance(d, int):
                 if rise > d:
-                    return "infeasible", [], 0.0, None
+                    return "infeasible", [], 0.0, None, None
             else:
                 prob += d >= rise
             used.append(k)
@@ -158,7 +158,7 @@ def _solve_level(
         for a, most in after.items():
             prob += pulp.lpSum(y for v in a for y in into.get(v, ())) <= most
     if not _keeps_a_way(prob, pg, before, x, cut, group_of):
-        return "infeasible", [], 0.0, None
+        return "infeasible", [], 0.0, None, None
     return fewest_cuts(prob, cut, groups, solver, time_limit, threads, cutoff, started)
 
 

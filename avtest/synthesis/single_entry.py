@@ -165,7 +165,7 @@ def _solve_level(
         rise, w = x[state[v]] - x[state[u]], wall(k)
         if isinstance(rise, int) and isinstance(w, int):
             if rise > w:
-                return "infeasible", [], 0.0, None
+                return "infeasible", [], 0.0, None, None
             continue
         prob += w >= rise
     # the flow before I, on label-0 states, from S to P

@@ -141,7 +141,8 @@ def solve_levels(
     orders: Sequence[object], solve: Solve, upper: int, time_limit: float | None = None
 ) -> LabelAnswer | None:
     """The level loop of a labels model: flow levels F = ``upper``, …, 1, every order at each
-    (``solve(order, F, seconds, cutoff)`` → status, cut groups, cut edges, the solver's bound);
+    (``solve(order, F, seconds, cutoff)`` → status, cut groups, cut edges, the solver's bound,
+    the model's size);
     the first level with an answer has the optimum once the levels above are proven empty and
     every order at it is solved. None when no level has an answer (every level empty, or the
     time ran out first)."""
@@ -154,7 +155,7 @@ def solve_levels(
 
     def attempt(level: int, order, budget, cutoff) -> dict:
         t = time.perf_counter()
-        status, walls, cost, bound = solve(order, level, budget, cutoff)
+        status, walls, cost, bound, size = solve(order, level, budget, cutoff)
         if status not in ("optimal", "feasible"):
             walls, cost = None, math.inf  # no answer from this solve
         if cutoff is not None and status == "infeasible":
@@ -171,6 +172,7 @@ def solve_levels(
                 "order": list(order) if order is not None else None,
                 "status": status,
                 "seconds": time.perf_counter() - t,
+                "model": size,  # None: refuted before a model was built
             }
         )
         return {"status": status, "walls": walls, "cost": cost, "bound": bound}
@@ -275,7 +277,7 @@ def _solve_order(
             rise = x[t, v] - x[t, u]
             if isinstance(rise, int) and isinstance(w, int):
                 if rise > w:
-                    return "infeasible", [], 0.0, None
+                    return "infeasible", [], 0.0, None, None
                 continue
             prob += w >= rise
 
@@ -308,18 +310,25 @@ def fewest_cuts(
 ) -> tuple[str, list[int], float, float | None]:
     """Solve a labels model for the fewest cut edges Σ |g| d_g ((4.9); ``cuts``: the variable
     of each cut group), at most ``cutoff`` of them: (status, cut groups, cut edges, the
-    solver's bound on them); the time limit counts from ``since``."""
+    solver's bound on them, the model's size); the time limit counts from ``since``."""
     import pulp
 
     cost = pulp.lpSum(len(groups[gi]) * d for gi, d in cuts.items())
     prob += cost
     if cutoff is not None:
         prob += cost <= cutoff
+    variables = prob.variables()
+    binary = sum(1 for v in variables if v.cat == pulp.LpInteger)
+    size = {
+        "binary": binary,
+        "continuous": len(variables) - binary,
+        "constraints": len(prob.constraints),
+    }
     # cut edges are whole numbers: a bound within 1 of the incumbent proves it
     _, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads, since=since)
     if bound is not None:
         bound = -bound  # solver_status flips the bound back for a maximization
     if status not in ("optimal", "feasible"):
-        return status, [], 0.0, bound
+        return status, [], 0.0, bound, size
     chosen = sorted(gi for gi, d in cuts.items() if d.value() > 0.5)
-    return status, chosen, float(sum(len(groups[gi]) for gi in chosen)), bound
+    return status, chosen, float(sum(len(groups[gi]) for gi in chosen)), bound, size

@@ -17,10 +17,8 @@ def test_proven_answers_are_certified_and_counted(capsys):
             m = row[mode]
             answered = m["instances"] - m["capped_no_answer"] - m["infeasible"]
             assert m["certified"] == answered  # every answer passes the graph search
-            assert (
-                m["optimal"] + m["capped_with_answer"] + m["capped_no_answer"] + m["infeasible"]
-                == m["instances"]
-            )
+            counted = m["optimal"] + m["optimal_late"] + m["capped_with_answer"]
+            assert counted + m["capped_no_answer"] + m["infeasible"] == m["instances"]
             assert 0 <= m["capped_flow_proven"] <= m["capped_with_answer"]
     # 5×5 reachability with one proposition is proven within the limit
     first = out["rows"][0]

@@ -90,9 +90,9 @@ def test_mixed_between_static_and_reactive():
 
 
 def test_per_source_networks_give_the_same_answer():
-    for pg in (example_4_1(), example_4_2()):
-        a = solve_flow(pg, "reactive")
-        b = solve_flow(pg, "reactive", per_source=True)
+    for pg in (example_4_1(), example_4_2()):  # the MILP's own networks (no labels first)
+        a = solve_flow(pg, "reactive", labels=False)
+        b = solve_flow(pg, "reactive", per_source=True, labels=False)
         assert (a.flow, a.n_cuts) == (b.flow, b.n_cuts)
         assert b.model["system_flows"] >= a.model["system_flows"]
 
