@@ -704,13 +704,28 @@ def _by_labels(pg: ProductGraphs, mode: str, groups, solver: str, time_limit, th
     :mod:`avtest.synthesis.reactive_labels`); static walls for visits in any order
     (:mod:`avtest.synthesis.visit_labels`) or for a test objective met at one node of G
     (:mod:`avtest.synthesis.single_entry`)."""
+    from avtest.synthesis.progress_blocks import block_structure, solve_progress_blocks
     from avtest.synthesis.reactive_labels import solve_reactive_labels
     from avtest.synthesis.single_entry import single_entry_structure, solve_single_entry
     from avtest.synthesis.visit_labels import solve_visit_labels, visit_structure
 
     upper = uncut_max_flow(pg)
     if mode == "reactive":
-        return solve_reactive_labels(pg, groups, upper, solver, time_limit, threads)
+        # blocks of the test's progress first (BLOCKS_SHARE of the time), where they apply:
+        # one small model per block; then the labels of all of G for the rest
+        blocks, by_blocks = block_structure(pg), None
+        if blocks is not None and (
+            time_limit is None or max(map(len, blocks.nodes)) <= MAX_BLOCK_NODES
+        ):
+            t = time.perf_counter()
+            budget = None if time_limit is None else time_limit * BLOCKS_SHARE
+            by_blocks = solve_progress_blocks(pg, blocks, groups, upper, solver, budget, threads)
+            if by_blocks is not None and by_blocks.proven:
+                return by_blocks
+            if time_limit is not None:
+                time_limit = max(time_limit - (time.perf_counter() - t), 0.0)
+        joint = solve_reactive_labels(pg, groups, upper, solver, time_limit, threads)
+        return _better_labels(by_blocks, joint, groups)
     visits = visit_structure(pg)
     if visits is not None:
         return solve_visit_labels(pg, visits, groups, upper, solver, time_limit, threads)
@@ -718,6 +733,39 @@ def _by_labels(pg: ProductGraphs, mode: str, groups, solver: str, time_limit, th
     if entry is None:
         return None
     return solve_single_entry(pg, entry, groups, upper, solver, time_limit, threads)
+
+
+# the share of the time limit the blocks of progress get before the labels of all of G
+# (bench flow, F p1 & F p2, 10×10, 60 s: blocks prove instances 0 and 1 in 23 and 29 s, where
+# the joint labels took 34 s and left 1 open; halves left instance 2 at 3/42 where either
+# alone found 3/27)
+BLOCKS_SHARE = 2 / 3
+# under a time limit, blocks of progress only up to this many nodes each: measured, blocks of
+# about 100 nodes (10×10, two visits) solve in 1–12 s each; of 200 (10×10 with reactions, 15×15)
+# in 10–25 s or not within a minute, and then the time they take costs the labels of all of G
+# their answer (10×10 F p2 & F p3 instance 1: 4/26 without them, none with them)
+MAX_BLOCK_NODES = 150
+
+
+def _better_labels(a, b, groups):
+    """Of two labels answers (either may be None) the better — more flow, then fewer cut
+    edges — with what both prove: the flow the largest if either proves it, and the fewest
+    cut edges at that flow the larger of their bounds."""
+    if a is None or b is None:
+        return a or b
+
+    def edges(x) -> int:
+        return sum(len(groups[gi]) for gi in x.groups)
+
+    best, other = sorted((a, b), key=lambda x: (-x.flow, edges(x)))
+    if other.flow == best.flow:
+        # a bound at a flow level holds there, whether or not a larger flow was ruled out
+        flow_proven = best.flow_proven or other.flow_proven
+        at_least = max(best.cuts_at_least, other.cuts_at_least)
+        best.flow_proven, best.cuts_at_least = flow_proven, min(at_least, edges(best))
+        best.proven = flow_proven and best.cuts_at_least == edges(best)
+    best.solves = a.solves + b.solves
+    return best
 
 
 def _left(deadline: float | None) -> float | None:

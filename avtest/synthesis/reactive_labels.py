@@ -33,7 +33,7 @@ from collections.abc import Sequence
 from avtest.synthesis.cut_decisions import physical_move
 from avtest.synthesis.milp import add_unit_flow, new_var
 from avtest.synthesis.product import ProductGraphs, coreachable, max_flow, sys_reach
-from avtest.synthesis.visit_labels import LabelAnswer, fewest_cuts, solve_levels
+from avtest.synthesis.visit_labels import CutVariables, LabelAnswer, fewest_cuts, solve_levels
 
 MAX_ENTRIES = 6  # nodes of I entered from before it, for the flow after I without variables
 
@@ -121,27 +121,16 @@ def _solve_level(
     x: dict[int, object] = {}
     for u in sorted(before):
         x[u] = 0 if u == src else 1 if u in T else new_var(prob, f"x{u}", 0, 1, "Binary")
-    cut: dict[int, object] = {}
-
-    def cut_of(k: int):
-        gi = group_of.get(k)
-        if gi is None:
-            return 0
-        if gi not in cut:
-            cut[gi] = new_var(prob, f"d{gi}", 0, 1)
-        return cut[gi]
+    cuts = CutVariables(prob, group_of)
+    cut, cut_of = cuts.by_group, cuts.of
 
     used = []  # the edges a flow may take
     for k, (u, v) in enumerate(G.edges):
         if u in T or u == v:
             continue
         if u in before and v in before:
-            rise, d = x[v] - x[u], cut_of(k)
-            if isinstance(rise, int) and isinstance(d, int):
-                if rise > d:
-                    return "infeasible", [], 0.0, None, None
-            else:
-                prob += d >= rise
+            if not cuts.at_least(k, x[v] - x[u]):
+                return "infeasible", [], 0.0, None, None
             used.append(k)
         elif (u in before or (u in in_i and after is None)) and v in in_i | T:
             used.append(k)

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 from avtest.synthesis.milp import add_unit_flow, new_var
 from avtest.synthesis.product import ProductGraphs, coreachable
-from avtest.synthesis.visit_labels import LabelAnswer, fewest_cuts, solve_levels
+from avtest.synthesis.visit_labels import CutVariables, LabelAnswer, fewest_cuts, solve_levels
 
 
 @dataclass(frozen=True)
@@ -147,27 +147,16 @@ def _solve_level(
             x[s] = 1
         else:
             x[s] = new_var(prob, f"x{len(x)}", 0, 1, "Binary")
-    cut: dict[int, object] = {}
-
-    def wall(k: int):
-        gi = group_of.get(k)
-        if gi is None:
-            return 0
-        if gi not in cut:
-            cut[gi] = new_var(prob, f"d{gi}", 0, 1)
-        return cut[gi]
+    walls = CutVariables(prob, group_of)
+    cut, wall = walls.by_group, walls.of
 
     # the moves before I: a cut wherever the label rises, but into P
     inner = [k for k, (u, v) in enumerate(G.edges) if u in before and v in before and u not in T]
     into = [k for k, (u, v) in enumerate(G.edges) if u in before and v == P and u not in T]
     for k in inner:
         u, v = G.edges[k]
-        rise, w = x[state[v]] - x[state[u]], wall(k)
-        if isinstance(rise, int) and isinstance(w, int):
-            if rise > w:
-                return "infeasible", [], 0.0, None, None
-            continue
-        prob += w >= rise
+        if not walls.at_least(k, x[state[v]] - x[state[u]]):
+            return "infeasible", [], 0.0, None, None
     # the flow before I, on label-0 states, from S to P
     add_unit_flow(
         prob,

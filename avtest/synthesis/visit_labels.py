@@ -298,6 +298,34 @@ def _solve_order(
     return fewest_cuts(prob, by_group, groups, solver, time_limit, threads, cutoff, started)
 
 
+class CutVariables:
+    """The cut variable d_g ∈ [0, 1] of each cut group of a labels model, made on first use:
+    ``of(k)`` is the variable of edge k's group (0 for an edge no group holds: it cannot be
+    cut), ``by_group`` the variables made (for :func:`fewest_cuts`)."""
+
+    def __init__(self, prob, group_of: dict[int, int]):
+        self.prob, self.group_of = prob, group_of
+        self.by_group: dict[int, object] = {}
+
+    def of(self, k: int):
+        gi = self.group_of.get(k)
+        if gi is None:
+            return 0
+        d = self.by_group.get(gi)
+        if d is None:
+            d = self.by_group[gi] = new_var(self.prob, f"d{gi}", 0, 1)
+        return d
+
+    def at_least(self, k: int, rise) -> bool:
+        """Edge k cut wherever the labelling rises along it (d ≥ ``rise``); False when that is
+        impossible (a rise of 1 between fixed labels on an edge no group holds)."""
+        d = self.of(k)
+        if isinstance(rise, int) and isinstance(d, int):
+            return rise <= d
+        self.prob += d >= rise
+        return True
+
+
 def fewest_cuts(
     prob,
     cuts: dict[int, object],
@@ -322,7 +350,7 @@ def fewest_cuts(
     size = {
         "binary": binary,
         "continuous": len(variables) - binary,
-        "constraints": len(prob.constraints),
+        "constraints": prob.numConstraints(),
     }
     # cut edges are whole numbers: a bound within 1 of the incumbent proves it
     _, (status, bound, _, _) = run_solver(prob, solver, time_limit, 0.99, threads, since=since)

@@ -107,6 +107,31 @@ def _system_feasible(pg, cut: set[int], static_obstacles: set) -> bool:
     return True
 
 
+def small_reactive_instance(seed: int, family: int):
+    """The product graphs of a random grid of ``family`` (instances.py) with a random harness
+    (a move kept with probability 0.8), or None where it has no goal, no I, starts in I or has
+    too many reactive cut variables to enumerate."""
+    import random
+
+    from avtest.synthesis.transition_system import from_grid
+
+    from .instances import FAMILIES, random_grid
+
+    rng = random.Random(seed)
+    text, letters = random_grid(rng, family)
+    ts = from_grid(text, letters)
+    ts = ts.with_harness([m for m in sorted(ts.harness) if rng.random() < 0.8])
+    try:
+        pg = build_product_graphs(ts, *FAMILIES[family])
+    except SpecError:
+        return None
+    if not pg.T or not pg.I or pg.source in pg.I:
+        return None
+    if len(_variables(pg, "reactive", frozenset())) > MAX_VARIABLES:
+        return None
+    return pg
+
+
 def exhaustive(pg, mode, static) -> tuple[int, int] | None:
     """(flow, number of cut edges) of the best valid cut set, None when there is none."""
     groups = _variables(pg, mode, static)

@@ -4,41 +4,27 @@ order, a reaction, a safety term)."""
 
 from __future__ import annotations
 
-import random
-
-from avtest.errors import Infeasible, SpecError
+from avtest.errors import Infeasible
 from avtest.synthesis.certificate import certify_result
 from avtest.synthesis.flow import solve_flow
-from avtest.synthesis.product import build_product_graphs
-from avtest.synthesis.transition_system import from_grid
 
-from .instances import FAMILIES, random_grid
-from .test_exhaustive import MAX_VARIABLES, _variables, exhaustive
+from .instances import FAMILIES
+from .test_exhaustive import exhaustive, small_reactive_instance
 
 PER_FAMILY = 8
 
 
 def _instances():
-    """PER_FAMILY small reactive instances of each family, a random harness, few enough cut
-    variables to enumerate."""
+    """PER_FAMILY small reactive instances of each family (small_reactive_instance)."""
     out, seed = [], 0
     counts = [0] * len(FAMILIES)
     while min(counts) < PER_FAMILY and seed < 20000:
-        rng = random.Random(seed)
         seed += 1
         family = seed % len(FAMILIES)
         if counts[family] >= PER_FAMILY:
             continue
-        text, letters = random_grid(rng, family)
-        ts = from_grid(text, letters)
-        ts = ts.with_harness([m for m in sorted(ts.harness) if rng.random() < 0.8])
-        try:
-            pg = build_product_graphs(ts, *FAMILIES[family])
-        except SpecError:
-            continue
-        if not pg.T or not pg.I or pg.source in pg.I:
-            continue
-        if len(_variables(pg, "reactive", frozenset())) <= MAX_VARIABLES:
+        pg = small_reactive_instance(seed - 1, family)
+        if pg is not None:
             out.append((seed - 1, family, pg))
             counts[family] += 1
     return out

@@ -1,0 +1,444 @@
+"""MILP-REACTIVE by blocks of the test's progress: one small labels model per block.
+
+A reactive cut is one decision per move in one history (4.13). The nodes of G that a run
+passes before I fall into *blocks* by the state of the test's automaton (its progress: for
+``F p1 & F p2``, nothing met, p1 met, p2 met). Where every block but the start's is entered at
+one node (the place whose visit makes that progress), two blocks meet only there:
+
+* the labels of one block (:mod:`avtest.synthesis.reactive_labels`: 0 where a run reaches a
+  node) bind another only through its entry: reached (label 0, then the entered block must
+  keep its runs from T by its own cuts) or not (label 1: every open edge into it from a
+  reached node is cut);
+* a flow (Lemma 4.7) crosses from block to block only at the entries, and into I at its
+  entry nodes, in whole amounts (unit capacities: some max flow is integral);
+* (c6)–(c8) are per history, and a history lies in one block.
+
+So given which entries are reached and the amount of flow over each boundary, the fewest cuts
+are the sum of each block's fewest cuts for them: small labels models, each solved to
+optimality on its own, where the joint model's branch and bound must close all their gaps
+at once. The choices are enumerated: a block reached or not, and the flow's amounts along the
+blocks' order (a DAG: the test's progress never goes back), within Gale's conditions after I
+(:func:`avtest.synthesis.reactive_labels._after_i`). Every answer of MILP-REACTIVE is one
+such choice with an answer of each block's model, and conversely; the best over all choices
+at the highest flow level with any is the optimum (10×10 ``F p1 & F p2``: the joint labels
+model left 3/27 cut edges with a bound of 14 after 60 s).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+from avtest.synthesis.milp import add_unit_flow, new_var
+from avtest.synthesis.product import ProductGraphs
+from avtest.synthesis.reactive_labels import _after_i, _keeps_a_way, _parts
+from avtest.synthesis.visit_labels import CutVariables, LabelAnswer, fewest_cuts
+
+MAX_BLOCKS = 8  # blocks of progress before I (2^(blocks − 1) choices of reached ones)
+# a block model not solved within this share of the time limit ends the search (its answer so
+# far is kept): 10×10 F p2 & F p3 with reactions has block models of 200 nodes that take
+# 10–25 s each, where the labels of all of G find an answer in the time left
+SOLVE_SHARE = 1 / 3
+
+
+@dataclass(frozen=True)
+class Blocks:
+    """The blocks of G before I (block 0 holds S), each later one's entry node, the blocks and
+    the nodes of I each block's edges enter, the goal nodes of each block's histories, and the
+    max flow after I from each set of I's entry nodes (Gale's conditions)."""
+
+    nodes: tuple[frozenset[int], ...]
+    entry: tuple[int | None, ...]
+    into_blocks: tuple[tuple[int, ...], ...]
+    into_i: tuple[tuple[int, ...], ...]
+    goals: tuple[frozenset[int], ...]
+    after: dict[frozenset[int], int]
+
+
+def block_structure(pg: ProductGraphs) -> Blocks | None:
+    """The blocks where the decomposition applies (module docstring), else None: at least two
+    blocks, each but the first entered at one node, in an order the edges never go back on,
+    few nodes of I entered (reactive_labels.MAX_ENTRIES)."""
+    if pg.source in pg.I:
+        return None
+    parts = _parts(pg)
+    before, _ = parts
+    G, T = pg.G, pg.T
+    after = _after_i(pg, parts)
+    if after is None:
+        return None
+
+    def progress(u: int) -> object:
+        return pg.components[pg.history(u)][1]
+
+    keys = sorted({progress(u) for u in before if u not in T}, key=repr)
+    key_of = {k: i for i, k in enumerate(keys)}
+    first = key_of[progress(pg.source)]
+    order = [first] + [i for i in range(len(keys)) if i != first]
+    index = {k: order.index(i) for k, i in key_of.items()}  # block ids, S's block first
+    if not 2 <= len(keys) <= MAX_BLOCKS:
+        return None
+    nodes: list[set[int]] = [set() for _ in keys]
+    goals: list[set[int]] = [set() for _ in keys]
+    for u in before:
+        (goals if u in T else nodes)[index[progress(u)]].add(u)
+    entries: list[set[int]] = [set() for _ in keys]
+    into_blocks: list[set[int]] = [set() for _ in keys]
+    into_i: list[set[int]] = [set() for _ in keys]
+    in_i = parts[1]
+    block_of = {u: b for b, ns in enumerate(nodes) for u in ns}
+    for u, v in G.edges:
+        b = block_of.get(u)
+        if b is None:
+            continue
+        c = block_of.get(v)
+        if c is not None and c != b:
+            entries[c].add(v)
+            into_blocks[b].add(c)
+        elif v in in_i:
+            into_i[b].add(v)
+    if entries[0] or any(len(e) != 1 for e in entries[1:]):
+        return None  # S's block entered again, or a block with several entries
+    if not _acyclic(into_blocks):
+        return None
+    return Blocks(
+        nodes=tuple(frozenset(n) for n in nodes),
+        entry=(None, *(next(iter(e)) for e in entries[1:])),
+        into_blocks=tuple(tuple(sorted(x)) for x in into_blocks),
+        into_i=tuple(tuple(sorted(x)) for x in into_i),
+        goals=tuple(frozenset(g) for g in goals),
+        after=after,
+    )
+
+
+def _acyclic(arcs: Sequence[set[int]]) -> bool:
+    seen: dict[int, int] = {}  # 1: on the stack, 2: done
+
+    def visit(b: int) -> bool:
+        seen[b] = 1
+        for c in arcs[b]:
+            if seen.get(c) == 1 or (c not in seen and not visit(c)):
+                return False
+        seen[b] = 2
+        return True
+
+    return all(b in seen or visit(b) for b in range(len(arcs)))
+
+
+def solve_progress_blocks(
+    pg: ProductGraphs,
+    blocks: Blocks,
+    groups: Sequence[Sequence[int]],
+    upper: int,
+    solver: str = "auto",
+    time_limit: float | None = None,
+    threads: int | None = None,
+) -> LabelAnswer | None:
+    """MILP-REACTIVE's optimum block by block (module docstring), flow level by level from
+    ``upper``. ``groups``: MILP-REACTIVE's cut groups, each within one history. None when a
+    group spans two blocks, or no level was decided before the time ran out."""
+    t0 = time.perf_counter()
+    block_of = {u: b for b, ns in enumerate(blocks.nodes) for u in ns}
+    group_block: dict[int, int] = {}
+    for gi, g in enumerate(groups):
+        owners = {block_of.get(pg.G.edges[k][0]) for k in g} - {None}
+        if len(owners) > 1:
+            return None
+        if owners:
+            group_block[gi] = owners.pop()
+    solves: list[dict] = []
+    exact: dict[tuple, tuple[str, list[int], float]] = {}  # optimal or infeasible
+    lower: dict[tuple, float] = {}  # proven lower bounds on a block's cut edges
+    tried: set[tuple] = set()  # the least and most flows asked for first, once each
+
+    def left() -> float | None:
+        if time_limit is None:
+            return None
+        if given_up:
+            return 0.0
+        return time_limit - (time.perf_counter() - t0)
+
+    given_up: list[bool] = []  # a block model went unsolved in its share: stop asking
+
+    def limit() -> float | None:
+        rest = left()
+        return None if rest is None else min(rest, SOLVE_SHARE * time_limit)
+
+    def evaluate(key: tuple, cutoff: float | None, level: int) -> tuple[str, list[int], float]:
+        """A block's fewest cut edges for one choice: ("optimal", groups, edges),
+        ("infeasible", …), ("above", [], bound: more than ``cutoff``) or ("undecided", [],
+        bound)."""
+        if key in exact:
+            return exact[key]
+        rest = left()
+        if rest is not None and rest <= 0.05:
+            return "undecided", [], lower.get(key, 0.0)
+        # a block's fewest cuts never fall as its flows grow (an answer for more flow is one
+        # for less): answers for less flow bound it from below, for more from above
+        b, inflow, outs, unreached = key
+        bound, above = lower.get(key, 0.0), None
+        for other, (status, chosen, edges) in exact.items():
+            if other[0] != b or other[3] != unreached or other == key:
+                continue
+            if all(o[2] <= k[2] for o, k in zip(other[2], outs)):
+                if status == "infeasible":
+                    exact[key] = exact[other]
+                    return exact[key]
+                bound = max(bound, edges)
+            elif status == "optimal" and all(o[2] >= k[2] for o, k in zip(other[2], outs)):
+                if above is None or edges < above[2]:
+                    above = (status, chosen, edges)
+        if above is not None and above[2] <= bound:
+            exact[key] = above
+            return above
+        if above is not None and (cutoff is None or above[2] - 1 < cutoff):
+            cutoff = above[2] - 1  # only a better answer than the larger flow's is news
+        if cutoff is not None and bound > cutoff:
+            if above is not None and above[2] - 1 == cutoff:
+                exact[key] = above
+                return above
+            return "above", [], bound
+        if inflow > 0 and b != 0:  # the least flow first: a bound for every other
+            zero = (b, 0, tuple((kind, at, 0) for kind, at, _ in outs), unreached)
+            top = (b, level, tuple((kind, at, level) for kind, at, _ in outs), unreached)
+            ends = [zero] + ([top] if len(outs) == 1 and inflow < level else [])
+            for end in ends:  # and the most: equal ends settle every flow between
+                if end not in exact and end not in tried:
+                    tried.add(end)
+                    evaluate(end, None, level)
+                    return evaluate(key, cutoff if above is None else None, level)
+        if bound > 0 and (cutoff is None or bound <= cutoff):
+            # an answer at the bound is the best: asking for one is often quicker
+            status, chosen, edges, _, size = _block_model(
+                pg, blocks, b, inflow, outs, unreached, groups, group_block, solver, limit(),
+                threads, bound,
+            )  # fmt: skip
+            if status not in ("optimal", "infeasible"):
+                given_up.append(True)
+                return "undecided", [], bound
+            if status == "optimal":
+                exact[key] = (status, chosen, edges)
+                return exact[key]
+            if status == "infeasible":
+                lower[key] = bound = bound + 1
+                if cutoff is not None and bound > cutoff:
+                    return "above", [], bound
+        rest = left()
+        if rest is not None and rest <= 0.05:
+            return "undecided", [], bound
+        t = time.perf_counter()
+        status, chosen, edges, solver_bound, size = _block_model(
+            pg, blocks, b, inflow, outs, unreached, groups, group_block, solver, limit(),
+            threads, cutoff,
+        )  # fmt: skip
+        solves.append(
+            {
+                "flow": level,
+                "order": [b, inflow, [list(o) for o in outs], sorted(unreached)],
+                "status": status if cutoff is None or status != "infeasible" else "no better",
+                "seconds": time.perf_counter() - t,
+                "model": size,
+            }
+        )
+        if status == "optimal" or (status == "infeasible" and cutoff is None):
+            exact[key] = (status, chosen, edges)
+            return exact[key]
+        if status == "infeasible":  # none with at most cutoff cut edges
+            lower[key] = max(bound, cutoff + 1)
+            if above is not None and above[2] <= lower[key]:
+                exact[key] = above  # the larger flow's answer is the best
+                return above
+            return "above", [], lower[key]
+        if solver_bound is not None:
+            lower[key] = max(bound, math.ceil(solver_bound - 1e-6))
+        given_up.append(True)
+        return "undecided", [], lower.get(key, bound)
+
+    for level in range(upper, 0, -1):
+        best: tuple[float, list[int]] | None = None
+        undecided = False
+        for reached, plan in _choices(blocks, level):
+            keys = [
+                (b, inflow, outs, frozenset(c for c in blocks.into_blocks[b] if c not in reached))
+                for b, inflow, outs in plan
+            ]
+            if any(exact.get(key, ("",))[0] == "infeasible" for key in keys):
+                continue
+            # the cheapest choice first: known costs and bounds of its blocks
+            value = {k: exact[k][2] if k in exact else lower.get(k, 0.0) for k in keys}
+            open_ = False
+            for key in sorted(keys, key=lambda k: k in exact, reverse=True):
+                total = sum(value.values())
+                if best is not None and total >= best[0]:
+                    break
+                if key in exact:
+                    continue
+                cutoff = None if best is None else best[0] - 1 - (total - value[key])
+                status, _, amount = evaluate(key, cutoff, level)
+                if status == "infeasible":
+                    value[key] = math.inf
+                    break
+                value[key] = amount
+                open_ |= status == "undecided"
+            total = sum(value.values())
+            if total == math.inf or (best is not None and total >= best[0]):
+                continue  # a block without an answer, or no better than the best so far
+            if open_ or any(k not in exact for k in keys):
+                undecided = True
+                continue
+            best = (total, [gi for k in keys for gi in exact[k][1]])
+        if best is not None:
+            return LabelAnswer(
+                groups=sorted(best[1]),
+                flow=level,
+                proven=not undecided,
+                flow_proven=True,
+                cuts_at_least=0 if undecided else int(round(best[0])),
+                seconds=time.perf_counter() - t0,
+                solves=solves,
+            )
+        if undecided:
+            return None  # a level neither refuted nor solved
+    return None
+
+
+def _choices(blocks: Blocks, level: int) -> Iterator[tuple[frozenset[int], list[tuple]]]:
+    """Every choice of reached blocks and whole flow amounts (module docstring): (the reached
+    blocks, per reached block its inflow and its outflow per boundary — the blocks it enters,
+    then the nodes of I — in the blocks' order), within Gale's conditions after I."""
+    later = range(1, len(blocks.nodes))
+    order = _topological(blocks.into_blocks)
+    for r in range(len(blocks.nodes) - 1, -1, -1):
+        for subset in itertools.combinations(later, r):
+            reached = frozenset((0, *subset))
+            yield from _flows(blocks, order, reached, level)
+
+
+def _flows(blocks: Blocks, order: list[int], reached: frozenset[int], level: int):
+    def spread(i: int, inflow: dict[int, int], into_i: dict[int, int], plan: list):
+        if i == len(order):
+            if all(sum(into_i.get(v, 0) for v in a) <= most for a, most in blocks.after.items()):
+                yield reached, list(plan)
+            return
+        b = order[i]
+        if b not in reached:
+            if inflow.get(b, 0) == 0:
+                yield from spread(i + 1, inflow, into_i, plan)
+            return
+        amount = level if b == 0 else inflow.get(b, 0)
+        targets = [c for c in blocks.into_blocks[b] if c in reached]
+        ends = list(targets) + list(blocks.into_i[b])
+        for split in _compositions(amount, len(ends)):
+            outs = dict(zip(ends, split))
+            inflow2 = dict(inflow)
+            for c in targets:
+                inflow2[c] = inflow2.get(c, 0) + outs[c]
+            into_i2 = dict(into_i)
+            for v in blocks.into_i[b]:
+                into_i2[v] = into_i2.get(v, 0) + outs[v]
+            boundary = tuple(
+                [("block", c, outs[c]) for c in targets]
+                + [("node", v, outs[v]) for v in blocks.into_i[b]]
+            )
+            yield from spread(i + 1, inflow2, into_i2, [*plan, (b, amount, boundary)])
+
+    yield from spread(0, {}, {}, [])
+
+
+def _compositions(total: int, parts: int) -> Iterator[tuple[int, ...]]:
+    """Every way to write ``total`` as ``parts`` whole numbers ≥ 0 (none for no parts but 0)."""
+    if parts == 0:
+        if total == 0:
+            yield ()
+        return
+    if parts == 1:
+        yield (total,)
+        return
+    for first in range(total, -1, -1):
+        for rest in _compositions(total - first, parts - 1):
+            yield (first, *rest)
+
+
+def _topological(arcs: Sequence[tuple[int, ...]]) -> list[int]:
+    order: list[int] = []
+    seen: set[int] = set()
+
+    def visit(b: int) -> None:
+        seen.add(b)
+        for c in arcs[b]:
+            if c not in seen:
+                visit(c)
+        order.append(b)
+
+    for b in range(len(arcs)):
+        if b not in seen:
+            visit(b)
+    return order[::-1]
+
+
+def _block_model(
+    pg: ProductGraphs,
+    blocks: Blocks,
+    b: int,
+    inflow: int,
+    boundary: tuple,
+    unreached: frozenset[int],
+    groups: Sequence[Sequence[int]],
+    group_block: dict[int, int],
+    solver: str,
+    time_limit: float | None,
+    threads: int | None,
+    cutoff: float | None = None,
+) -> tuple:
+    """Block b's labels model: its entry (S for block 0) reached, its goals and the entries of
+    ``unreached`` blocks at label 1, ``inflow`` from the entry split as ``boundary`` says (per
+    entered block or node of I, its amount), at most ``cutoff`` cut edges; (status, cut
+    groups, cut edges, bound, size)."""
+    import pulp
+
+    started = time.perf_counter()
+    G = pg.G
+    nodes = blocks.nodes[b]
+    source = pg.source if b == 0 else blocks.entry[b]
+    # label 1: the entries of unreached blocks, and the goals (T outside I: entering one
+    # before I is a bypass)
+    walled = {blocks.entry[c] for c in unreached} | {v for v in pg.T if v not in pg.I}
+    amounts: dict[int, int] = {}  # the flow's amount into each boundary node it enters
+    for kind, where, amount in boundary:
+        if amount > 0:
+            amounts[blocks.entry[where] if kind == "block" else where] = amount
+    prob = pulp.LpProblem("progress_block", pulp.LpMinimize)
+    x: dict[int, object] = {
+        u: 0 if u == source else new_var(prob, f"x{u}", 0, 1, "Binary") for u in sorted(nodes)
+    }
+    group_of = {k: gi for gi, g in enumerate(groups) if group_block.get(gi) == b for k in g}
+    cuts = CutVariables(prob, group_of)
+    cut, cut_of = cuts.by_group, cuts.of
+
+    used = []
+    for k, (u, v) in enumerate(G.edges):
+        if u not in nodes or u == v:
+            continue
+        if v in nodes or v in walled:
+            if not cuts.at_least(k, (x[v] if v in nodes else 1) - x[u]):
+                return "infeasible", [], 0.0, None, None
+            if v in nodes:
+                used.append(k)
+        elif v in amounts:
+            used.append(k)
+
+    def flow_bounds(k: int) -> list:
+        u, v = G.edges[k]
+        return [1 - x[w] for w in (u, v) if w in x] + [1 - cut_of(k)]
+
+    if inflow > 0:
+        into = add_unit_flow(prob, "f", G.edges, used, {source}, set(amounts), inflow, flow_bounds)
+        for v, amount in amounts.items():
+            prob += pulp.lpSum(into.get(v, ())) == amount
+    labels = {**x, **{g: 1 for g in blocks.goals[b]}}
+    if not _keeps_a_way(prob, pg, frozenset(labels), labels, cut, group_of):
+        return "infeasible", [], 0.0, None, None
+    return fewest_cuts(prob, cut, groups, solver, time_limit, threads, cutoff, started)

@@ -1,0 +1,128 @@
+"""MILP-REACTIVE block by block (progress_blocks.py) against exhaustive search and the
+certificate, on the two-visit families of instances.py where every later block has one entry."""
+
+from __future__ import annotations
+
+import itertools
+import random
+
+from avtest.synthesis.certificate import certify_result
+from avtest.synthesis.flow import _better_labels, cut_groups, solve_flow, uncut_max_flow
+from avtest.synthesis.product import build_product_graphs
+from avtest.synthesis.progress_blocks import (
+    _compositions,
+    block_structure,
+    solve_progress_blocks,
+)
+from avtest.synthesis.transition_system import from_grid
+from avtest.synthesis.visit_labels import LabelAnswer
+
+from .test_exhaustive import exhaustive, small_reactive_instance
+
+WANTED = 12
+
+
+def _instances():
+    """Small reactive two-visit instances (any order, in order; small_reactive_instance): the
+    first WANTED with block structure."""
+    found, seed = [], 0
+    while len(found) < WANTED and seed < 20000:
+        seed += 1
+        family = 1 + seed % 2  # "F I & F J", "F(I & F J)"
+        pg = small_reactive_instance(seed - 1, family)
+        blocks = None if pg is None else block_structure(pg)
+        if blocks is not None:
+            found.append((seed - 1, family, pg, blocks))
+    return found
+
+
+def test_blocks_give_the_exhaustive_optimum_proven():
+    cases = _instances()
+    assert len(cases) == WANTED
+    answers = 0
+    for seed, family, pg, blocks in cases:
+        assert len(blocks.nodes) >= 2 and blocks.entry[0] is None
+        truth = exhaustive(pg, "reactive", frozenset())
+        groups = cut_groups(pg, "reactive", frozenset(), False)
+        answer = solve_progress_blocks(pg, blocks, groups, uncut_max_flow(pg))
+        if truth is None:
+            assert answer is None, f"seed {seed}: blocks found {answer}, the search none"
+            continue
+        assert answer is not None, f"seed {seed}: the search found {truth}, blocks none"
+        edges = sum(len(groups[gi]) for gi in answer.groups)
+        assert (answer.flow, edges) == truth, f"seed {seed} (family {family})"
+        assert answer.proven and answer.flow_proven and answer.cuts_at_least == edges
+        res = solve_flow(pg, "reactive")  # through the blocks first
+        assert (res.flow, res.n_cuts) == truth and res.status == "optimal"
+        assert certify_result(pg, res).holds, f"seed {seed}"
+        answers += 1
+    assert answers >= WANTED // 2
+
+
+def test_where_the_blocks_apply():
+    letters = {"i": ["I"], "j": ["J"]}
+    one_visit = build_product_graphs(from_grid("S..\n.i.\n..T", letters), "F goal", "F I")
+    assert block_structure(one_visit) is None  # a single block before I
+    two = build_product_graphs(from_grid("S.j\n.i.\n..T", letters), "F goal", "F I & F J")
+    blocks = block_structure(two)
+    assert blocks is not None and len(blocks.nodes) == 3  # none met, I met, J met
+    assert blocks.into_blocks[0] == (1, 2) and blocks.into_blocks[1:] == ((), ())
+    # J on two cells: its block is entered at two nodes
+    twice = build_product_graphs(from_grid("S.j\n.i.\nj.T", letters), "F goal", "F I & F J")
+    assert block_structure(twice) is None
+
+
+def test_compositions_are_every_split():
+    for total, parts in itertools.product(range(5), range(4)):
+        got = list(_compositions(total, parts))
+        brute = [c for c in itertools.product(range(total + 1), repeat=parts) if sum(c) == total]
+        assert sorted(got) == sorted(brute) and len(set(got)) == len(got)
+
+
+def _answer(groups, flow, proven, flow_proven, at_least):
+    return LabelAnswer(groups, flow, proven, flow_proven, at_least, 0.0, [])
+
+
+def test_the_better_of_two_answers_keeps_both_bounds():
+    groups = [[0], [1, 2], [3], [4, 5, 6]]
+    blocks = _answer([0, 1], 2, False, True, 0)  # 3 edges, flow proven, no bound on cuts
+    joint = _answer([3, 0, 2], 2, False, False, 3)  # 5 edges, bound 3
+    best = _better_labels(blocks, joint, groups)
+    assert best.groups == [0, 1] and best.flow_proven and best.proven  # 3 edges ≥ bound 3
+    more_flow = _answer([3], 3, False, False, 0)
+    assert _better_labels(_answer([0], 2, True, True, 1), more_flow, groups).flow == 3
+    assert _better_labels(None, joint, groups) is joint
+
+
+def _open_grids(count: int):
+    """Open 5×5 grids with S, a goal and two places: the bench's two-visit family at
+    a size the plain MILP proves (every block reached or not, several flow splits)."""
+    from avtest.bench.flow import random_layout
+
+    rng, found = random.Random(7), []
+    while len(found) < count:
+        n = 5
+        text, labels = random_layout(n, ["p1", "p2"], rng)
+        pg = build_product_graphs(from_grid(text, cell_labels=labels), "F goal", "F p1 & F p2")
+        blocks = block_structure(pg)
+        if pg.T and pg.I and blocks is not None:
+            found.append((text, pg, blocks))
+    return found
+
+
+def test_blocks_agree_with_the_plain_model_on_open_grids():
+    choices = 0
+    for text, pg, blocks in _open_grids(5):
+        groups = cut_groups(pg, "reactive", frozenset(), False)
+        answer = solve_progress_blocks(pg, blocks, groups, uncut_max_flow(pg))
+        plain = solve_flow(pg, "reactive", labels=False)
+        assert plain.status == "optimal"
+        edges = sum(len(groups[gi]) for gi in answer.groups)
+        assert (answer.flow, edges) == (plain.flow, plain.n_cuts), text
+        assert answer.proven
+        # the search met unreached blocks and cutoffs, not only the first choice
+        orders = [s["order"] for s in answer.solves]
+        choices += any(o[3] for o in orders) and any(
+            s["status"] == "no better" for s in answer.solves
+        )
+    assert choices >= 1
