@@ -18,7 +18,7 @@ are the sum of each block's fewest cuts for them: small labels models, each solv
 optimality on its own, where the joint model's branch and bound must close all their gaps
 at once. The choices are enumerated: a block reached or not, and the flow's amounts along the
 blocks' order (a DAG: the test's progress never goes back), within Gale's conditions after I
-(:func:`avtest.synthesis.reactive_labels._after_i`). Every answer of MILP-REACTIVE is one
+(:func:`avtest.synthesis.reactive_labels.gale_capacities`). Every answer of MILP-REACTIVE is one
 such choice with an answer of each block's model, and conversely; the best over all choices
 at the highest flow level with any is the optimum (10×10 ``F p1 & F p2``: the joint labels
 model left 3/27 cut edges with a bound of 14 after 60 s).
@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 from avtest.synthesis.milp import add_unit_flow, new_var
 from avtest.synthesis.product import ProductGraphs
-from avtest.synthesis.reactive_labels import _after_i, _keeps_a_way, _parts
+from avtest.synthesis.reactive_labels import gale_capacities, keeps_a_way, nodes_before_i
 from avtest.synthesis.visit_labels import CutVariables, LabelAnswer, fewest_cuts
 
 MAX_BLOCKS = 8  # blocks of progress before I (2^(blocks − 1) choices of reached ones)
@@ -64,10 +64,10 @@ def block_structure(pg: ProductGraphs) -> Blocks | None:
     few nodes of I entered (reactive_labels.MAX_ENTRIES)."""
     if pg.source in pg.I:
         return None
-    parts = _parts(pg)
+    parts = nodes_before_i(pg)
     before, _ = parts
     G, T = pg.G, pg.T
-    after = _after_i(pg, parts)
+    after = gale_capacities(pg, parts)
     if after is None:
         return None
 
@@ -439,6 +439,6 @@ def _block_model(
         for v, amount in amounts.items():
             prob += pulp.lpSum(into.get(v, ())) == amount
     labels = {**x, **{g: 1 for g in blocks.goals[b]}}
-    if not _keeps_a_way(prob, pg, frozenset(labels), labels, cut, group_of):
+    if not keeps_a_way(prob, pg, frozenset(labels), labels, cut, group_of):
         return "infeasible", [], 0.0, None, None
     return fewest_cuts(prob, cut, groups, solver, time_limit, threads, cutoff, started)

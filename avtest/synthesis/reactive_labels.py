@@ -52,8 +52,8 @@ def solve_reactive_labels(
     empty, or the time ran out)."""
     if pg.source in pg.I:
         return None
-    parts = _parts(pg)
-    after = _after_i(pg, parts)
+    parts = nodes_before_i(pg)
+    after = gale_capacities(pg, parts)
 
     def solve(_order, level: int, budget, cutoff):
         return _solve_level(pg, parts, after, groups, level, solver, budget, threads, cutoff)
@@ -61,7 +61,7 @@ def solve_reactive_labels(
     return solve_levels([None], solve, upper, time_limit)
 
 
-def _parts(pg: ProductGraphs) -> tuple[frozenset[int], frozenset[int]]:
+def nodes_before_i(pg: ProductGraphs) -> tuple[frozenset[int], frozenset[int]]:
     """The nodes before I (reachable from S without I, with a path to T; goals included as
     ends) and the nodes of I with a path to T."""
     G, I, T = pg.G, pg.I, pg.T  # noqa: E741 (the thesis's names)
@@ -79,7 +79,7 @@ def _parts(pg: ProductGraphs) -> tuple[frozenset[int], frozenset[int]]:
     return frozenset(before), frozenset(u for u in I if u in live)
 
 
-def _after_i(pg: ProductGraphs, parts) -> dict[frozenset[int], int] | None:
+def gale_capacities(pg: ProductGraphs, parts) -> dict[frozenset[int], int] | None:
     """Where few nodes of I are entered from before it: for each set A of them the max flow
     A → T after I, uncut (no cut stands there). Flows into them can go on to T exactly when
     each set A takes in at most that (Gale's theorem: the max-flow min-cut theorem with
@@ -141,17 +141,17 @@ def _solve_level(
 
     if after is None:  # the flow after I on its own variables
         add_unit_flow(prob, "f", G.edges, used, {src}, T, flow, flow_bounds)
-    else:  # into the nodes of I, within what goes on from each set of them (_after_i)
+    else:  # into the nodes of I, within what goes on from each set of them (gale_capacities)
         entries = set().union(*after) if after else set()
         into = add_unit_flow(prob, "f", G.edges, used, {src}, entries | T, flow, flow_bounds)
         for a, most in after.items():
             prob += pulp.lpSum(y for v in a for y in into.get(v, ())) <= most
-    if not _keeps_a_way(prob, pg, before, x, cut, group_of):
+    if not keeps_a_way(prob, pg, before, x, cut, group_of):
         return "infeasible", [], 0.0, None, None
     return fewest_cuts(prob, cut, groups, solver, time_limit, threads, cutoff, started)
 
 
-def _keeps_a_way(prob, pg: ProductGraphs, before, x, cut, group_of) -> bool:
+def keeps_a_way(prob, pg: ProductGraphs, before, x, cut, group_of) -> bool:
     """(c6)–(c8) for each history with cuts, and their consequence on labels (module
     docstring); False if a source has no path to T_sys even without cuts."""
     G, Gs = pg.G, pg.G_sys
