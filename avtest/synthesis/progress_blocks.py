@@ -38,10 +38,6 @@ from avtest.synthesis.reactive_labels import gale_capacities, keeps_a_way, nodes
 from avtest.synthesis.visit_labels import CutVariables, LabelAnswer, fewest_cuts
 
 MAX_BLOCKS = 8  # blocks of progress before I (2^(blocks − 1) choices of reached ones)
-# a block model not solved within this share of the time limit ends the search (its answer so
-# far is kept): 10×10 F p2 & F p3 with reactions has block models of 200 nodes that take
-# 10–25 s each, where the labels of all of G find an answer in the time left
-SOLVE_SHARE = 1 / 3
 
 
 @dataclass(frozen=True)
@@ -161,11 +157,7 @@ def solve_progress_blocks(
             return 0.0
         return time_limit - (time.perf_counter() - t0)
 
-    given_up: list[bool] = []  # a block model went unsolved in its share: stop asking
-
-    def limit() -> float | None:
-        rest = left()
-        return None if rest is None else min(rest, SOLVE_SHARE * time_limit)
+    given_up: list[bool] = []  # a block model went unsolved in the time left: stop asking
 
     def evaluate(key: tuple, cutoff: float | None, level: int) -> tuple[str, list[int], float]:
         """A block's fewest cut edges for one choice: ("optimal", groups, edges),
@@ -213,7 +205,7 @@ def solve_progress_blocks(
         if bound > 0 and (cutoff is None or bound <= cutoff):
             # an answer at the bound is the best: asking for one is often quicker
             status, chosen, edges, _, size = _block_model(
-                pg, blocks, b, inflow, outs, unreached, groups, group_block, solver, limit(),
+                pg, blocks, b, inflow, outs, unreached, groups, group_block, solver, left(),
                 threads, bound,
             )  # fmt: skip
             if status not in ("optimal", "infeasible"):
@@ -231,7 +223,7 @@ def solve_progress_blocks(
             return "undecided", [], bound
         t = time.perf_counter()
         status, chosen, edges, solver_bound, size = _block_model(
-            pg, blocks, b, inflow, outs, unreached, groups, group_block, solver, limit(),
+            pg, blocks, b, inflow, outs, unreached, groups, group_block, solver, left(),
             threads, cutoff,
         )  # fmt: skip
         solves.append(
