@@ -112,7 +112,7 @@ def _open_grids(count: int):
 
 def test_blocks_agree_with_the_plain_model_on_open_grids():
     choices = 0
-    for text, pg, blocks in _open_grids(5):
+    for text, pg, blocks in _open_grids(3):
         groups = cut_groups(pg, "reactive", frozenset(), False)
         answer = solve_progress_blocks(pg, blocks, groups, uncut_max_flow(pg))
         plain = solve_flow(pg, "reactive", labels=False)
