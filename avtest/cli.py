@@ -103,6 +103,7 @@ _BENCH_OPTIONS = {
 }
 _SUITE_DEFAULTS = {
     "campaign": {"repeats": 3},
+    "sim": {"repeats": 15},  # a pair of runs takes 0.2–0.4 s; fewer medians swing by 0.3
     "thesis": {"time_limit": 120.0},
     "search": {"repeats": 10},
 }

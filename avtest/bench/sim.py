@@ -119,11 +119,12 @@ def crossing_place(net_dir: Path) -> Place:
 
 
 def _scene(net_dir: Path, name: str, setup: Setup | None, repeats: int, advance) -> dict:
-    """Medians of the avtest and the bare run of one scene, interleaved over seeds 1, 2, …,
+    """Medians of the avtest and the bare run of one scene and of their ratio per seed,
+    interleaved over seeds 1, 2, …,
     each avtest run after an untimed one of the same seed: the tester strategy's synthesis for
     the seed's scenario and the first imports are one-off costs (cached), not stepping costs
     (measured: 650 and 240 ms for the first two runs, 19 ms after)."""
-    avtest_times, bare_times, steps = [], [], 0
+    avtest_times, bare_times, ratios, steps = [], [], [], 0
     clocks: list[dict[str, float]] = []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(1, repeats + 1):
@@ -133,8 +134,13 @@ def _scene(net_dir: Path, name: str, setup: Setup | None, repeats: int, advance)
             clocks.append(clock)
             advance()
             bare_times.append(_bare_run(net_dir, seed, steps, setup))
+            ratios.append(seconds / bare_times[-1])
             advance()
     a, b = statistics.median(avtest_times), statistics.median(bare_times)
+    # the ratio of each avtest run to the bare run right after it, the median over the seeds:
+    # the machine's speed drifts between runs (bare runs of one scene measured 850–1600 µs per
+    # step in one session), a pair sees the same speed
+    ratio = statistics.median(ratios)
     return {
         "scene": name,
         "discrete_steps": steps,
@@ -152,8 +158,9 @@ def _scene(net_dir: Path, name: str, setup: Setup | None, repeats: int, advance)
                 "us_per_step": 1e6 * b / steps,
             },
         ],
-        "ratio": a / b,
-        "overhead": a / b - 1,
+        "ratio": ratio,
+        "ratio_range": [min(ratios), max(ratios)],
+        "overhead": ratio - 1,
         "overhead_us_per_step": 1e6 * (a - b) / steps,
         # where an avtest run's time goes (medians over the runs), beside the bare run's
         "parts_us_per_step": {
@@ -226,9 +233,11 @@ def run_sim_bench(repeats: int = 5, as_json: bool = False) -> int:
     print()
     for s in scenes:
         verdict = "within" if s["overhead"] <= TARGET_OVERHEAD else "above"
+        low, high = s["ratio_range"]
         print(
-            f"{s['scene']}: avtest / bare = {s['ratio']:.2f} (overhead {100 * s['overhead']:.0f} %, "
-            f"{s['overhead_us_per_step']:.0f} µs per discrete step; {verdict} the "
-            f"{100 * TARGET_OVERHEAD:.0f} % goal)"
+            f"{s['scene']}: avtest / bare = {s['ratio']:.2f}, the median of each run's ratio to "
+            f"the bare run after it ({low:.2f}–{high:.2f}; overhead {100 * s['overhead']:.0f} %, "
+            f"{s['overhead_us_per_step']:.0f} µs per discrete step of the median runs; "
+            f"{verdict} the {100 * TARGET_OVERHEAD:.0f} % goal)"
         )
     return 0

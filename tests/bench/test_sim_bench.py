@@ -17,6 +17,10 @@ def test_json_has_both_scenes(capsys):
     assert out["rows"] == out["scenes"][0]["rows"] and out["discrete_steps"] > 0
     for scene in out["scenes"]:
         assert scene["ratio"] > 0 and "overhead_us_per_step" in scene
+        low, high = scene["ratio_range"]  # one repeat: the one pair's ratio
+        assert low == high == scene["ratio"]
+        first = scene["rows"]
+        assert abs(scene["ratio"] - first[0]["seconds"] / first[1]["seconds"]) < 1e-9
         assert all(r["us_per_step"] > 0 for r in scene["rows"])
         parts = scene["parts_us_per_step"]
         assert set(parts) == {"simulator", "observe", "sut", "log", "other"}
