@@ -29,7 +29,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 from avtest.synthesis.milp import add_unit_flow, new_var
@@ -98,7 +98,7 @@ def block_structure(pg: ProductGraphs) -> Blocks | None:
             into_i[b].add(v)
     if entries[0] or any(len(e) != 1 for e in entries[1:]):
         return None  # S's block entered again, or a block with several entries
-    if not _acyclic(into_blocks):
+    if _topological(into_blocks) is None:
         return None
     return Blocks(
         nodes=tuple(frozenset(n) for n in nodes),
@@ -108,20 +108,6 @@ def block_structure(pg: ProductGraphs) -> Blocks | None:
         goals=tuple(frozenset(g) for g in goals),
         after=after,
     )
-
-
-def _acyclic(arcs: Sequence[set[int]]) -> bool:
-    seen: dict[int, int] = {}  # 1: on the stack, 2: done
-
-    def visit(b: int) -> bool:
-        seen[b] = 1
-        for c in arcs[b]:
-            if seen.get(c) == 1 or (c not in seen and not visit(c)):
-                return False
-        seen[b] = 2
-        return True
-
-    return all(b in seen or visit(b) for b in range(len(arcs)))
 
 
 def solve_progress_blocks(
@@ -188,10 +174,7 @@ def solve_progress_blocks(
             return above
         if above is not None and (cutoff is None or above[2] - 1 < cutoff):
             cutoff = above[2] - 1  # only a better answer than the larger flow's is news
-        if cutoff is not None and bound > cutoff:
-            if above is not None and above[2] - 1 == cutoff:
-                exact[key] = above
-                return above
+        if cutoff is not None and bound > cutoff:  # (above > bound: answered just before)
             return "above", [], bound
         if inflow > 0 and b != 0:  # the least flow first: a bound for every other
             zero = (b, 0, tuple((kind, at, 0) for kind, at, _ in outs), unreached)
@@ -354,20 +337,22 @@ def _compositions(total: int, parts: int) -> Iterator[tuple[int, ...]]:
             yield (first, *rest)
 
 
-def _topological(arcs: Sequence[tuple[int, ...]]) -> list[int]:
+def _topological(arcs: Sequence[Iterable[int]]) -> list[int] | None:
+    """The blocks in an order every arc goes forward in; None when the arcs have a cycle."""
     order: list[int] = []
-    seen: set[int] = set()
+    state: dict[int, int] = {}  # 1: on the stack, 2: done
 
-    def visit(b: int) -> None:
-        seen.add(b)
+    def visit(b: int) -> bool:
+        state[b] = 1
         for c in arcs[b]:
-            if c not in seen:
-                visit(c)
+            if state.get(c) == 1 or (c not in state and not visit(c)):
+                return False
+        state[b] = 2
         order.append(b)
+        return True
 
-    for b in range(len(arcs)):
-        if b not in seen:
-            visit(b)
+    if not all(b in state or visit(b) for b in range(len(arcs))):
+        return None
     return order[::-1]
 
 
