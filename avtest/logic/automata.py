@@ -490,6 +490,7 @@ class _Builder:
         self.aps = aps
         bit = {ap: i for i, ap in enumerate(aps)}
         self.prog = Progression(bit.__getitem__)
+        self._progressions: dict[tuple, tuple[list, np.ndarray]] = {}
         structure = _split(formula, text)
         self.leaves: list[_Leaf] = []
         self.clauses = _structure_dnf(structure, self.leaves)
@@ -593,6 +594,60 @@ class _Builder:
         counters = [None if c is None else self._advance(ci, c, new) for ci, c in enumerate(cnt)]
         return self.canonical(new, counters)
 
+    def successors(
+        self, state: tuple, care: int, letters: np.ndarray
+    ) -> tuple[list[tuple], np.ndarray]:
+        """:meth:`successor` of the state at each of the ``letters`` (the distinct letters of
+        the alphabet restricted to the state's ``care`` bits): the distinct successors, in the
+        order of the first letter that reaches each, and for each letter the index of its own.
+        Each residual is progressed once per value of the bits it cares about (once per
+        automaton: a residual recurs in many states), and the successor state is built once per
+        distinct combination of those progressions (a state of a conjunction of many residuals
+        has far fewer successors than letters)."""
+        if len(state) == 1:
+            return [state], np.zeros(len(letters), dtype=np.intp)
+        res, cnt = state
+        live = [i for i, r in enumerate(res) if r is not None]
+        if not live:
+            return [self.successor(state, 0)], np.zeros(len(letters), dtype=np.intp)
+        progressed = [self._progressed(res[i], care, letters) for i in live]
+        key = np.zeros(len(letters), dtype=np.int64)
+        for outcomes, ids in progressed:  # the combination's id, kept dense letter by letter
+            _, key = np.unique(key * len(outcomes) + ids, return_inverse=True)
+            key = key.reshape(-1)
+        _, first, which = np.unique(key, return_index=True, return_inverse=True)
+        order = np.argsort(first, kind="stable")
+        rank = np.empty(len(order), dtype=np.intp)
+        rank[order] = np.arange(len(order))
+        targets = []
+        for j in first[order].tolist():
+            new: list = [None] * len(res)
+            for i, (outcomes, ids) in zip(live, progressed):
+                new[i] = outcomes[ids[j]]
+            counters = [
+                None if c is None else self._advance(ci, c, new) for ci, c in enumerate(cnt)
+            ]
+            targets.append(self.canonical(new, counters))
+        return targets, rank[which.reshape(-1)]
+
+    def _progressed(self, residual, care: int, letters: np.ndarray) -> tuple[list, np.ndarray]:
+        """The residual's distinct progressions at the letters of a state with ``care`` bits,
+        and for each letter the index of its own."""
+        key = (residual, care)
+        out = self._progressions.get(key)
+        if out is None:
+            prog = self.prog
+            part, which = np.unique(letters & prog.dnf_care(residual), return_inverse=True)
+            outcomes: dict = {}  # equal progressions share an index
+            ids = [
+                outcomes.setdefault(prog.after(residual, m), len(outcomes)) for m in part.tolist()
+            ]
+            out = self._progressions[key] = (
+                list(outcomes),
+                np.asarray(ids, dtype=np.int64)[which.reshape(-1)],
+            )
+        return out
+
     def name(self, state: tuple) -> str:
         if state == ("T",):
             return "true"
@@ -640,15 +695,15 @@ def _explore(builder: _Builder, masks: np.ndarray) -> tuple[list[tuple], np.ndar
         s = queue.popleft()
         care = builder.care(s)
         sub, inverse = np.unique(masks & care, return_inverse=True)
-        succ_ids = np.empty(len(sub), dtype=np.int32)
-        for j, m in enumerate(sub.tolist()):
-            t = builder.successor(s, m)
+        targets, which = builder.successors(s, care, sub)
+        succ_ids = np.empty(len(targets), dtype=np.int32)
+        for j, t in enumerate(targets):  # new states numbered as the letters first reach them
             if t not in index:
                 index[t] = len(states)
                 states.append(t)
                 queue.append(t)
             succ_ids[j] = index[t]
-        rows.append(succ_ids[inverse.reshape(-1)])
+        rows.append(succ_ids[which][inverse.reshape(-1)])
     return states, np.vstack(rows)
 
 

@@ -151,7 +151,8 @@ class Progression:
         self._care: dict[Formula, int] = {}
         self._dnf_care: dict[DNF, int] = {}
         self._memo: dict[tuple[DNF, int], DNF] = {}
-        self._atom_memo: dict[tuple[Formula, int], DNF] = {}
+        # per atom: its care bits and its progressions by the letter's bits it cares about
+        self._atom_memo: dict[Formula, tuple[int, dict[int, DNF]]] = {}
 
     def care(self, f: Formula) -> int:
         """Bits of the current letter that after(f, ·) depends on."""
@@ -189,23 +190,48 @@ class Progression:
         if out is None:
             out = DNF_FALSE
             for clause in d:
-                part = DNF_TRUE
-                for a in clause:
-                    part = dnf_and(part, self._after_atom(a, letter))
-                    if not part:
+                part = self._after_clause(clause, letter)
+                if part:
+                    out = dnf_or(out, part)
+                    if out == DNF_TRUE:
                         break
-                out = dnf_or(out, part)
-                if out == DNF_TRUE:
-                    break
             self._memo[key] = out
         return out
 
+    def _after_clause(self, clause: Clause, letter: int) -> DNF:
+        """The conjunction of the clause's atoms' progressions: the atoms that progress to one
+        clause are joined at once (one consistency check), the others conjoined after (the
+        same residual as conjoining them one by one: the normal form does not depend on the
+        order)."""
+        single: list[Clause] = []
+        several: list[DNF] = []
+        for a in clause:
+            r = self._after_atom(a, letter)
+            if not r:
+                return DNF_FALSE
+            if len(r) == 1:
+                if r != DNF_TRUE:
+                    single.extend(r)
+            else:
+                several.append(r)
+        joined = frozenset().union(*single) if single else frozenset()
+        if not _consistent(joined):
+            return DNF_FALSE
+        part = frozenset({joined})
+        for r in several:
+            part = dnf_and(part, r)
+            if not part:
+                break
+        return part
+
     def _after_atom(self, a: Formula, letter: int) -> DNF:
-        key = (a, letter & self.care(a))
-        out = self._atom_memo.get(key)
+        entry = self._atom_memo.get(a)
+        if entry is None:
+            entry = self._atom_memo[a] = (self.care(a), {})
+        care, known = entry
+        out = known.get(letter & care)
         if out is None:
-            out = self._after_formula(a, letter)
-            self._atom_memo[key] = out
+            out = known[letter & care] = self._after_formula(a, letter)
         return out
 
     def _after_formula(self, f: Formula, letter: int) -> DNF:

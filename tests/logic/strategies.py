@@ -125,9 +125,15 @@ def fragment(max_leaves: int = 4) -> st.SearchStrategy[Formula]:
     )
 
 
+_STEPS = 2 ** len(PROPS) * len(X_VALUES)
+
+
 def _step(draw) -> dict:
-    step = {p: draw(st.booleans()) for p in PROPS}
-    step[VARIABLE] = draw(st.sampled_from(X_VALUES))
+    """One valuation, drawn as one number (one draw instead of four; it shrinks to all false
+    and the first value of x, as the four draws did)."""
+    code = draw(st.integers(0, _STEPS - 1))
+    step = {p: bool(code >> i & 1) for i, p in enumerate(PROPS)}
+    step[VARIABLE] = X_VALUES[code >> len(PROPS)]
     return step
 
 

@@ -96,6 +96,37 @@ def test_automaton_agrees_with_semantics(formula, words):
         assert aut.accepts_lasso(prefix, loop) == evaluate_lasso(formula, prefix, loop)
 
 
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@given(fragment(max_leaves=6))
+def test_successors_of_a_state_are_its_successor_at_each_letter(formula):
+    """The exploration's successors (each residual progressed once per value of its care bits,
+    states built once per combination) against progressing the state letter by letter."""
+    from collections import deque
+
+    from avtest.logic.automata import _Builder
+    from avtest.logic.ltl import atoms, nnf
+
+    f = formula
+    builder = _Builder(nnf(f), atoms(f), str(f), False)
+    letters = np.arange(1 << len(atoms(f)), dtype=np.int64)
+    start = builder.initial()
+    seen, queue = {start}, deque([start])
+    while queue and len(seen) < 200:
+        state = queue.popleft()
+        care = builder.care(state)
+        distinct = np.unique(letters & care)
+        targets, which = builder.successors(state, care, distinct)
+        expected = [builder.successor(state, int(m)) for m in distinct]
+        assert [targets[j] for j in which] == expected
+        # new states are met in the order the letters first reach them (the numbering of the
+        # letter-by-letter exploration; two combinations may make one state)
+        assert list(dict.fromkeys(targets)) == list(dict.fromkeys(expected))
+        for t in targets:
+            if t not in seen:
+                seen.add(t)
+                queue.append(t)
+
+
 @settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
 @given(fragment(), st.lists(lasso(), min_size=3, max_size=3))
 def test_reduction_keeps_language_and_is_a_fixpoint(formula, words):
