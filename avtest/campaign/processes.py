@@ -23,6 +23,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator
 from multiprocessing.connection import wait
 from pathlib import Path
@@ -133,19 +134,29 @@ def _child(send, task: tuple, cwd: str, environ: dict) -> None:
     """A run's own process: its record, or the user's error, sent back to the campaign."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the campaign handles Ctrl-C
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if hasattr(signal, "pthread_sigmask"):  # a process spawned while _start held them back
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     _die_with_parent()
     os.chdir(cwd)
     os.environ.clear()
     os.environ.update(environ)
     campaign, planned_run, n, folder = task
     try:
-        send.send(("ok", execute_run(campaign, planned_run, n, folder)))
+        _tell(send, ("ok", execute_run(campaign, planned_run, n, folder)))
     except AvtestError as e:  # a misbehaving policy: the campaign stops, as a usage error
-        send.send(("usage", e.one_line()))
+        _tell(send, ("usage", e.one_line()))
     except BaseException as e:  # broke outside the run's own error handling
-        send.send(("broken", reason_of(e)))
+        _tell(send, ("broken", reason_of(e)))
     finally:
         send.close()
+
+
+def _tell(send, message: tuple) -> None:
+    """Send a run's outcome to the campaign; nothing when the campaign has closed its end (it
+    was interrupted and kept only its finished runs: nobody is listening, and a traceback on
+    the shared stderr would come after the campaign's last line)."""
+    with contextlib.suppress(BrokenPipeError):
+        send.send(message)
 
 
 def reason_of(e: BaseException) -> str:
@@ -177,6 +188,10 @@ def run_in_processes(
     killed it; a user's error (a misbehaving policy) stops the campaign as a SpecError. On any
     exit (an interrupt too) every process still running is killed."""
     context = _context()
+    if context.get_start_method() == "forkserver":  # started now, with no signal held back
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
     pending = list(range(len(planned)))[::-1]
     running: dict[int, tuple] = {}
     where = (os.getcwd(), dict(os.environ))
@@ -200,10 +215,23 @@ def run_in_processes(
 
 
 def _start(context, task: tuple, where: tuple) -> tuple:
+    """A run's process, started and known to :func:`kill_children` before an interrupt can
+    stop the campaign (SIGINT and SIGTERM wait until then: one that came while the fork
+    server forked the process would otherwise leave it running, unknown)."""
     receive, send = context.Pipe(duplex=False)
     process = context.Process(target=_child, args=(send, task, *where), daemon=True)
-    process.start()
-    _LIVE.add(process)
+    blocked = {signal.SIGINT, signal.SIGTERM}
+    masked = threading.current_thread() is threading.main_thread() and hasattr(
+        signal, "pthread_sigmask"
+    )
+    if masked:
+        signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+    try:
+        process.start()
+        _LIVE.add(process)
+    finally:
+        if masked:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, blocked)
     send.close()
     return process, receive
 

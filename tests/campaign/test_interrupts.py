@@ -233,3 +233,19 @@ def test_exit_status_gates_ci_and_strict_counts_inconclusive(tmp_path, capsys):
     lines = [x for x in out.splitlines() if not x.startswith("results: ")]  # a path
     assert all(len(line) <= 100 for line in lines), out
     assert "violated its guarantee" in out and "blamed" not in out.splitlines()[0]
+
+
+def test_a_run_process_whose_campaign_closed_its_pipe_ends_without_a_traceback():
+    """A run that finishes after an interrupted campaign closed its end has nobody to tell: its
+    process ends quietly (a BrokenPipeError traceback came after the campaign's last line)."""
+    import multiprocessing
+
+    from avtest.campaign.processes import _tell
+
+    receive, send = multiprocessing.Pipe(duplex=False)
+    receive.close()
+    _tell(send, ("ok", {"verdict": "pass"}))  # raised BrokenPipeError before
+    send.close()
+    receive, send = multiprocessing.Pipe(duplex=False)
+    _tell(send, ("ok", {"verdict": "pass"}))
+    assert receive.recv() == ("ok", {"verdict": "pass"})
