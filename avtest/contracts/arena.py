@@ -20,9 +20,10 @@ import functools
 import itertools
 import sys
 from collections import deque
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+
+import numpy as np
 
 from avtest.diskcache import DiskCache, module_files, source_version
 from avtest.errors import SpecError
@@ -40,9 +41,6 @@ from avtest.logic.ltl import (
     parse,
     subformulas,
 )
-
-if TYPE_CHECKING:
-    import networkx as nx
 
 __all__ = ["Arena", "Domain", "IntRange", "Enum", "Boolean", "Lasso", "Verdict"]
 
@@ -383,114 +381,176 @@ def _lasso_search(
     letters: list[dict],
     arena: tuple[list[list[int]], list[int]] | None,
 ) -> Lasso | None:
-    """Accepting lasso of Büchi(pa) ∧ co-Büchi(na) over the letters (and the arena graph)."""
-    col_p = [pa.column(v) for v in letters]
-    col_n = [na.column(v) for v in letters]
-    acc_sets, acc_n = pa.acceptance, na.accepting
-    # nodes: (arena letter or -1, qp, qn); edges labeled by the letter read
+    """Accepting lasso of Büchi(pa) ∧ co-Büchi(na) over the letters (and the arena graph).
+
+    The product's nodes (arena state or -1, state of pa, state of na) are numbered in
+    breadth-first order from the start; the lasso's loop lies in a strongly connected part of
+    the nodes where na does not accept (the first, in that order, that meets every acceptance
+    set of pa), its prefix is the breadth-first path to the loop's first node."""
+    col_p = np.array([pa.column(v) for v in letters], dtype=np.intp)
+    col_n = np.array([na.column(v) for v in letters], dtype=np.intp)
     if arena is None:
         # every valuation may follow every valuation: the letter need not be part of the node
         distinct: dict[tuple[int, int], int] = {}
-        for i, (a, b) in enumerate(zip(col_p, col_n)):
+        for i, (a, b) in enumerate(zip(col_p.tolist(), col_n.tolist())):
             distinct.setdefault((a, b), i)
         moves = list(distinct.values())
-        start_nodes = [(-1, pa.initial, na.initial)]
-
-        def successors(node):
-            _, qp, qn = node
-            for i in moves:
-                yield i, (-1, int(pa.table[qp, col_p[i]]), int(na.table[qn, col_n[i]]))
-
+        succ = None
+        columns = {-1: (col_p[moves], col_n[moves])}
+        starts = [(-1, pa.initial, na.initial)]
     else:
         succ, initial_ids = arena
-        start_nodes = []
-        first_letter: dict[tuple, int] = {}
-        for s in initial_ids:
-            node = (s, int(pa.table[pa.initial, col_p[s]]), int(na.table[na.initial, col_n[s]]))
-            start_nodes.append(node)
-            first_letter[node] = s
-
-        def successors(node):
-            s, qp, qn = node
-            for t in succ[s]:
-                yield t, (t, int(pa.table[qp, col_p[t]]), int(na.table[qn, col_n[t]]))
-
-    import networkx as nx  # imported where a counterexample is built (0.2 s at start-up)
-
-    graph = nx.DiGraph()
-    parent: dict[tuple, tuple | None] = {}
-    queue = deque()
-    for node in start_nodes:
-        if node not in parent:
-            parent[node] = None
-            graph.add_node(node)
-            queue.append(node)
-    labels: dict[tuple, int] = {}
-    while queue:
-        node = queue.popleft()
-        for letter, nxt in successors(node):
-            graph.add_edge(node, nxt, letter=letter)
-            if nxt not in parent:
-                parent[nxt] = node
-                labels[nxt] = letter
-                queue.append(nxt)
-    good = graph.subgraph([n for n in graph if n[2] not in acc_n])
-    for comp in nx.strongly_connected_components(good):
-        hits = [sorted(n for n in comp if n[1] in acc) for acc in acc_sets]
+        columns = {}
+        starts = [
+            (s, int(pa.table[pa.initial, col_p[s]]), int(na.table[na.initial, col_n[s]]))
+            for s in initial_ids
+        ]
+    index: dict[tuple, int] = {}
+    nodes: list[tuple] = []
+    parent: list[int] = []  # the breadth-first tree: each node's first predecessor (-1: a start)
+    entered: list[int] = []  # the letter read on the tree edge into each node
+    out: list[list[tuple[int, int]]] = []  # (successor, letter) per node, in order
+    for node in starts:
+        if node not in index:
+            index[node] = len(nodes)
+            nodes.append(node)
+            parent.append(-1)
+            entered.append(node[0])
+            out.append([])
+    head = 0
+    while head < len(nodes):
+        s, qp, qn = nodes[head]
+        steps = moves if succ is None else succ[s]
+        cols = columns.get(s)
+        if cols is None:  # the columns of the letters the arena may read after s
+            cols = columns[s] = (col_p[steps], col_n[steps])
+        # both automata's next states at once, per node (not per edge)
+        next_p = pa.table[qp, cols[0]].tolist()
+        next_n = na.table[qn, cols[1]].tolist()
+        edges = out[head]
+        for t, rp, rn in zip(steps, next_p, next_n):
+            nxt = (-1 if succ is None else t, rp, rn)
+            j = index.get(nxt)
+            if j is None:
+                j = index[nxt] = len(nodes)
+                nodes.append(nxt)
+                parent.append(head)
+                entered.append(t)
+                out.append([])
+            edges.append((j, t))
+        head += 1
+    acc_n = na.accepting
+    good = [n[2] not in acc_n for n in nodes]
+    for comp in _components(out, good):
+        members = set(comp)
+        hits = [sorted(nodes[u] for u in comp if nodes[u][1] in acc) for acc in pa.acceptance]
         if not all(hits):
             continue
-        sub = good.subgraph(comp)
-        if len(comp) == 1 and not sub.has_edge(hits[0][0], hits[0][0]):
-            continue
-        # a cycle from the first accepting state through one state of every acceptance set
-        stops = list(dict.fromkeys(h[0] for h in hits))
+        stops = [index[h[0]] for h in hits]
+        stops = list(dict.fromkeys(stops))
         if len(stops) == 1:
-            cycle = _cycle_through(sub, stops[0]) or []
+            cycle = _shortest_path(out, members, stops[0], stops[0])
         else:
             cycle = []
             for a, b in zip(stops, stops[1:] + stops[:1]):
-                cycle.extend(_path(sub, a, b))
+                cycle.extend(_shortest_path(out, members, a, b) or [])
         if not cycle:
-            continue
+            continue  # one node without a loop on itself
         prefix_nodes = []
-        n: tuple | None = stops[0]
-        while n is not None:
-            prefix_nodes.append(n)
-            n = parent[n]
+        u = stops[0]
+        while u != -1:
+            prefix_nodes.append(u)
+            u = parent[u]
         prefix_nodes.reverse()
-        prefix = [letters[labels[m]] for m in prefix_nodes[1:]]
+        prefix = [letters[entered[m]] for m in prefix_nodes[1:]]
         if arena is not None:
-            prefix.insert(0, letters[prefix_nodes[0][0]])
-        loop = [letters[graph.edges[a, b]["letter"]] for a, b in cycle]
-        return Lasso(tuple(prefix), tuple(loop))
+            prefix.insert(0, letters[nodes[prefix_nodes[0]][0]])
+        return Lasso(tuple(prefix), tuple(letters[t] for t in cycle))
     return None
 
 
-def _path(g: nx.DiGraph, a: tuple, b: tuple) -> list[tuple[tuple, tuple]]:
-    """Edges of a shortest path from a to b (both in one strongly connected component)."""
-    import networkx as nx
-
-    nodes = nx.shortest_path(g, a, b)
-    return list(zip(nodes[:-1], nodes[1:]))
-
-
-def _cycle_through(g: nx.DiGraph, node: tuple) -> list[tuple[tuple, tuple]] | None:
-    """Edges of a shortest cycle from node back to itself, or None."""
-    import networkx as nx
-
-    best = None
-    for succ in g.successors(node):
-        if succ == node:
-            return [(node, node)]
-        try:
-            path = nx.shortest_path(g, succ, node)
-        except nx.NetworkXNoPath:
+def _components(out: list[list[tuple[int, int]]], keep: list[bool]) -> Iterator[list[int]]:
+    """The strongly connected components of the nodes kept (edges between kept nodes), each
+    once, in the order of their first node (Tarjan's algorithm, without recursion)."""
+    n = len(out)
+    order = [-1] * n  # discovery number
+    low = [0] * n
+    on_stack = [False] * n
+    stack: list[int] = []
+    found: list[list[int]] = []
+    counter = 0
+    for root in range(n):
+        if not keep[root] or order[root] >= 0:
             continue
-        if best is None or len(path) + 1 < len(best):
-            best = [node] + path
-    if best is None:
-        return None
-    return list(zip(best[:-1], best[1:]))
+        work = [(root, 0)]
+        order[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on_stack[root] = True
+        while work:
+            u, i = work[-1]
+            edges = out[u]
+            while i < len(edges):
+                v = edges[i][0]
+                i += 1
+                if not keep[v]:
+                    continue
+                if order[v] < 0:
+                    work[-1] = (u, i)
+                    order[v] = low[v] = counter
+                    counter += 1
+                    stack.append(v)
+                    on_stack[v] = True
+                    work.append((v, 0))
+                    break
+                if on_stack[v] and order[v] < low[u]:
+                    low[u] = order[v]
+            else:
+                work.pop()
+                if work:
+                    w = work[-1][0]
+                    if low[u] < low[w]:
+                        low[w] = low[u]
+                if low[u] == order[u]:
+                    comp = []
+                    while True:
+                        v = stack.pop()
+                        on_stack[v] = False
+                        comp.append(v)
+                        if v == u:
+                            break
+                    found.append(comp)
+    found.sort(key=min)
+    return iter(found)
+
+
+def _shortest_path(
+    out: list[list[tuple[int, int]]], members: set[int], a: int, b: int
+) -> list[int] | None:
+    """The letters of a shortest path from a to b through the members (a == b: a shortest
+    cycle, at least one edge), or None."""
+    previous: dict[int, tuple[int, int]] = {}
+    frontier = [a]
+    seen = {a} if a != b else set()
+    while frontier:
+        following = []
+        for u in frontier:
+            for v, letter in out[u]:
+                if v not in members or v in seen:
+                    continue
+                seen.add(v)
+                previous[v] = (u, letter)
+                if v == b:
+                    path = []
+                    while True:
+                        u2, t = previous[v]
+                        path.append(t)
+                        v = u2
+                        if v == a:
+                            return path[::-1]
+                following.append(v)
+        frontier = following
+    return None
 
 
 @functools.cache

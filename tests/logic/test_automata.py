@@ -88,8 +88,10 @@ def test_reaction_acceptance_means_nothing_pending():
 # --- exactness: the automaton accepts a lasso iff the monitor (direct semantics) says true ---
 
 
-@settings(max_examples=2000, deadline=None, suppress_health_check=list(HealthCheck))
-@given(fragment(), st.lists(lasso(), min_size=3, max_size=3))
+# drawing the formulas is most of this test's time (hypothesis); a lasso is one draw per step:
+# 1000 formulas with 6 lassos each check as many words as 2000 with 3 did, in half the time
+@settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck))
+@given(fragment(), st.lists(lasso(), min_size=6, max_size=6))
 def test_automaton_agrees_with_semantics(formula, words):
     aut = translate(formula)
     for prefix, loop in words:
