@@ -115,3 +115,62 @@ def test_explicit_transition_relation():
 def test_outside_fragment_blocks_are_reported():
     with pytest.raises(SpecError, match="outside the supported fragment"):
         SMALL.satisfiable(parse("F G a"))
+
+
+def _ring_moves(s):
+    """A small arena with moves: x steps 0 → 1 → 2 → 0 or stays, a and b change freely."""
+    for a, b, step in itertools.product((False, True), (False, True), (0, 1)):
+        yield {"a": a, "b": b, "c": False, "x": (s["x"] + step) % 3}
+
+
+RING = Arena(
+    {"a": Boolean(), "b": Boolean(), "c": Boolean(), "x": IntRange(0, 2)},
+    transitions=_ring_moves,
+    initial_states=tuple(
+        {"a": a, "b": b, "c": False, "x": 0} for a in (False, True) for b in (False, True)
+    ),
+    name="ring",
+)
+
+
+def _ring_lassos(max_prefix: int, max_loop: int):
+    """Every lasso of RING's moves with a prefix and a loop of at most these lengths."""
+
+    def paths(start, length):
+        if length == 1:
+            yield [start]
+            return
+        for path in paths(start, length - 1):
+            for t in _ring_moves(path[-1]):
+                yield path + [t]
+
+    starts = [dict(s) for s in RING.initial_states]
+    for n in range(1, max_prefix + max_loop + 1):
+        for s in starts:
+            for path in paths(s, n):
+                for cut in range(max(0, n - max_loop), min(n - 1, max_prefix) + 1):
+                    loop = path[cut:]
+                    if loop[0] in list(_ring_moves(path[-1])):
+                        yield path[:cut], loop
+
+
+RING_LASSOS = list(_ring_lassos(1, 3))
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@given(fragment(max_leaves=3))
+def test_witnesses_on_an_arena_with_moves_follow_them(f: Formula):
+    """On an arena with explicit moves, a witness satisfies the formula and starts at an
+    initial state and follows the moves, its loop closing with one; without a witness, no
+    short lasso of the moves satisfies the formula (brute force)."""
+    v = RING.satisfiable(f)
+    if v:
+        prefix, loop = list(v.lasso.prefix), list(v.lasso.loop)
+        assert evaluate_lasso(f, prefix, loop)
+        word = prefix + loop + loop[:1]
+        assert word[0] in [dict(s) for s in RING.initial_states]
+        for s, t in zip(word, word[1:]):
+            assert t in list(_ring_moves(s)), (s, t)
+    else:
+        for prefix, loop in RING_LASSOS:
+            assert not evaluate_lasso(f, prefix, loop)
