@@ -590,7 +590,12 @@ class _Builder:
         if len(state) == 1:
             return state
         res, cnt = state
-        new = [None if r is None else self.prog.after(r, letter) for r in res]
+        return self._state_after(
+            [None if r is None else self.prog.after(r, letter) for r in res], cnt
+        )
+
+    def _state_after(self, new: list, cnt: tuple) -> tuple:
+        """The state with these progressed residuals, its counters advanced from ``cnt``."""
         counters = [None if c is None else self._advance(ci, c, new) for ci, c in enumerate(cnt)]
         return self.canonical(new, counters)
 
@@ -624,10 +629,7 @@ class _Builder:
             new: list = [None] * len(res)
             for i, (outcomes, ids) in zip(live, progressed):
                 new[i] = outcomes[ids[j]]
-            counters = [
-                None if c is None else self._advance(ci, c, new) for ci, c in enumerate(cnt)
-            ]
-            targets.append(self.canonical(new, counters))
+            targets.append(self._state_after(new, cnt))
         return targets, rank[which.reshape(-1)]
 
     def _progressed(self, residual, care: int, letters: np.ndarray) -> tuple[list, np.ndarray]:
