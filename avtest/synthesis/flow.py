@@ -704,12 +704,53 @@ def _by_labels(pg: ProductGraphs, mode: str, groups, solver: str, time_limit, th
     :mod:`avtest.synthesis.reactive_labels`); static walls for visits in any order
     (:mod:`avtest.synthesis.visit_labels`) or for a test objective met at one node of G
     (:mod:`avtest.synthesis.single_entry`)."""
+    upper = uncut_max_flow(pg)
+    # a test objective met at one node of a grid: the region's border as a cycle of the
+    # planar dual first (seconds where the labels take minutes), the labels where it is left
+    # open (its answer then competes with theirs)
+    planar = _by_planar_region(pg, mode, groups, upper, solver, time_limit)
+    if planar is not None and planar.proven:
+        return planar
+    if planar is not None and time_limit is not None:
+        time_limit = max(time_limit - planar.seconds, 0.0)
+    return _better_labels(
+        planar, _by_labels_models(pg, mode, groups, upper, solver, time_limit, threads), groups
+    )
+
+
+def _by_planar_region(pg: ProductGraphs, mode: str, groups, upper: int, solver: str, time_limit):
+    """The single-entry labels problem by :mod:`avtest.synthesis.planar_region` where G is a
+    grid's, with PLANAR_SHARE of the time; None where it does not apply or found nothing."""
+    from avtest.synthesis.planar_region import planar_structure, solve_planar_region
+    from avtest.synthesis.single_entry import single_entry_structure
+
+    if mode not in ("reactive", "static"):
+        return None
+    entry = single_entry_structure(pg)
+    if entry is None:
+        return None
+    grid = planar_structure(pg, entry, groups)
+    if grid is None:
+        return None
+    budget = None if time_limit is None else time_limit * PLANAR_SHARE
+    return solve_planar_region(pg, entry, grid, mode, groups, upper, solver, budget)
+
+
+# the share of the time limit the planar cycles get before the labels models (bench flow,
+# 20×20, one visit: proven in 2–35 s where the labels left gaps after 60 s)
+PLANAR_SHARE = 1 / 2
+
+
+def _by_labels_models(
+    pg: ProductGraphs, mode: str, groups, upper: int, solver, time_limit, threads
+):
+    """The labels MILPs of :func:`_by_labels` (blocks of progress, the labels of all of G,
+    visits, a single entry)."""
     from avtest.synthesis.progress_blocks import block_structure, solve_progress_blocks
     from avtest.synthesis.reactive_labels import solve_reactive_labels
     from avtest.synthesis.single_entry import single_entry_structure, solve_single_entry
     from avtest.synthesis.visit_labels import solve_visit_labels, visit_structure
 
-    upper = uncut_max_flow(pg)
     if mode == "reactive":
         # blocks of the test's progress first (BLOCKS_SHARE of the time), where they apply:
         # one small model per block; then the labels of all of G for the rest
