@@ -372,7 +372,7 @@ class _Dual:
             into.setdefault((b, lb), []).append(var)
             by_vertex.setdefault(b, []).append(var)
             by_edge.setdefault(e, []).append(var)
-        for key in set(out) | set(into):
+        for key in sorted(set(out) | set(into), key=repr):  # (a fixed order: the same model)
             supply = (1 if key == (root, 0) else 0) - (1 if key == (root, full) else 0)
             prob += pulp.lpSum(out.get(key, [])) - pulp.lpSum(into.get(key, [])) == supply
         for ins in by_vertex.values():
