@@ -64,6 +64,9 @@ class PlanarRegion:
     rows: range
     cols: range
     entry_moves: frozenset[Cell]  # the cells the system moves to from p
+    # cells every way of the system from p to its goal passes after its last visit of p
+    # (a reaction's place): never in R (module docstring)
+    required: tuple[Cell, ...] = ()
 
 
 def planar_structure(
@@ -114,6 +117,9 @@ def planar_structure(
     cells = list(cell_of.values())
     rows = range(min(r for r, _ in cells), max(r for r, _ in cells) + 1)
     cols = range(min(c for _, c in cells), max(c for _, c in cells) + 1)
+    required = _required_outside(pg, cell_of[entry.entry], set(node_at) - set(goal_cells))
+    if required is None:
+        return None
     return PlanarRegion(
         node_at,
         goal_cells,
@@ -123,7 +129,45 @@ def planar_structure(
         rows,
         cols,
         entry_moves - {cell_of[entry.entry]},
+        tuple(required[: MAX_GOAL_CELLS + 1 - len(goal_cells)]),
     )
+
+
+def _required_outside(pg: ProductGraphs, p: Cell, candidates: set[Cell]) -> list[Cell] | None:
+    """The candidate cells on every path of G_sys from a node at p to T_sys that does not
+    come back to p. Under the cuts of R, the system's way to its goal (c6)–(c8) leaves R only
+    through p, so after its last visit of p it stays outside R: such a cell is never in R.
+    None where a state of G_sys is not a grid cell."""
+    Gs, ts = pg.G_sys, pg.ts
+    try:
+        cells = [parse_cell(ts.position(s)) for s, _ in Gs.nodes]
+    except SpecError:
+        return None
+    starts = [i for i, c in enumerate(cells) if c == p]
+    goals = set(pg.T_sys)
+
+    def path_without(banned: Cell | None) -> list[int] | None:
+        parent = {i: i for i in starts}
+        stack = list(starts)
+        while stack:
+            u = stack.pop()
+            if u in goals:
+                way = [u]
+                while parent[way[-1]] != way[-1]:
+                    way.append(parent[way[-1]])
+                return way
+            for k in Gs.out[u]:
+                v = Gs.edges[k][1]
+                if v not in parent and cells[v] != p and cells[v] != banned:
+                    parent[v] = u
+                    stack.append(v)
+        return None
+
+    way = path_without(None)
+    if way is None:
+        return []  # no way at all: the certificate refuses every region
+    on_it = sorted({cells[u] for u in way} & candidates)
+    return [c for c in on_it if path_without(c) is None]
 
 
 def solve_planar_region(
@@ -271,7 +315,7 @@ class _Dual:
                 if r0 <= i < r1 and c0 < j < c1:  # vertical: cells (i, j - 1), (i, j)
                     self._side(grid, (i, j - 1), (i, j), vertex(i, j), vertex(i + 1, j))
         self.index = {side: e for e, side in enumerate(self.sides)}
-        self.paths = [self._crossings(src, g) for g in grid.goal_cells]
+        self.paths = [self._crossings(src, g) for g in (*grid.goal_cells, *grid.required)]
         self.paths.append(self._crossings(src, grid.entry_cell))
         p = grid.entry_cell
         self.p_sides = {x: self.index.get((min(p, x), max(p, x))) for x in neighbours}

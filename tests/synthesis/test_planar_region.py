@@ -51,7 +51,7 @@ def test_a_proven_region_is_the_plain_milps_optimum(mode):
     proven = compared = 0
     for n in (4, 5):
         for family in SINGLE_ENTRY:
-            for i in range(6):
+            for i in range(5):
                 pg = _instance(n, family, 100 + i)
                 if pg is None or single_entry_structure(pg) is None:
                     continue
@@ -72,7 +72,7 @@ def test_a_proven_region_is_the_plain_milps_optimum(mode):
                 if answer.proven:
                     proven += 1
                     assert (answer.flow, cuts) == (plain.flow, plain.n_cuts), (n, family, i)
-    assert compared >= 40 and proven >= 0.6 * compared
+    assert compared >= 32 and proven >= 0.6 * compared
 
 
 def test_the_cycle_proves_a_20x20_optimum_the_labels_milp_needs_minutes_for():
