@@ -39,6 +39,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from avtest.errors import SpecError
+from avtest.synthesis.certificate import certify
+from avtest.synthesis.milp import new_var, run_solver
 from avtest.synthesis.product import ProductGraphs, max_flow
 from avtest.synthesis.single_entry import SingleEntry
 from avtest.synthesis.transition_system import parse_cell
@@ -183,10 +185,7 @@ def solve_planar_region(
     """The best region the cycles give (module docstring), level by level from ``upper``:
     proven optimal in both terms of (4.9) where every level above was empty and its cuts
     meet the cycles' bound; None when no cycle gave a region that carries its level in time."""
-    from avtest.synthesis.certificate import certify
-
     t0 = time.perf_counter()
-    G = pg.G
     src_cell = next(c for c, u in grid.node_at.items() if u == pg.source)
     p = grid.entry_cell
     around = [(p[0] + dr, p[1] + dc) for dr, dc in ((-1, 0), (0, 1), (1, 0), (0, -1))]
@@ -208,6 +207,7 @@ def solve_planar_region(
             continue  # no choice of p's neighbours carries this level: empty
         excluded: list[list[int]] = []
         bound: int | None = None
+        empty = False  # proven: no cycle at all at this level
         for _ in range(MAX_CYCLES):
             left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
             if left is not None and left <= 0.05:
@@ -224,6 +224,7 @@ def solve_planar_region(
                 }
             )
             if status == "infeasible":
+                empty = bound is None
                 break
             if status != "optimal":
                 return None
@@ -232,9 +233,11 @@ def solve_planar_region(
             chosen = _region_groups(grid, src_cell, sides)
             if chosen is not None:
                 cut_edges = sorted({k for gi in chosen for k in groups[gi]})
-                usable = set(range(len(G.edges))) - set(cut_edges)
-                flow = max_flow(len(G.nodes), G.edges, {pg.source}, set(pg.T), usable)
-                if flow >= level and certify(pg, cut_edges, flow, mode=mode).holds:
+                cert = certify(pg, cut_edges, level, mode=mode)
+                flow = cert.max_flow
+                if flow > level:  # (more than asked for: certified at its own flow)
+                    cert = certify(pg, cut_edges, flow, mode=mode)
+                if flow >= level and cert.holds:
                     edges = sum(len(groups[gi]) for gi in chosen)
                     flow_proven = proven_empty and flow == level
                     return LabelAnswer(
@@ -247,11 +250,8 @@ def solve_planar_region(
                         solves=solves,
                     )
             excluded.append(dual.used(sides))  # its region fails: the next cheapest cycle
-        else:
-            proven_empty = False  # a level the cycles could not settle
-            continue
-        if bound is not None:
-            proven_empty = False  # cycles, but none whose region carries the level
+        if not empty:
+            proven_empty = False  # cycles, but none whose region carried the level
     return None
 
 
@@ -288,6 +288,18 @@ def _side_weight(grid: PlanarRegion, a: Cell, b: Cell) -> int | None:
         return 0
     known = [c for c in costs if c is not None]
     return min(known) if known else None
+
+
+@dataclass
+class _RootedModel:
+    """One rooted cycle model: the problem, its arc variables and arcs, each side's use, and
+    how many excluded cycles it holds."""
+
+    prob: object
+    x: list
+    arcs: list[tuple]
+    y: dict[int, object]
+    excluded: int = 0
 
 
 class _Dual:
@@ -332,6 +344,13 @@ class _Dual:
         # (a side no region borders on is never walled; a move into p is always open)
         self.source_moves = len(moves) + (abs(r - p[0]) + abs(c - p[1]) == 1)
         self.size = {"binary": 0, "continuous": 0, "constraints": 0}  # the last model's
+        # the parities each side flips, and the models made so far (by root and level: a
+        # cycle whose region fails is excluded from the same model, with what it learned)
+        self.flips = [0] * len(self.sides)
+        for bit, path in enumerate(self.paths):
+            for e in path:
+                self.flips[e] ^= 1 << bit
+        self.models: dict[tuple, _RootedModel] = {}
 
     def _side(self, grid: PlanarRegion, a: Cell, b: Cell, u, v) -> None:
         w = _side_weight(grid, a, b)
@@ -387,22 +406,51 @@ class _Dual:
         flipped by the sides it steps over, so the cycle crosses each an odd number of times."""
         import pulp
 
-        from avtest.synthesis.milp import new_var, run_solver
+        key = (root, tuple(banned), level, most_inside)
+        model = self.models.get(key)
+        if model is None:
+            model = self.models[key] = self._model(root, banned, level, most_inside)
+        prob, x, arcs, y = model.prob, model.x, model.arcs, model.y
+        for used in excluded[model.excluded :]:
+            prob += pulp.lpSum(y[e] for e in used if e in y) <= len(used) - 1
+        model.excluded = len(excluded)
+        full = (1 << len(self.paths)) - 1
+        self.size = {"binary": len(x), "continuous": 0, "constraints": prob.numConstraints()}
+        started = time.perf_counter()
+        while True:
+            budget = None if left is None else left - (time.perf_counter() - started)
+            if budget is not None and budget <= 0.05:
+                return "none", 0, []
+            _, (status, _, _, _) = run_solver(prob, solver, budget, 0.5, None)
+            if status != "optimal":
+                return status, 0, []
+            chosen = [n for n, var in enumerate(x) if var.value() > 0.5]
+            path = [chosen[i] for i in self._path([arcs[n] for n in chosen], root, full)]
+            on_path = set(path)
+            apart = [n for n in chosen if n not in on_path]
+            if not apart:
+                cost = int(round(pulp.value(prob.objective) or 0))
+                return "optimal", cost, [self.sides[arcs[n][0]] for n in path]
+            # cycles apart from the path (they may take sides of p): an arc among their
+            # vertices is used only where the path, which starts outside them, comes in
+            inner = {arcs[n][1] for n in apart}
+            entering = [var for var, arc in zip(x, arcs) if arc[1] not in inner and arc[3] in inner]
+            for n in apart:
+                prob += pulp.lpSum(entering) >= x[n]
 
-        layers = 1 << len(self.paths)
-        full = layers - 1
-        flips = [0] * len(self.sides)
-        for bit, path in enumerate(self.paths):
-            for e in path:
-                flips[e] ^= 1 << bit
+    def _model(self, root, banned, level: int, most_inside: int) -> _RootedModel:
+        """The model of :meth:`_rooted` before any cycle is excluded."""
+        import pulp
+
+        full = (1 << len(self.paths)) - 1
         prob = pulp.LpProblem("planar_cycle", pulp.LpMinimize)
         arcs: list[tuple[int, object, int, object, int]] = []  # (edge, from, layer, to, layer)
         for e, (u, v) in enumerate(self.ends):
             if u in banned or v in banned:
                 continue
             for a, b in ((u, v), (v, u)):
-                for layer in range(layers):
-                    nxt = layer ^ flips[e]
+                for layer in range(full + 1):
+                    nxt = layer ^ self.flips[e]
                     if b == root and nxt != full or a == root and layer == full:
                         continue  # the root: left at no parity, entered at all of them
                     arcs.append((e, a, layer, b, nxt))
@@ -431,31 +479,8 @@ class _Dual:
         prob += pulp.lpSum(sides) <= most_inside
         leaving = [y[e] for e in self.source_sides if e in y]
         prob += pulp.lpSum(leaving) <= self.source_moves - level
-        for used in excluded:
-            prob += pulp.lpSum(y[e] for e in used if e in y) <= len(used) - 1
         prob += pulp.lpSum(w * y[e] for e, w in enumerate(self.weight) if w and e in y)
-        self.size = {"binary": len(x), "continuous": 0, "constraints": prob.numConstraints()}
-        started = time.perf_counter()
-        while True:
-            budget = None if left is None else left - (time.perf_counter() - started)
-            if budget is not None and budget <= 0.05:
-                return "none", 0, []
-            _, (status, _, _, _) = run_solver(prob, solver, budget, 0.5, None)
-            if status != "optimal":
-                return status, 0, []
-            chosen = [n for n, var in enumerate(x) if var.value() > 0.5]
-            path = [chosen[i] for i in self._path([arcs[n] for n in chosen], root, full)]
-            on_path = set(path)
-            apart = [n for n in chosen if n not in on_path]
-            if not apart:
-                cost = int(round(pulp.value(prob.objective) or 0))
-                return "optimal", cost, [self.sides[arcs[n][0]] for n in path]
-            # cycles apart from the path (they may take sides of p): an arc among their
-            # vertices is used only where the path, which starts outside them, comes in
-            inner = {arcs[n][1] for n in apart}
-            entering = [var for var, arc in zip(x, arcs) if arc[1] not in inner and arc[3] in inner]
-            for n in apart:
-                prob += pulp.lpSum(entering) >= x[n]
+        return _RootedModel(prob, x, arcs, y)
 
     def _path(self, arcs: list[tuple], root, full: int) -> list[int]:
         """The positions in ``arcs`` of the path from (root, none) to (root, all) (a solution
