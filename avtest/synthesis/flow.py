@@ -755,11 +755,11 @@ def _by_labels_models(
         # blocks of the test's progress first (BLOCKS_SHARE of the time), where they apply:
         # one small model per block; then the labels of all of G for the rest
         blocks, by_blocks = block_structure(pg), None
-        if blocks is not None and (
-            time_limit is None or max(map(len, blocks.nodes)) <= MAX_BLOCK_NODES
-        ):
+        largest = 0 if blocks is None else _largest_labels_block(pg, blocks, groups)
+        if blocks is not None and (time_limit is None or largest <= MAX_BLOCK_NODES):
             t = time.perf_counter()
-            budget = None if time_limit is None else time_limit * BLOCKS_SHARE
+            share = BLOCKS_SHARE if largest else GRID_BLOCKS_SHARE
+            budget = None if time_limit is None else time_limit * share
             by_blocks = solve_progress_blocks(pg, blocks, groups, upper, solver, budget, threads)
             if by_blocks is not None and by_blocks.proven:
                 return by_blocks
@@ -781,11 +781,23 @@ def _by_labels_models(
 # the joint labels took 34 s and left 1 open; halves left instance 2 at 3/42 where either
 # alone found 3/27)
 BLOCKS_SHARE = 2 / 3
+# where every block is on a grid (the planar dual's cycles): bench flow, 15×15, F p1 & F p2,
+# instance 0: the blocks prove 4 / 31 in 51 s; the labels of all of G had 4 / 58 after 60 s
+GRID_BLOCKS_SHARE = 0.9
 # under a time limit, blocks of progress only up to this many nodes each: measured, blocks of
 # about 100 nodes (10×10, two visits) solve in 1–12 s each; of 200 (10×10 with reactions, 15×15)
 # in 10–25 s or not within a minute, and then the time they take costs the labels of all of G
 # their answer (10×10 F p2 & F p3 instance 1: 4/26 without them, none with them)
 MAX_BLOCK_NODES = 150
+
+
+def _largest_labels_block(pg: ProductGraphs, blocks, groups) -> int:
+    """The most nodes of a block of progress that only its labels model can solve (blocks on
+    a grid are the planar dual's first)."""
+    from avtest.synthesis.progress_blocks import grid_blocks
+
+    on_grid = grid_blocks(pg, blocks, groups)
+    return max((len(ns) for b, ns in enumerate(blocks.nodes) if b not in on_grid), default=0)
 
 
 def _better_labels(a, b, groups):

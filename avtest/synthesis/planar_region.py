@@ -34,9 +34,11 @@ family in both modes but one proven in 2–5 s (the reaction's, reactive: 33 s).
 
 from __future__ import annotations
 
+import itertools
+import math
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
 
 from avtest.errors import SpecError
 from avtest.synthesis.certificate import certify
@@ -46,63 +48,87 @@ from avtest.synthesis.single_entry import SingleEntry
 from avtest.synthesis.transition_system import parse_cell
 from avtest.synthesis.visit_labels import LabelAnswer
 
-MAX_GOAL_CELLS = 3  # goal cells beside the region, one parity each
+MAX_GOAL_CELLS = 1  # goal cells (one parity: the goal the system reaches is outside R)
+MAX_REQUIRED = 3  # cells the system passes after an exit, one parity each
 
 Cell = tuple[int, int]
 
 
 @dataclass(frozen=True)
 class PlanarRegion:
-    """The grid the region lives on: the label-0 candidates by cell (the nodes before I but
-    the goals), the goals' cells, p's cell, the cut cost of each side between two cells
-    (``side_cost[(a, b)]``: a in R, b not; absent: nothing to cut; None: a move no cut group
-    holds), and the edges of G between candidates (for the region a walk cuts out)."""
+    """The grid a region lives on: the label-0 candidates by cell, the goals' cells, the
+    exits (cells whose moves in are the test's way on and never walled: p, or a later
+    block's entry), the cut cost of each side between two cells (``side_cost[(a, b)]``: a
+    in R, b not; absent: nothing to cut; None: a move no cut group holds) with its cut
+    groups, the rows and columns, the cells the system moves to from each exit, and per
+    exit the cells every way of the system from it to its goal passes after its last visit
+    (a reaction's place): never in R when the system leaves R last through that exit."""
 
     node_at: dict[Cell, int]
     goal_cells: tuple[Cell, ...]
-    entry_cell: Cell
+    exits: tuple[Cell, ...]
     side_cost: dict[tuple[Cell, Cell], int | None]
     group_sides: dict[tuple[Cell, Cell], tuple[int, ...]]
     rows: range
     cols: range
-    entry_moves: frozenset[Cell]  # the cells the system moves to from p
-    # cells every way of the system from p to its goal passes after its last visit of p
-    # (a reaction's place): never in R (module docstring)
-    required: tuple[Cell, ...] = ()
+    exit_moves: dict[Cell, frozenset[Cell]]
+    required: dict[Cell, tuple[Cell, ...]]
+    walled: tuple[Cell, ...] = ()  # cells never in R whose sides cost walls (not goals)
 
 
 def planar_structure(
     pg: ProductGraphs, entry: SingleEntry, groups: Sequence[Sequence[int]]
 ) -> PlanarRegion | None:
     """The grid of the module docstring, read off G, or None where it does not apply (a state
-    that is not a grid cell, a move that is not to a neighbour cell, more goal cells than
-    MAX_GOAL_CELLS)."""
-    G, T = pg.G, pg.T
+    that is not a grid cell, a move that is not to a neighbour cell, more than one goal
+    cell)."""
+    return planar_grid(pg, entry.before, (entry.entry,), (), groups)
+
+
+def planar_grid(
+    pg: ProductGraphs,
+    part: Iterable[int],
+    exits: Sequence[int],
+    walled: Iterable[int],
+    groups: Sequence[Sequence[int]],
+) -> PlanarRegion | None:
+    """The grid of a part of G a run passes (``part``: one node per cell, its goals among
+    them) whose moves into the ``exits`` (nodes of G) are the test's way on and whose moves
+    into ``walled`` nodes are cut; None where it is not a grid with moves to the four
+    neighbours, or has more than one goal cell (a goal no run reaches may lie in a hole of
+    R, apart from the cycle's parity)."""
+    G, T, ts = pg.G, pg.T, pg.ts
+    part = set(part)
+    walled = set(walled)
     cell_of: dict[int, Cell] = {}
-    ts = pg.ts
-    p_state = G.nodes[entry.entry][0]
     try:
-        for u in [*entry.before, entry.entry]:
+        for u in sorted(part | walled | set(exits)):
             cell_of[u] = parse_cell(ts.position(G.nodes[u][0]))
-        entry_moves = frozenset(
-            parse_cell(ts.position(t)) for t in ts.successors(p_state) if t != p_state
-        )
+        exit_moves = {
+            cell_of[x]: frozenset(
+                parse_cell(ts.position(t))
+                for t in ts.successors(G.nodes[x][0])
+                if t != G.nodes[x][0]
+            )
+            for x in exits
+        }
     except SpecError:
         return None
     if len(set(cell_of.values())) != len(cell_of):
-        return None
-    node_at = {cell_of[u]: u for u in entry.before if u not in T}
-    goal_cells = tuple(sorted({cell_of[u] for u in entry.before if u in T}))
-    if not goal_cells or len(goal_cells) > MAX_GOAL_CELLS:
+        return None  # two nodes at one cell: not a region of cells
+    node_at = {cell_of[u]: u for u in part if u not in T}
+    goal_cells = tuple(sorted({cell_of[u] for u in part if u in T}))
+    if len(goal_cells) != MAX_GOAL_CELLS:
         return None
     group_of = {k: gi for gi, g in enumerate(groups) for k in g}
+    exit_set = set(exits)
     side_cost: dict[tuple[Cell, Cell], int | None] = {}
     group_sides: dict[tuple[Cell, Cell], set[int]] = {}
     for k, (u, v) in enumerate(G.edges):
-        if u == v or u in T or u not in entry.before or v == entry.entry:
+        if u == v or u in T or u not in part or v in exit_set:
             continue
-        if v not in entry.before:
-            continue  # into I elsewhere (single entry: none) or off the part a run passes
+        if v not in part and v not in walled:
+            continue  # into I elsewhere or off the part a run passes
         a, b = cell_of[u], cell_of[v]
         if abs(a[0] - b[0]) + abs(a[1] - b[1]) != 1:
             return None  # not a planar grid move
@@ -117,21 +143,25 @@ def planar_structure(
             cost = side_cost.get(key, 0)
             side_cost[key] = None if cost is None else cost + len(groups[gi])
     cells = list(cell_of.values())
-    rows = range(min(r for r, _ in cells), max(r for r, _ in cells) + 1)
-    cols = range(min(c for _, c in cells), max(c for _, c in cells) + 1)
-    required = _required_outside(pg, cell_of[entry.entry], set(node_at) - set(goal_cells))
-    if required is None:
-        return None
+    candidates = set(node_at) - set(goal_cells)
+    required: dict[Cell, tuple[Cell, ...]] = {}
+    for x in exits:
+        found = _required_outside(pg, cell_of[x], candidates)
+        if found is None:
+            return None
+        required[cell_of[x]] = tuple(found[:MAX_REQUIRED])
+    exit_cells = tuple(cell_of[x] for x in exits)
     return PlanarRegion(
         node_at,
         goal_cells,
-        cell_of[entry.entry],
+        exit_cells,
         side_cost,
         {key: tuple(sorted(g)) for key, g in group_sides.items()},
-        rows,
-        cols,
-        entry_moves - {cell_of[entry.entry]},
-        tuple(required[: MAX_GOAL_CELLS + 1 - len(goal_cells)]),
+        range(min(r for r, _ in cells), max(r for r, _ in cells) + 1),
+        range(min(c for _, c in cells), max(c for _, c in cells) + 1),
+        {x: moves - {x} for x, moves in exit_moves.items()},
+        required,
+        tuple(sorted(cell_of[w] for w in walled)),
     )
 
 
@@ -187,14 +217,8 @@ def solve_planar_region(
     meet the cycles' bound; None when no cycle gave a region that carries its level in time."""
     t0 = time.perf_counter()
     src_cell = next(c for c, u in grid.node_at.items() if u == pg.source)
-    p = grid.entry_cell
-    around = [(p[0] + dr, p[1] + dc) for dr, dc in ((-1, 0), (0, 1), (1, 0), (0, -1))]
-    # p's neighbours a run passes before p: candidates for A, goals (always outside R)
-    neighbours = [x for x in around if x in grid.node_at or x in grid.goal_cells]
-    # a move from p to a cell no run passes before it still leads on (the system's way to its
-    # goal, the flow after p): counted outside R, with no side to decide
-    elsewhere = len(grid.entry_moves - set(neighbours))
-    dual = _Dual(grid, src_cell, neighbours)
+    (p,) = grid.exits
+    dual = _Dual(grid, src_cell)
     if dual.unplanar:
         return None
     after_outside = mode == "static" and entry.after_on_labels
@@ -202,60 +226,108 @@ def solve_planar_region(
     proven_empty = True
     solves: list[dict] = []
     for level in range(upper, 0, -1):
-        most_inside = len(neighbours) + elsewhere - (level if after_outside else 1)
-        if level > most_inside:
+        if level > dual.most_inside(p, level, after_outside):
             continue  # no choice of p's neighbours carries this level: empty
-        excluded: list[list[int]] = []
-        bound: int | None = None
-        empty = False  # proven: no cycle at all at this level
-        for _ in range(MAX_CYCLES):
-            left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
-            if left is not None and left <= 0.05:
+
+        def check(region: frozenset[Cell], level=level):
+            chosen = _region_groups(grid, region)
+            if chosen is None:
                 return None
-            t = time.perf_counter()
-            status, cost, sides = dual.cheapest_cycle(level, most_inside, excluded, solver, left)
-            solves.append(
-                {
-                    "flow": level,
-                    "order": "planar cycle",
-                    "status": status,
-                    "seconds": time.perf_counter() - t,
-                    "model": dual.size,
-                }
+            cut_edges = sorted({k for gi in chosen for k in groups[gi]})
+            cert = certify(pg, cut_edges, level, mode=mode)
+            flow = cert.max_flow
+            if flow > level:  # (more than asked for: certified at its own flow)
+                cert = certify(pg, cut_edges, flow, mode=mode)
+            if flow < level or not cert.holds:
+                return None
+            return chosen, flow
+
+        left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
+        outcome, bound, found = cheapest_region(
+            dual, {p: level}, level, after_outside, check, solver, left, solves, level
+        )
+        if outcome == "none":
+            return None
+        if found is not None:
+            chosen, flow = found
+            edges = sum(len(groups[gi]) for gi in chosen)
+            flow_proven = proven_empty and flow == level
+            return LabelAnswer(
+                groups=sorted(chosen),
+                flow=flow,
+                proven=flow_proven and edges <= bound,
+                flow_proven=flow_proven,
+                cuts_at_least=min(bound, edges) if flow == level else 0,
+                seconds=time.perf_counter() - t0,
+                solves=solves,
             )
-            if status == "infeasible":
-                empty = bound is None
-                break
-            if status != "optimal":
-                return None
-            if bound is None:
-                bound = cost  # every answer at this level costs at least this
-            chosen = _region_groups(grid, src_cell, sides)
-            if chosen is not None:
-                cut_edges = sorted({k for gi in chosen for k in groups[gi]})
-                cert = certify(pg, cut_edges, level, mode=mode)
-                flow = cert.max_flow
-                if flow > level:  # (more than asked for: certified at its own flow)
-                    cert = certify(pg, cut_edges, flow, mode=mode)
-                if flow >= level and cert.holds:
-                    edges = sum(len(groups[gi]) for gi in chosen)
-                    flow_proven = proven_empty and flow == level
-                    return LabelAnswer(
-                        groups=sorted(chosen),
-                        flow=flow,
-                        proven=flow_proven and edges <= bound,
-                        flow_proven=flow_proven,
-                        cuts_at_least=min(bound, edges) if flow == level else 0,
-                        seconds=time.perf_counter() - t0,
-                        solves=solves,
-                    )
-            excluded.append(dual.used(sides))  # its region fails: the next cheapest cycle
-        if not empty:
+        if outcome != "infeasible":
             proven_empty = False  # cycles, but none whose region carried the level
     return None
 
 
 MAX_CYCLES = 8  # cycles whose region fails, tried per level before the level is left open
+# seconds for one rooted model: one the solver cannot settle is left open with its bound, and
+# the others still run (bench flow, 15×15, F p1 & F p2 instance 2: one of eight models took
+# 130 s to prove no cycle cheaper than the others' 16, the seven others 1 s each)
+MODEL_SECONDS = 10.0
+
+
+def cheapest_region(
+    dual: _Dual,
+    amounts: dict[Cell, int],
+    inflow: int,
+    after_outside: bool,
+    check,
+    solver: str,
+    time_limit: float | None,
+    solves: list[dict],
+    level: int,
+) -> tuple[str, int | None, object]:
+    """The cheapest cycle's region that ``check`` accepts (it returns what it found, or None):
+    ("infeasible", None, None) when no cycle meets the conditions (no answer: module
+    docstring), ("found", bound, what check returned), ("open", bound, None) when MAX_CYCLES
+    regions failed or the next cycle could not be asked for soundly, ("none", …) when the
+    time ran out. ``bound``: the cut edges every answer costs at least (the first cycle's
+    cost, or less where a model was left open: :data:`MODEL_SECONDS`)."""
+    t0 = time.perf_counter()
+    excluded: list[list[int]] = []
+    bound: int | None = None
+    for _ in range(MAX_CYCLES):
+        left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
+        if left is not None and left <= 0.05:
+            return "none", bound, None
+        t = time.perf_counter()
+        status, cost, sides, least = dual.cheapest_cycle(
+            amounts, inflow, after_outside, excluded, solver, left
+        )
+        solves.append(
+            {
+                "flow": level,
+                "order": "planar cycle",
+                "status": status,
+                "seconds": time.perf_counter() - t,
+                "model": dual.size,
+            }
+        )
+        if status == "infeasible":
+            return ("infeasible", None, None) if bound is None else ("open", bound, None)
+        if status == "none":
+            return "none", bound, None
+        if bound is None:
+            bound = least  # every answer costs at least this (the cheapest cycle's cost)
+        if not sides:
+            return "open", bound, None  # models left open, none with a cycle
+        region = dual.region(sides)
+        found = check(region)
+        if found is not None:
+            return "found", bound, found
+        if any(dual.inside(sides, w) for w in dual.grid.walled):
+            # a walled cell inside the cycle: filling R's holes could cost walls around it,
+            # so a region of this cycle other than the flood's may still be an answer
+            return "open", bound, None
+        excluded.append(dual.used(sides))  # no region of it is an answer: the next cycle
+    return "open", bound, None
 
 
 def _flow_through_entry(pg: ProductGraphs, entry: SingleEntry) -> int:
@@ -276,8 +348,8 @@ def _flow_through_entry(pg: ProductGraphs, entry: SingleEntry) -> int:
 
 def _side_weight(grid: PlanarRegion, a: Cell, b: Cell) -> int | None:
     """What walling the side between cells a and b costs at least, whichever of them is in R
-    (None: neither way can be cut; 0: nothing to cut)."""
-    if grid.entry_cell in (a, b):
+    (None: neither way can be cut; 0: nothing to cut, or beside an exit)."""
+    if a in grid.exits or b in grid.exits:
         return 0
     costs = []
     for x, y in ((a, b), (b, a)):
@@ -292,24 +364,36 @@ def _side_weight(grid: PlanarRegion, a: Cell, b: Cell) -> int | None:
 
 @dataclass
 class _RootedModel:
-    """One rooted cycle model: the problem, its arc variables and arcs, each side's use, and
-    how many excluded cycles it holds."""
+    """One rooted cycle model: the problem, its arc variables and arcs, each side's use, the
+    cost of the cycle, the sides it takes of each exit outside and of S (their bounds are set
+    per call: one model serves every flow), and the constraints excluding cycles."""
 
     prob: object
     x: list
     arcs: list[tuple]
     y: dict[int, object]
-    excluded: int = 0
+    cost: object
+    passing: dict[Cell, object]  # per exit outside: its sides on the cycle
+    leaving: object  # S's sides on the cycle
+    excluded: dict[frozenset[int], str] = field(default_factory=dict)  # cycle → constraint
+    made: int = 0  # exclusions made (their names)
+
+
+def _around(cell: Cell) -> list[Cell]:
+    r, c = cell
+    return [(r - 1, c), (r, c + 1), (r + 1, c), (r, c - 1)]
 
 
 class _Dual:
     """The grid's dual: a vertex per inner corner and one for the outside (every corner on the
     grid's border), an edge per side between two cells of the grid, weighted by
     :func:`_side_weight`; a simple cycle in it is the border of a region whose two sides are
-    both connected. The parities of the module docstring are primal paths: S → each goal and
-    S → p, each crossing the sides it steps over."""
+    both connected. The parities of the module docstring are primal paths from S (to the
+    goal, the cells the system passes after its last exit, each exit), each crossing the sides
+    it steps over."""
 
-    def __init__(self, grid: PlanarRegion, src: Cell, neighbours: list[Cell]):
+    def __init__(self, grid: PlanarRegion, src: Cell):
+        self.grid, self.src = grid, src
         r0, c0 = grid.rows.start, grid.cols.start
         r1, c1 = grid.rows.stop, grid.cols.stop  # one past the last cell: the last corner
         self.unplanar = len(grid.rows) < 2 or len(grid.cols) < 2
@@ -327,29 +411,38 @@ class _Dual:
                 if r0 <= i < r1 and c0 < j < c1:  # vertical: cells (i, j - 1), (i, j)
                     self._side(grid, (i, j - 1), (i, j), vertex(i, j), vertex(i + 1, j))
         self.index = {side: e for e, side in enumerate(self.sides)}
-        self.paths = [self._crossings(src, g) for g in (*grid.goal_cells, *grid.required)]
-        self.paths.append(self._crossings(src, grid.entry_cell))
-        p = grid.entry_cell
-        self.p_sides = {x: self.index.get((min(p, x), max(p, x))) for x in neighbours}
-        self.goal_neighbours = {x for x in neighbours if x in grid.goal_cells}
-        self.corners = [vertex(p[0], p[1]), vertex(p[0] + 1, p[1] + 1)]  # top-left, bottom-right
-        # S's moves to cells that may be in R: a flow of F leaves S over F of them
-        r, c = src
+        # per exit: its neighbours a run passes (candidates for R, goals: always outside),
+        # the side to each, and its moves elsewhere (they lead on, outside R, no side to decide)
+        self.exit_sides: dict[Cell, dict[Cell, int | None]] = {}
+        self.elsewhere: dict[Cell, int] = {}
+        self.kept_open: set[int] = set()  # sides between an exit and the goal: never taken
+        for x in grid.exits:
+            near = [n for n in _around(x) if n in grid.node_at or n in grid.goal_cells]
+            self.exit_sides[x] = {n: self.index.get((min(x, n), max(x, n))) for n in near}
+            self.elsewhere[x] = len(grid.exit_moves[x] - set(near))
+            for n in near:
+                e = self.exit_sides[x][n]
+                if n in grid.goal_cells and e is not None:
+                    self.kept_open.add(e)
+        inner = lambda c: c[0] in grid.rows and c[1] in grid.cols  # noqa: E731
+        self.box_neighbours = {x: sum(1 for n in _around(x) if inner(n)) for x in grid.exits}
+        self.corners = {
+            x: list(dict.fromkeys([vertex(x[0], x[1]), vertex(x[0] + 1, x[1] + 1)]))
+            for x in grid.exits
+        }  # top-left, bottom-right: every cycle that passes a side of x passes one of them
+        # S's moves to cells that may be in R: a flow leaves S over them or into an exit
         moves = [
             (min(src, x), max(src, x))
-            for x in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1))
+            for x in _around(src)
             if x in grid.node_at and (src, x) in grid.side_cost
         ]
         self.source_sides = [self.index[m] for m in moves if m in self.index]
-        # (a side no region borders on is never walled; a move into p is always open)
-        self.source_moves = len(moves) + (abs(r - p[0]) + abs(c - p[1]) == 1)
+        # (a side no region borders on is never walled; a move into an exit is always open)
+        into_exits = sum(1 for x in _around(src) if x in grid.exits)
+        self.source_moves = len(moves) + into_exits
         self.size = {"binary": 0, "continuous": 0, "constraints": 0}  # the last model's
-        # the parities each side flips, and the models made so far (by root and level: a
-        # cycle whose region fails is excluded from the same model, with what it learned)
-        self.flips = [0] * len(self.sides)
-        for bit, path in enumerate(self.paths):
-            for e in path:
-                self.flips[e] ^= 1 << bit
+        # the models made so far (by root and flows: a cycle whose region fails is excluded
+        # from the same model, with what it learned)
         self.models: dict[tuple, _RootedModel] = {}
 
     def _side(self, grid: PlanarRegion, a: Cell, b: Cell, u, v) -> None:
@@ -362,6 +455,13 @@ class _Dual:
         self.sides.append((a, b))
         self.ends.append((u, v))
         self.weight.append(w)
+
+    def most_inside(self, x: Cell, amount: int, after_outside: bool) -> int:
+        """The most neighbours of exit x in R when the system leaves R last through x: one
+        of its moves must lead on outside R (from x the system reaches its goal, (c6)–(c8)),
+        ``amount`` of them for static walls whose flow after x stays outside R."""
+        keep = max(amount, 1) if after_outside else 1
+        return len(self.exit_sides[x]) + self.elsewhere[x] - keep
 
     def _crossings(self, a: Cell, b: Cell) -> list[int]:
         """The sides a primal path from a to b steps over (along the row, then the column);
@@ -383,76 +483,195 @@ class _Dual:
     def used(self, sides: list[tuple[Cell, Cell]]) -> list[int]:
         return [self.index[s] for s in sides]
 
-    def cheapest_cycle(
-        self, level: int, most_inside: int, excluded: list[list[int]], solver: str, left
-    ) -> tuple[str, int, list[tuple[Cell, Cell]]]:
-        """The cheapest simple cycle through at least ``level`` and at most ``most_inside``
-        sides of p (A), with the parities, other than the ``excluded`` edge sets: (status,
-        its cost, its sides). Every such cycle passes p's top-left or bottom-right corner:
-        one model each, the second without the first corner."""
-        best: tuple[str, int, list[tuple[Cell, Cell]]] = ("infeasible", 0, [])
-        roots = list(dict.fromkeys(self.corners))
-        for n, root in enumerate(roots):
-            answer = self._rooted(root, roots[:n], level, most_inside, excluded, solver, left)
-            if answer[0] not in ("optimal", "infeasible"):
-                return answer
-            if answer[0] == "optimal" and (best[0] != "optimal" or answer[1] < best[1]):
-                best = answer
-        return best
+    def inside(self, sides: list[tuple[Cell, Cell]], cell: Cell) -> bool:
+        """Whether ``cell`` is on S's side of the cycle (an even number of crossings)."""
+        on = set(self.used(sides))
+        return sum(1 for e in self._crossings(self.src, cell) if e in on) % 2 == 0
 
-    def _rooted(self, root, banned, level, most_inside, excluded, solver, left):
-        """A path in the graph of (vertex, parities) from (root, none) to (root, all), through
-        each vertex once at most (the cycle is simple): the parities of each primal path are
-        flipped by the sides it steps over, so the cycle crosses each an odd number of times."""
+    def region(self, sides: list[tuple[Cell, Cell]]) -> frozenset[Cell]:
+        """The candidates a run reaches from S without crossing the cycle's sides."""
+        grid = self.grid
+        odd = set(sides)
+        region = {self.src}
+        stack = [self.src]
+        while stack:
+            a = stack.pop()
+            for b in _around(a):
+                if b in region or b not in grid.node_at or (min(a, b), max(a, b)) in odd:
+                    continue
+                if (a, b) not in grid.side_cost:
+                    continue  # no move from a to b
+                region.add(b)
+                stack.append(b)
+        return frozenset(region)
+
+    def cheapest_cycle(
+        self,
+        amounts: dict[Cell, int],
+        inflow: int,
+        after_outside: bool,
+        excluded: list[list[int]],
+        solver: str,
+        left: float | None,
+    ) -> tuple[str, int, list[tuple[Cell, Cell]]]:
+        """The cheapest simple cycle with the parities, other than the ``excluded`` edge sets,
+        that passes a side of an exit outside (the system's last way out of R is one), with
+        each exit x outside R's hole-free hull through at least amounts[x] of its sides and
+        not all of them (:meth:`most_inside` where it is the only one outside), or inside with
+        none, and at most S's moves less ``inflow`` of S's sides: (status, its cost, its
+        sides). One model per choice of the exits inside and corner of an exit outside (every
+        cycle that passes a side of x passes its top-left or bottom-right corner), each
+        without the corners before it."""
+        best: tuple = ("infeasible", 0, [], None)
+        started = time.perf_counter()
+        exits = self.grid.exits
+        cases: list[tuple] = []
+        choices = itertools.product((True, False), repeat=len(exits))
+        # fewer exits outside first: smaller cycles, often the cheapest, a cap for the rest
+        for sides_of in sorted(choices, key=lambda c: -sum(c)):
+            inside = frozenset(x for x, ins in zip(exits, sides_of) if ins)
+            outside = [x for x in exits if x not in inside]
+            if not outside:
+                continue  # the system could not leave R
+            if any(not self._possible(x, amounts.get(x, 0), x in inside) for x in exits):
+                continue
+            most = None
+            if len(outside) == 1:  # the last way out: its own bounds
+                most = self.most_inside(outside[0], amounts.get(outside[0], 0), after_outside)
+                if max(1, amounts.get(outside[0], 0)) > most:
+                    continue
+            corners = list(dict.fromkeys(c for x in outside for c in self.corners[x]))
+            cases.extend(
+                (inside, corner, tuple(corners[:n]), most) for n, corner in enumerate(corners)
+            )
+        # every model for MODEL_SECONDS, then those left open for the time that is left; a
+        # model left open bounds its cycles (the cheaper ones: ``below``) from below
+        unsolved: dict[tuple, int] = {}
+        for limit in (MODEL_SECONDS, None):
+            for case in cases:
+                rest = None if left is None else left - (time.perf_counter() - started)
+                if rest is not None and rest <= 0.05:
+                    unsolved.setdefault(case, 0)
+                    continue
+                budget = rest if limit is None else min(limit, rest or limit)
+                below = best[1] if best[0] == "optimal" else None  # only cheaper is news
+                answer = self._rooted(case, amounts, inflow, excluded, solver, budget, below)
+                if answer[0] not in ("optimal", "infeasible"):
+                    unsolved[case] = max(unsolved.get(case, 0), answer[3])
+                    continue
+                unsolved.pop(case, None)
+                if answer[0] == "optimal" and (best[0] != "optimal" or answer[1] < best[1]):
+                    best = answer
+            cases = [case for case in cases if case in unsolved]
+            if not cases:
+                break
+        least = min(unsolved.values(), default=math.inf)
+        if best[0] == "optimal" and best[1] <= least or best[0] == "infeasible" and not unsolved:
+            return best
+        if (
+            left is not None
+            and time.perf_counter() - started >= left - 0.05
+            and best[0] != "optimal"
+        ):
+            return "none", 0, [], None
+        if best[0] == "optimal":
+            return "open", best[1], best[2], min(least, best[1])
+        return "open", 0, [], least
+
+    def _possible(self, x: Cell, amount: int, inside: bool) -> bool:
+        """Whether exit x can take ``amount`` of flow from R on that side of the cycle: inside,
+        from its candidate neighbours; outside, from its sides on the cycle, leaving one
+        neighbour in the part outside (it holds the goal, and more than x)."""
+        if inside:
+            return amount <= sum(1 for n in self.exit_sides[x] if n in self.grid.node_at)
+        return amount <= self.box_neighbours[x] - 1
+
+    def _rooted(self, case, amounts, inflow, excluded, solver, left, below):
+        """A path in the graph of (vertex, parities) from (root, none) back to the root, at
+        the parities of the cells outside, through each vertex once at most (the cycle is
+        simple): the parities of each primal path are flipped by the sides it steps over, so
+        the cycle crosses each path to a cell outside an odd number of times. ``case``: (the
+        exits inside, the root corner, the corners banned, the most sides of the one exit
+        outside). ``below``: only a cycle cheaper than that is asked for (infeasible: none)."""
         import pulp
 
-        key = (root, tuple(banned), level, most_inside)
-        model = self.models.get(key)
+        model = self.models.get(case)
         if model is None:
-            model = self.models[key] = self._model(root, banned, level, most_inside)
+            model = self.models[case] = self._model(case)
         prob, x, arcs, y = model.prob, model.x, model.arcs, model.y
-        for used in excluded[model.excluded :]:
-            prob += pulp.lpSum(y[e] for e in used if e in y) <= len(used) - 1
-        model.excluded = len(excluded)
-        full = (1 << len(self.paths)) - 1
+        root = case[1]
+        # this call's flows, cap and excluded cycles (the cuts of cycles apart from the
+        # path, valid for every call, stay)
+        for n, (cell, sides) in enumerate(model.passing.items()):
+            prob.constraints[f"amount{n}"] = sides >= amounts.get(cell, 0)
+        prob.constraints["inflow"] = model.leaving <= self.source_moves - inflow
+        most_cost = len(self.weight) * max(self.weight, default=0)
+        prob.constraints["cheaper"] = model.cost <= (most_cost if below is None else below - 1)
+        wanted = {frozenset(used) for used in excluded}
+        for used in [u for u in model.excluded if u not in wanted]:
+            del prob.constraints[model.excluded.pop(used)]
+        for used in sorted(wanted - set(model.excluded), key=sorted):
+            model.made += 1
+            name = model.excluded[used] = f"excluded{model.made}"
+            prob.constraints[name] = pulp.lpSum(y[e] for e in used if e in y) <= len(used) - 1
         self.size = {"binary": len(x), "continuous": 0, "constraints": prob.numConstraints()}
         started = time.perf_counter()
+        bound = 0
         while True:
             budget = None if left is None else left - (time.perf_counter() - started)
             if budget is not None and budget <= 0.05:
-                return "none", 0, []
-            _, (status, _, _, _) = run_solver(prob, solver, budget, 0.5, None)
+                return "none", 0, [], bound
+            _, (status, dual, _, _) = run_solver(prob, solver, budget, 0.5, None)
+            if status not in ("optimal", "infeasible") and dual is not None:
+                bound = max(bound, math.ceil(-dual - 1e-6))  # (the minimum's bound, flipped)
             if status != "optimal":
-                return status, 0, []
+                return status, 0, [], bound
             chosen = [n for n, var in enumerate(x) if var.value() > 0.5]
-            path = [chosen[i] for i in self._path([arcs[n] for n in chosen], root, full)]
+            path = [chosen[i] for i in self._path([arcs[n] for n in chosen], root)]
             on_path = set(path)
             apart = [n for n in chosen if n not in on_path]
             if not apart:
                 cost = int(round(pulp.value(prob.objective) or 0))
-                return "optimal", cost, [self.sides[arcs[n][0]] for n in path]
-            # cycles apart from the path (they may take sides of p): an arc among their
-            # vertices is used only where the path, which starts outside them, comes in
+                return "optimal", cost, [self.sides[arcs[n][0]] for n in path], cost
+            # cycles apart from the path (they may take sides of an exit): an arc among
+            # their vertices is used only where the path, which starts outside them, comes in
             inner = {arcs[n][1] for n in apart}
             entering = [var for var, arc in zip(x, arcs) if arc[1] not in inner and arc[3] in inner]
             for n in apart:
                 prob += pulp.lpSum(entering) >= x[n]
 
-    def _model(self, root, banned, level: int, most_inside: int) -> _RootedModel:
-        """The model of :meth:`_rooted` before any cycle is excluded."""
+    def _model(self, case) -> _RootedModel:
+        """The model of :meth:`_rooted` before any cycle is excluded. Parities: the goal, the
+        cells the system passes after leaving through any exit outside, and every exit; the
+        exits inside have none of their sides on the cycle."""
         import pulp
 
-        full = (1 << len(self.paths)) - 1
+        inside, root, banned, most = case
+        grid = self.grid
+        outside = [x for x in grid.exits if x not in inside]
+        passed = set.intersection(*(set(grid.required.get(x, ())) for x in outside))
+        required = [c for c in grid.required.get(outside[0], ()) if c in passed]
+        targets = [*grid.goal_cells, *required, *grid.exits]
+        end = 0
+        flips = [0] * len(self.sides)
+        for bit, target in enumerate(targets):
+            if target not in inside:
+                end |= 1 << bit
+            for e in self._crossings(self.src, target):
+                flips[e] ^= 1 << bit
+        closed = set(self.kept_open)  # sides never on the cycle
+        for x in inside:
+            closed.update(e for e in self.exit_sides[x].values() if e is not None)
         prob = pulp.LpProblem("planar_cycle", pulp.LpMinimize)
         arcs: list[tuple[int, object, int, object, int]] = []  # (edge, from, layer, to, layer)
         for e, (u, v) in enumerate(self.ends):
-            if u in banned or v in banned:
+            if u in banned or v in banned or e in closed:
                 continue
             for a, b in ((u, v), (v, u)):
-                for layer in range(full + 1):
-                    nxt = layer ^ self.flips[e]
-                    if b == root and nxt != full or a == root and layer == full:
-                        continue  # the root: left at no parity, entered at all of them
+                for layer in range(1 << len(targets)):
+                    nxt = layer ^ flips[e]
+                    if b == root and nxt != end or a == root and layer != 0:
+                        continue  # the root: left at no parity, entered at the cells outside
                     arcs.append((e, a, layer, b, nxt))
         x = [new_var(prob, f"x{n}", 0, 1, "Binary") for n in range(len(arcs))]
         out: dict[tuple, list] = {}
@@ -465,53 +684,40 @@ class _Dual:
             by_vertex.setdefault(b, []).append(var)
             by_edge.setdefault(e, []).append(var)
         for key in sorted(set(out) | set(into), key=repr):  # (a fixed order: the same model)
-            supply = (1 if key == (root, 0) else 0) - (1 if key == (root, full) else 0)
+            supply = (1 if key == (root, 0) else 0) - (1 if key == (root, end) else 0)
             prob += pulp.lpSum(out.get(key, [])) - pulp.lpSum(into.get(key, [])) == supply
         for ins in by_vertex.values():
             prob += pulp.lpSum(ins) <= 1  # once through each vertex (the root: at the end)
         y = {e: pulp.lpSum(vs) for e, vs in by_edge.items()}
-        sides = [y[e] for e in self.p_sides.values() if e is not None and e in y]
-        for xcell in self.goal_neighbours:
-            e = self.p_sides[xcell]
-            if e is not None and e in y:
-                prob += y[e] == 0
-        prob += pulp.lpSum(sides) >= level
-        prob += pulp.lpSum(sides) <= most_inside
-        leaving = [y[e] for e in self.source_sides if e in y]
-        prob += pulp.lpSum(leaving) <= self.source_moves - level
-        prob += pulp.lpSum(w * y[e] for e, w in enumerate(self.weight) if w and e in y)
-        return _RootedModel(prob, x, arcs, y)
+        passing = {}
+        for cell in outside:
+            sides = pulp.lpSum(
+                y[e] for e in self.exit_sides[cell].values() if e is not None and e in y
+            )
+            passing[cell] = sides
+            prob += sides <= (self.box_neighbours[cell] - 1 if most is None else most)
+        prob += pulp.lpSum(passing.values()) >= 1  # the system's last way out of R
+        leaving = pulp.lpSum(y[e] for e in self.source_sides if e in y)
+        cost = pulp.lpSum(w * y[e] for e, w in enumerate(self.weight) if w and e in y)
+        prob += cost
+        return _RootedModel(prob, x, arcs, y, cost, passing, leaving)
 
-    def _path(self, arcs: list[tuple], root, full: int) -> list[int]:
-        """The positions in ``arcs`` of the path from (root, none) to (root, all) (a solution
-        may hold cycles apart from it)."""
+    def _path(self, arcs: list[tuple], root) -> list[int]:
+        """The positions in ``arcs`` of the path from (root, none) back to the root (a
+        solution may hold cycles apart from it)."""
         step = {(a, la): n for n, (_, a, la, _, _) in enumerate(arcs)}
         at, path = (root, 0), []
-        while at != (root, full):
+        while True:
             n = step[at]
             path.append(n)
             at = (arcs[n][3], arcs[n][4])
-        return path
+            if at[0] == root:
+                return path
 
 
-def _region_groups(
-    grid: PlanarRegion, src: Cell, sides: list[tuple[Cell, Cell]]
-) -> list[int] | None:
-    """The cut groups of the region a cycle cuts out: the candidates a run reaches from S
-    without crossing one of its sides; None when a move out of it has no cut group."""
-    odd = set(sides)
-    region = {src}
-    stack = [src]
-    while stack:
-        a = stack.pop()
-        r, c = a
-        for b in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
-            if b in region or b not in grid.node_at or (min(a, b), max(a, b)) in odd:
-                continue
-            if (a, b) not in grid.side_cost:
-                continue  # no move from a to b
-            region.add(b)
-            stack.append(b)
+def _region_groups(grid: PlanarRegion, region: frozenset[Cell]) -> list[int] | None:
+    """The cut groups of a region: those of its moves out, but into an exit; None when a
+    move out of it has no cut group."""
     chosen: set[int] = set()
     for (a, b), cost in grid.side_cost.items():
         if a in region and b not in region:

@@ -29,7 +29,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 from avtest.synthesis.milp import add_unit_flow, new_var
@@ -135,6 +135,8 @@ def solve_progress_blocks(
     exact: dict[tuple, tuple[str, list[int], float]] = {}  # optimal or infeasible
     lower: dict[tuple, float] = {}  # proven lower bounds on a block's cut edges
     tried: set[tuple] = set()  # the least and most flows asked for first, once each
+    by_cycles: set[tuple] = set()  # choices the planar cycles were asked about
+    cycles = BlockCycles(pg, blocks, groups, group_block, solver, threads)
 
     def left() -> float | None:
         if time_limit is None:
@@ -154,6 +156,14 @@ def solve_progress_blocks(
         rest = left()
         if rest is not None and rest <= 0.05:
             return "undecided", [], lower.get(key, 0.0)
+        if key not in by_cycles:  # a block on a grid: the planar dual's cycles first
+            by_cycles.add(key)
+            found = cycles.solve(key, level, left(), solves)
+            if found is not None and found[0] in ("optimal", "infeasible"):
+                exact[key] = found
+                return found
+            if found is not None:
+                lower[key] = max(lower.get(key, 0.0), found[2])
         # a block's fewest cuts never fall as its flows grow (an answer for more flow is one
         # for less): answers for less flow bound it from below, for more from above
         b, inflow, outs, unreached = key
@@ -245,7 +255,9 @@ def solve_progress_blocks(
             # the cheapest choice first: known costs and bounds of its blocks
             value = {k: exact[k][2] if k in exact else lower.get(k, 0.0) for k in keys}
             open_ = False
-            for key in sorted(keys, key=lambda k: k in exact, reverse=True):
+            # known ones first, then the later blocks (one way out, small models: a choice one
+            # of them refutes costs S's block nothing)
+            for key in sorted(keys, key=lambda k: (k not in exact, -k[0])):
                 total = sum(value.values())
                 if best is not None and total >= best[0]:
                     break
@@ -369,11 +381,13 @@ def _block_model(
     time_limit: float | None,
     threads: int | None,
     cutoff: float | None = None,
+    labels: Mapping[int, int] | None = None,
 ) -> tuple:
     """Block b's labels model: its entry (S for block 0) reached, its goals and the entries of
     ``unreached`` blocks at label 1, ``inflow`` from the entry split as ``boundary`` says (per
     entered block or node of I, its amount), at most ``cutoff`` cut edges; (status, cut
-    groups, cut edges, bound, size)."""
+    groups, cut edges, bound, size). ``labels``: every node's label given (the model then
+    checks that labelling and counts its cuts)."""
     import pulp
 
     started = time.perf_counter()
@@ -391,6 +405,8 @@ def _block_model(
     x: dict[int, object] = {
         u: 0 if u == source else new_var(prob, f"x{u}", 0, 1, "Binary") for u in sorted(nodes)
     }
+    if labels is not None:
+        x = {u: labels[u] for u in sorted(nodes)}
     group_of = {k: gi for gi, g in enumerate(groups) if group_block.get(gi) == b for k in g}
     cuts = CutVariables(prob, group_of)
     cut, cut_of = cuts.by_group, cuts.of
@@ -419,3 +435,88 @@ def _block_model(
     if not keeps_a_way(prob, pg, frozenset(labels), labels, cut, group_of):
         return "infeasible", [], 0.0, None, None
     return fewest_cuts(prob, cut, groups, solver, time_limit, threads, cutoff, started)
+
+
+class BlockCycles:
+    """Blocks on a grid (one node per cell, moves to the four neighbours) by the cheapest
+    cycles of the planar dual (:mod:`avtest.synthesis.planar_region`): a block's region R
+    holds its entry, its moves into the blocks it enters and into I are the test's way on
+    (exits), into the entries of unreached blocks walled. The cycle's cost bounds the block's
+    cut edges for a choice from below; the region it cuts out, where the block's labels
+    model with those labels fixed accepts it at that cost, is the block's optimum."""
+
+    def __init__(self, pg, blocks: Blocks, groups, group_block, solver: str, threads):
+        self.pg, self.blocks, self.groups = pg, blocks, groups
+        self.group_block, self.solver, self.threads = group_block, solver, threads
+        self.duals: dict[tuple[int, frozenset[int]], object] = {}
+
+    def dual(self, b: int, unreached: frozenset[int]):
+        """Block b's dual with the entries of ``unreached`` walled, or None where the block
+        is not a grid's (made once per pair)."""
+        from avtest.synthesis.planar_region import _Dual, planar_grid
+
+        key = (b, unreached)
+        if key not in self.duals:
+            blocks, pg = self.blocks, self.pg
+            targets = [c for c in blocks.into_blocks[b] if c not in unreached]
+            exits = [blocks.entry[c] for c in targets] + list(blocks.into_i[b])
+            walled = [blocks.entry[c] for c in unreached]
+            part = blocks.nodes[b] | blocks.goals[b]
+            grid = planar_grid(pg, part, exits, walled, self.groups)
+            dual = None
+            if grid is not None:
+                source = pg.source if b == 0 else blocks.entry[b]
+                src = next((c for c, u in grid.node_at.items() if u == source), None)
+                if src is not None:
+                    dual = _Dual(grid, src)
+                    dual = None if dual.unplanar else dual
+            self.duals[key] = dual
+        return self.duals[key]
+
+    def solve(self, key: tuple, level: int, time_limit, solves: list[dict]):
+        """(status, cut groups, cut edges) for a choice: "optimal", "infeasible" (no cycle
+        meets the conditions), or "bound" with the cut edges every answer costs at least;
+        None where the block is not a grid's or nothing was learnt in time."""
+        from avtest.synthesis.planar_region import cheapest_region
+
+        b, inflow, outs, unreached = key
+        dual = self.dual(b, unreached)
+        if dual is None:
+            return None
+        blocks, pg = self.blocks, self.pg
+        cell = {u: c for c, u in dual.grid.node_at.items()}
+        amounts = {}
+        for kind, where, amount in outs:
+            node = blocks.entry[where] if kind == "block" else where
+            amounts[_cell(pg, node)] = amount
+
+        def check(region):
+            labels = {u: 0 if cell.get(u) in region else 1 for u in blocks.nodes[b]}
+            status, chosen, edges, _, _ = _block_model(
+                pg, blocks, b, inflow, outs, unreached, self.groups, self.group_block,
+                self.solver, None, self.threads, None, labels,
+            )  # fmt: skip
+            return (chosen, edges) if status == "optimal" else None
+
+        outcome, bound, found = cheapest_region(
+            dual, amounts, inflow, False, check, self.solver, time_limit, solves, level
+        )
+        if outcome == "infeasible":
+            return "infeasible", [], 0.0
+        if outcome == "found" and found[1] <= bound:
+            return "optimal", found[0], found[1]
+        if bound is None:
+            return None
+        return "bound", [], float(bound)
+
+
+def grid_blocks(pg: ProductGraphs, blocks: Blocks, groups: Sequence[Sequence[int]]) -> set[int]:
+    """The blocks :class:`BlockCycles` takes (on a grid, every later block reached)."""
+    cycles = BlockCycles(pg, blocks, groups, {}, "auto", None)
+    return {b for b in range(len(blocks.nodes)) if cycles.dual(b, frozenset()) is not None}
+
+
+def _cell(pg, node: int):
+    from avtest.synthesis.transition_system import parse_cell
+
+    return parse_cell(pg.ts.position(pg.G.nodes[node][0]))

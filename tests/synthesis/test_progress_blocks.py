@@ -10,8 +10,12 @@ from avtest.synthesis.certificate import certify_result
 from avtest.synthesis.flow import _better_labels, cut_groups, solve_flow, uncut_max_flow
 from avtest.synthesis.product import build_product_graphs
 from avtest.synthesis.progress_blocks import (
+    BlockCycles,
+    _block_model,
+    _choices,
     _compositions,
     block_structure,
+    grid_blocks,
     solve_progress_blocks,
 )
 from avtest.synthesis.transition_system import from_grid
@@ -126,3 +130,43 @@ def test_blocks_agree_with_the_plain_model_on_open_grids():
             s["status"] == "no better" for s in answer.solves
         )
     assert choices >= 1
+
+
+def test_a_blocks_cycles_agree_with_its_labels_model_choice_by_choice():
+    # every choice of every flow level on open grids: where the planar dual's cycles decide a
+    # block (optimal or no answer) the block's labels model, solved on its own, says the same;
+    # where they only bound it, no answer of the labels model is cheaper than the bound
+    decided = bounded = 0
+    for text, pg, blocks in _open_grids(4):
+        groups = cut_groups(pg, "reactive", frozenset(), False)
+        group_block = {}
+        block_of = {u: b for b, ns in enumerate(blocks.nodes) for u in ns}
+        for gi, g in enumerate(groups):
+            owners = {block_of.get(pg.G.edges[k][0]) for k in g} - {None}
+            if owners:
+                group_block[gi] = owners.pop()
+        cycles = BlockCycles(pg, blocks, groups, group_block, "auto", None)
+        assert grid_blocks(pg, blocks, groups) == set(range(len(blocks.nodes)))
+        seen = set()
+        for level in range(uncut_max_flow(pg), 0, -1):
+            for reached, plan in _choices(blocks, level):
+                for b, inflow, outs in plan:
+                    unreached = frozenset(c for c in blocks.into_blocks[b] if c not in reached)
+                    key = (b, inflow, outs, unreached)
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    by_cycles = cycles.solve(key, level, None, [])
+                    status, _, edges, _, _ = _block_model(
+                        pg, blocks, b, inflow, outs, unreached, groups, group_block, "auto",
+                        None, None,
+                    )  # fmt: skip
+                    assert by_cycles is not None, (text, key)
+                    if by_cycles[0] == "bound":
+                        bounded += 1
+                        assert status == "infeasible" or edges >= by_cycles[2], (text, key)
+                        continue
+                    decided += 1
+                    assert by_cycles[0] == status, (text, key)
+                    assert status == "infeasible" or by_cycles[2] == edges, (text, key)
+    assert decided >= 40 and decided >= 4 * bounded
