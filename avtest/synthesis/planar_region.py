@@ -27,6 +27,16 @@ cycle is asked for (the bound stays: the failed region is no answer), MAX_CYCLES
 then the level is left to the labels MILPs. The same optimum as the MILP on 144 small instances
 (tests/synthesis).
 
+The same cycles serve a block of the test's progress (:mod:`avtest.synthesis.progress_blocks`,
+reactive cuts) on a grid: its region R holds the block's entry, and the moves out of it are
+walled but into its *exits* (the entries of the blocks it enters, the nodes of I), whose sides
+cost nothing. Where the system leaves R last (through an exit x), its way on to the goal lies
+in the part K of the rest of the grid that holds x and the goal; filling R's other holes keeps
+every constraint (unless a walled cell, an unreached block's entry, lies in one: then no
+cycle is excluded), so the border of K is again one simple cycle. Every other exit is in K,
+with at least its flow's amount of sides on the cycle and not all of them, or inside it,
+with none; one model per choice of the exits inside and corner of an exit outside.
+
 Measured (bench flow, 20×20, instance 0, one core): ``F p1`` with reactive cuts, the labels
 MILP had 3/41 with a bound of 10 after 60 s, the cycle proves 3/21 in 3 s; every single-entry
 family in both modes but one proven in 2–5 s (the reaction's, reactive: 33 s).
@@ -626,19 +636,10 @@ class _Dual:
                 bound = max(bound, math.ceil(-dual - 1e-6))  # (the minimum's bound, flipped)
             if status != "optimal":
                 return status, 0, [], bound
-            chosen = [n for n, var in enumerate(x) if var.value() > 0.5]
-            path = [chosen[i] for i in self._path([arcs[n] for n in chosen], root)]
-            on_path = set(path)
-            apart = [n for n in chosen if n not in on_path]
-            if not apart:
+            path = separate(prob, x, arcs, root)
+            if path is not None:
                 cost = int(round(pulp.value(prob.objective) or 0))
                 return "optimal", cost, [self.sides[arcs[n][0]] for n in path], cost
-            # cycles apart from the path (they may take sides of an exit): an arc among
-            # their vertices is used only where the path, which starts outside them, comes in
-            inner = {arcs[n][1] for n in apart}
-            entering = [var for var, arc in zip(x, arcs) if arc[1] not in inner and arc[3] in inner]
-            for n in apart:
-                prob += pulp.lpSum(entering) >= x[n]
 
     def _model(self, case) -> _RootedModel:
         """The model of :meth:`_rooted` before any cycle is excluded. Parities: the goal, the
@@ -652,43 +653,13 @@ class _Dual:
         passed = set.intersection(*(set(grid.required.get(x, ())) for x in outside))
         required = [c for c in grid.required.get(outside[0], ()) if c in passed]
         targets = [*grid.goal_cells, *required, *grid.exits]
-        end = 0
-        flips = [0] * len(self.sides)
-        for bit, target in enumerate(targets):
-            if target not in inside:
-                end |= 1 << bit
-            for e in self._crossings(self.src, target):
-                flips[e] ^= 1 << bit
+        flips = self.flips(targets)
+        end = sum(1 << bit for bit, t in enumerate(targets) if t not in inside)
         closed = set(self.kept_open)  # sides never on the cycle
         for x in inside:
             closed.update(e for e in self.exit_sides[x].values() if e is not None)
         prob = pulp.LpProblem("planar_cycle", pulp.LpMinimize)
-        arcs: list[tuple[int, object, int, object, int]] = []  # (edge, from, layer, to, layer)
-        for e, (u, v) in enumerate(self.ends):
-            if u in banned or v in banned or e in closed:
-                continue
-            for a, b in ((u, v), (v, u)):
-                for layer in range(1 << len(targets)):
-                    nxt = layer ^ flips[e]
-                    if b == root and nxt != end or a == root and layer != 0:
-                        continue  # the root: left at no parity, entered at the cells outside
-                    arcs.append((e, a, layer, b, nxt))
-        x = [new_var(prob, f"x{n}", 0, 1, "Binary") for n in range(len(arcs))]
-        out: dict[tuple, list] = {}
-        into: dict[tuple, list] = {}
-        by_vertex: dict[object, list] = {}
-        by_edge: dict[int, list] = {}
-        for var, (e, a, la, b, lb) in zip(x, arcs):
-            out.setdefault((a, la), []).append(var)
-            into.setdefault((b, lb), []).append(var)
-            by_vertex.setdefault(b, []).append(var)
-            by_edge.setdefault(e, []).append(var)
-        for key in sorted(set(out) | set(into), key=repr):  # (a fixed order: the same model)
-            supply = (1 if key == (root, 0) else 0) - (1 if key == (root, end) else 0)
-            prob += pulp.lpSum(out.get(key, [])) - pulp.lpSum(into.get(key, [])) == supply
-        for ins in by_vertex.values():
-            prob += pulp.lpSum(ins) <= 1  # once through each vertex (the root: at the end)
-        y = {e: pulp.lpSum(vs) for e, vs in by_edge.items()}
+        x, arcs, y = add_cycle(prob, "x", self.ends, flips, len(targets), end, root, banned, closed)
         passing = {}
         for cell in outside:
             sides = pulp.lpSum(
@@ -702,17 +673,75 @@ class _Dual:
         prob += cost
         return _RootedModel(prob, x, arcs, y, cost, passing, leaving)
 
-    def _path(self, arcs: list[tuple], root) -> list[int]:
-        """The positions in ``arcs`` of the path from (root, none) back to the root (a
-        solution may hold cycles apart from it)."""
-        step = {(a, la): n for n, (_, a, la, _, _) in enumerate(arcs)}
-        at, path = (root, 0), []
-        while True:
-            n = step[at]
-            path.append(n)
-            at = (arcs[n][3], arcs[n][4])
-            if at[0] == root:
-                return path
+    def flips(self, targets: Sequence[Cell]) -> list[int]:
+        """Per side, the parities it flips: bit i for the primal path from S to targets[i]."""
+        flips = [0] * len(self.sides)
+        for bit, target in enumerate(targets):
+            for e in self._crossings(self.src, target):
+                flips[e] ^= 1 << bit
+        return flips
+
+
+def add_cycle(prob, name: str, ends, flips, bits: int, end: int, root, banned, closed):
+    """A simple cycle of the dual through ``root`` as binaries of ``prob``: a path in the
+    graph of (vertex, parities) from (root, none) to (root, ``end``), through each vertex once
+    at most, avoiding the ``banned`` vertices and the ``closed`` sides (``ends``: each side's
+    two vertices, ``flips``: the parities each flips). (its arc variables, the arcs (side,
+    from, layer, to, layer), each side's use)."""
+    import pulp
+
+    arcs: list[tuple[int, object, int, object, int]] = []
+    for e, (u, v) in enumerate(ends):
+        if u in banned or v in banned or e in closed:
+            continue
+        for a, b in ((u, v), (v, u)):
+            for layer in range(1 << bits):
+                nxt = layer ^ flips[e]
+                if b == root and nxt != end or a == root and layer != 0:
+                    continue  # the root: left at no parity, entered at the end's
+                arcs.append((e, a, layer, b, nxt))
+    x = [new_var(prob, f"{name}{n}", 0, 1, "Binary") for n in range(len(arcs))]
+    out: dict[tuple, list] = {}
+    into: dict[tuple, list] = {}
+    by_vertex: dict[object, list] = {}
+    by_edge: dict[int, list] = {}
+    for var, (e, a, la, b, lb) in zip(x, arcs):
+        out.setdefault((a, la), []).append(var)
+        into.setdefault((b, lb), []).append(var)
+        by_vertex.setdefault(b, []).append(var)
+        by_edge.setdefault(e, []).append(var)
+    for key in sorted(set(out) | set(into), key=repr):  # (a fixed order: the same model)
+        supply = (1 if key == (root, 0) else 0) - (1 if key == (root, end) else 0)
+        prob += pulp.lpSum(out.get(key, [])) - pulp.lpSum(into.get(key, [])) == supply
+    for ins in by_vertex.values():
+        prob += pulp.lpSum(ins) <= 1  # once through each vertex (the root: at the end)
+    return x, arcs, {e: pulp.lpSum(vs) for e, vs in by_edge.items()}
+
+
+def separate(prob, x, arcs, root) -> list[int] | None:
+    """The solved cycle's arcs (positions in ``arcs``) from the root back to it, or None where
+    the solution also holds cycles apart from it: then each is cut off (an arc among their
+    vertices is used only where the path, which starts outside them, comes in)."""
+    import pulp
+
+    chosen = [n for n, var in enumerate(x) if var.value() > 0.5]
+    step = {(arcs[n][1], arcs[n][2]): n for n in chosen}
+    at, path = (root, 0), []
+    while True:
+        n = step[at]
+        path.append(n)
+        at = (arcs[n][3], arcs[n][4])
+        if at[0] == root:
+            break
+    on_path = set(path)
+    apart = [n for n in chosen if n not in on_path]
+    if not apart:
+        return path
+    inner = {arcs[n][1] for n in apart}
+    entering = [var for var, arc in zip(x, arcs) if arc[1] not in inner and arc[3] in inner]
+    for n in apart:
+        prob += pulp.lpSum(entering) >= x[n]
+    return None
 
 
 def _region_groups(grid: PlanarRegion, region: frozenset[Cell]) -> list[int] | None:

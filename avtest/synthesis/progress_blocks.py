@@ -22,6 +22,13 @@ blocks' order (a DAG: the test's progress never goes back), within Gale's condit
 such choice with an answer of each block's model, and conversely; the best over all choices
 at the highest flow level with any is the optimum (10×10 ``F p1 & F p2``: the joint labels
 model left 3/27 cut edges with a bound of 14 after 60 s).
+
+A block on a grid (one node per cell, moves to the four neighbours) is first asked of the
+cheapest cycles of the planar dual (:class:`BlockCycles`, :mod:`avtest.synthesis.planar_region`):
+a cycle's cost bounds the block's cut edges for a choice from below, and its region, checked
+by the block's labels model with the labels fixed, is the block's optimum where it costs no
+more. Its labels model runs only where the cycles leave a choice open (15×15 ``F p1 & F p2``,
+instance 0: 4/31 proven in 48 s; the labels of all of G had 4/58 after 60 s).
 """
 
 from __future__ import annotations
