@@ -436,6 +436,12 @@ class _Dual:
                     self.kept_open.add(e)
         inner = lambda c: c[0] in grid.rows and c[1] in grid.cols  # noqa: E731
         self.box_neighbours = {x: sum(1 for n in _around(x) if inner(n)) for x in grid.exits}
+        self.cell_sides: dict[Cell, list[int]] = {}
+        for e, (a, b) in enumerate(self.sides):
+            for c in (a, b):
+                if c in grid.exits or c in grid.walled:
+                    self.cell_sides.setdefault(c, []).append(e)
+        self.enclosure = {w: self._enclosure(w) for w in grid.walled}
         self.corners = {
             x: list(dict.fromkeys([vertex(x[0], x[1]), vertex(x[0] + 1, x[1] + 1)]))
             for x in grid.exits
@@ -465,6 +471,26 @@ class _Dual:
         self.sides.append((a, b))
         self.ends.append((u, v))
         self.weight.append(w)
+
+    def _enclosure(self, w: Cell) -> int:
+        """The cheapest set of sides apart S from cell w (a minimum cut of the grid's cells,
+        each side as heavy as its weight, a side no region borders on never cut): what the
+        walls around a hole of R that holds w cost at least."""
+        import networkx as nx
+
+        graph = nx.Graph()
+        rows, cols = self.grid.rows, self.grid.cols
+        for r in rows:
+            for c in cols:
+                for n in ((r + 1, c), (r, c + 1)):
+                    if n[0] in rows and n[1] in cols:
+                        e = self.index.get(((r, c), n))
+                        graph.add_edge(
+                            (r, c), n, **({} if e is None else {"capacity": self.weight[e]})
+                        )
+        if self.src not in graph or w not in graph:
+            return 0
+        return int(nx.minimum_cut_value(graph, w, self.src))
 
     def most_inside(self, x: Cell, amount: int, after_outside: bool) -> int:
         """The most neighbours of exit x in R when the system leaves R last through x: one
@@ -535,11 +561,12 @@ class _Dual:
         best: tuple = ("infeasible", 0, [], None)
         started = time.perf_counter()
         exits = self.grid.exits
+        cells = [*exits, *self.grid.walled]
         cases: list[tuple] = []
-        choices = itertools.product((True, False), repeat=len(exits))
+        choices = itertools.product((True, False), repeat=len(cells))
         # fewer exits outside first: smaller cycles, often the cheapest, a cap for the rest
         for sides_of in sorted(choices, key=lambda c: -sum(c)):
-            inside = frozenset(x for x, ins in zip(exits, sides_of) if ins)
+            inside = frozenset(x for x, ins in zip(cells, sides_of) if ins)
             outside = [x for x in exits if x not in inside]
             if not outside:
                 continue  # the system could not leave R
@@ -564,8 +591,12 @@ class _Dual:
                     unsolved.setdefault(case, 0)
                     continue
                 budget = rest if limit is None else min(limit, rest or limit)
-                below = best[1] if best[0] == "optimal" else None  # only cheaper is news
+                # a walled cell inside costs at least its cheapest enclosure, apart from it
+                extra = sum(self.enclosure[w] for w in case[0] if w in self.enclosure)
+                below = best[1] - extra if best[0] == "optimal" else None  # cheaper is news
                 answer = self._rooted(case, amounts, inflow, excluded, solver, budget, below)
+                if answer[0] in ("optimal", "none", "feasible"):
+                    answer = (answer[0], answer[1] + extra, answer[2], answer[3] + extra)
                 if answer[0] not in ("optimal", "infeasible"):
                     unsolved[case] = max(unsolved.get(case, 0), answer[3])
                     continue
@@ -652,12 +683,12 @@ class _Dual:
         outside = [x for x in grid.exits if x not in inside]
         passed = set.intersection(*(set(grid.required.get(x, ())) for x in outside))
         required = [c for c in grid.required.get(outside[0], ()) if c in passed]
-        targets = [*grid.goal_cells, *required, *grid.exits]
+        targets = [*grid.goal_cells, *required, *grid.exits, *grid.walled]
         flips = self.flips(targets)
         end = sum(1 << bit for bit, t in enumerate(targets) if t not in inside)
         closed = set(self.kept_open)  # sides never on the cycle
-        for x in inside:
-            closed.update(e for e in self.exit_sides[x].values() if e is not None)
+        for x in inside:  # (its neighbours are inside too)
+            closed.update(self.cell_sides.get(x, ()))
         prob = pulp.LpProblem("planar_cycle", pulp.LpMinimize)
         x, arcs, y = add_cycle(prob, "x", self.ends, flips, len(targets), end, root, banned, closed)
         passing = {}

@@ -144,6 +144,23 @@ def solve_progress_blocks(
     tried: set[tuple] = set()  # the least and most flows asked for first, once each
     by_cycles: set[tuple] = set()  # choices the planar cycles were asked about
     cycles = BlockCycles(pg, blocks, groups, group_block, solver, threads)
+    floors: dict[tuple, float] = {}  # a bound for every split of a block's inflow
+
+    def floor(key: tuple) -> float:
+        """The cheapest cycle of a block with several ways out for its inflow, whatever the
+        split: a bound of each of its choices, found once for all of them."""
+        b, inflow, outs, unreached = key
+        if len(outs) < 2 or b != 0 and inflow == 0:
+            return 0.0
+        at = (b, inflow, unreached)
+        if at not in floors:
+            rest = left()
+            floors[at] = (
+                0.0
+                if rest is not None and rest <= 0.05
+                else cycles.floor(b, inflow, unreached, rest, solves)
+            )
+        return floors[at]
 
     def left() -> float | None:
         if time_limit is None:
@@ -260,13 +277,15 @@ def solve_progress_blocks(
             if any(exact.get(key, ("",))[0] == "infeasible" for key in keys):
                 continue
             # the cheapest choice first: known costs and bounds of its blocks
-            value = {k: exact[k][2] if k in exact else lower.get(k, 0.0) for k in keys}
+            value = {
+                k: exact[k][2] if k in exact else max(lower.get(k, 0.0), floor(k)) for k in keys
+            }
             open_ = False
             # known ones first, then the later blocks (one way out, small models: a choice one
             # of them refutes costs S's block nothing)
             for key in sorted(keys, key=lambda k: (k not in exact, -k[0])):
                 total = sum(value.values())
-                if best is not None and total >= best[0]:
+                if total == math.inf or best is not None and total >= best[0]:
                     break
                 if key in exact:
                     continue
@@ -480,6 +499,30 @@ class BlockCycles:
             self.duals[key] = dual
         return self.duals[key]
 
+    def floor(self, b: int, inflow: int, unreached: frozenset[int], time_limit, solves) -> float:
+        """The cut edges block b costs at least for ``inflow``, however it is split over its
+        exits (the cycles with no share asked of any exit); inf where no cycle meets even
+        that, 0 where the block is not a grid's or nothing was learnt in time."""
+        dual = self.dual(b, unreached)
+        if dual is None:
+            return 0.0
+        t = time.perf_counter()
+        status, cost, _, least = dual.cheapest_cycle({}, inflow, False, [], self.solver, time_limit)
+        solves.append(
+            {
+                "flow": inflow,
+                "order": "planar cycle",
+                "status": f"{status} (any split)",
+                "seconds": time.perf_counter() - t,
+                "model": dual.size,
+            }
+        )
+        if status == "infeasible":
+            return math.inf
+        if status == "optimal":
+            return float(cost)
+        return float(least or 0.0)
+
     def solve(self, key: tuple, level: int, time_limit, solves: list[dict]):
         """(status, cut groups, cut edges) for a choice: "optimal", "infeasible" (no cycle
         meets the conditions), or "bound" with the cut edges every answer costs at least;
@@ -505,9 +548,13 @@ class BlockCycles:
             )  # fmt: skip
             return (chosen, edges) if status == "optimal" else None
 
+        first = len(solves)
         outcome, bound, found = cheapest_region(
             dual, amounts, inflow, False, check, self.solver, time_limit, solves, level
         )
+        for record in solves[first:]:  # (as the labels models' records name a choice)
+            record["order"] = [b, inflow, [list(o) for o in outs], sorted(unreached)]
+            record["by"] = "planar cycle"
         if outcome == "infeasible":
             return "infeasible", [], 0.0
         if outcome == "found" and found[1] <= bound:
