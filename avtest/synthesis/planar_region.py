@@ -84,6 +84,7 @@ class PlanarRegion:
     exit_moves: dict[Cell, frozenset[Cell]]
     required: dict[Cell, tuple[Cell, ...]]
     walled: tuple[Cell, ...] = ()  # cells never in R whose sides cost walls (not goals)
+    exit_entries: dict[Cell, frozenset[Cell]] = field(default_factory=dict)  # moves into exits
 
 
 def planar_structure(
@@ -134,8 +135,12 @@ def planar_grid(
     exit_set = set(exits)
     side_cost: dict[tuple[Cell, Cell], int | None] = {}
     group_sides: dict[tuple[Cell, Cell], set[int]] = {}
+    entries: dict[Cell, set[Cell]] = {}
     for k, (u, v) in enumerate(G.edges):
-        if u == v or u in T or u not in part or v in exit_set:
+        if u == v or u in T or u not in part:
+            continue
+        if v in exit_set:
+            entries.setdefault(cell_of[v], set()).add(cell_of[u])
             continue
         if v not in part and v not in walled:
             continue  # into I elsewhere or off the part a run passes
@@ -172,6 +177,7 @@ def planar_grid(
         {x: moves - {x} for x, moves in exit_moves.items()},
         required,
         tuple(sorted(cell_of[w] for w in walled)),
+        {x: frozenset(cs) for x, cs in entries.items()},
     )
 
 
@@ -254,8 +260,9 @@ def solve_planar_region(
 
         left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
         outcome, bound, found = cheapest_region(
-            dual, {p: level}, level, after_outside, check, solver, left, solves, level
-        )
+            dual, {p: level}, level, after_outside, check, solver, left, solves, level,
+            neck=lambda region, level=level: region_neck(grid, src_cell, region, {p: level}),
+        )  # fmt: skip
         if outcome == "none":
             return None
         if found is not None:
@@ -293,13 +300,18 @@ def cheapest_region(
     time_limit: float | None,
     solves: list[dict],
     level: int,
+    neck=None,
 ) -> tuple[str, int | None, object]:
     """The cheapest cycle's region that ``check`` accepts (it returns what it found, or None):
     ("infeasible", None, None) when no cycle meets the conditions (no answer: module
     docstring), ("found", bound, what check returned), ("open", bound, None) when MAX_CYCLES
     regions failed or the next cycle could not be asked for soundly, ("none", …) when the
-    time ran out. ``bound``: the cut edges every answer costs at least (the first cycle's
-    cost, or less where a model was left open: :data:`MODEL_SECONDS`)."""
+    time ran out. ``bound``: the cut edges every answer costs at least (the cheapest cycle's
+    cost once the failed ones are excluded, or less where a model was left open:
+    :data:`MODEL_SECONDS`). ``neck``: where a
+    region fails, the cells on p's side of a cut of R narrower than the flow (with p, whose
+    side of the cycle every model fixes), or None; then every cycle that agrees with the
+    failed one on the sides around them is excluded, not only it."""
     t0 = time.perf_counter()
     excluded: list[list[int]] = []
     bound: int | None = None
@@ -324,8 +336,9 @@ def cheapest_region(
             return ("infeasible", None, None) if bound is None else ("open", bound, None)
         if status == "none":
             return "none", bound, None
-        if bound is None:
-            bound = least  # every answer costs at least this (the cheapest cycle's cost)
+        # every answer costs at least the cheapest cycle's cost: the cycles excluded so far
+        # are none of an answer's
+        bound = least if bound is None else max(bound, least)
         if not sides:
             return "open", bound, None  # models left open, none with a cycle
         region = dual.region(sides)
@@ -336,8 +349,44 @@ def cheapest_region(
             # a walled cell inside the cycle: filling R's holes could cost walls around it,
             # so a region of this cycle other than the flood's may still be an answer
             return "open", bound, None
-        excluded.append(dual.used(sides))  # no region of it is an answer: the next cycle
+        bottleneck = None if neck is None else neck(region)
+        if bottleneck is None:
+            excluded.append((dual.used(sides), []))  # no region of it is an answer: the next
+        else:
+            # the flow cannot pass a neck of R around these cells (and p): every answer's
+            # cycle differs from this one on a side that touches them
+            around = {e for c in bottleneck for e in dual.cell_sides.get(c, ())}
+            on = set(dual.used(sides))
+            excluded.append((sorted(around & on), sorted(around - on)))
     return "open", bound, None
+
+
+def region_neck(
+    grid: PlanarRegion, src: Cell, region: frozenset[Cell], amounts: dict[Cell, int]
+) -> frozenset[Cell] | None:
+    """Where R cannot carry the flow (one unit per move from S, ``amounts`` into the exits):
+    the cells on the exits' side of a narrowest cut of R closest to them, exits included;
+    None where it can."""
+    import networkx as nx
+
+    graph = nx.DiGraph()
+    for a, b in grid.side_cost:
+        if a in region and b in region:
+            graph.add_edge(a, b, capacity=1)
+    need = 0
+    for x, amount in amounts.items():
+        if amount > 0:
+            need += amount
+            for a in grid.exit_entries.get(x, ()):
+                if a in region:
+                    graph.add_edge(a, x, capacity=1)
+            graph.add_edge(x, "sink", capacity=amount)
+    if need == 0 or src not in graph or "sink" not in graph:
+        return None
+    if nx.maximum_flow_value(graph, src, "sink") >= need:
+        return None
+    _, (near_sink, _) = nx.minimum_cut(graph.reverse(copy=True), "sink", src)
+    return frozenset(c for c in near_sink if c != "sink")
 
 
 def _flow_through_entry(pg: ProductGraphs, entry: SingleEntry) -> int:
@@ -385,7 +434,8 @@ class _RootedModel:
     cost: object
     passing: dict[Cell, object]  # per exit outside: its sides on the cycle
     leaving: object  # S's sides on the cycle
-    excluded: dict[frozenset[int], str] = field(default_factory=dict)  # cycle → constraint
+    # (sides taken, sides left) of the excluded cycles → their constraints
+    excluded: dict[tuple[frozenset[int], frozenset[int]], str] = field(default_factory=dict)
     made: int = 0  # exclusions made (their names)
 
 
@@ -436,11 +486,10 @@ class _Dual:
                     self.kept_open.add(e)
         inner = lambda c: c[0] in grid.rows and c[1] in grid.cols  # noqa: E731
         self.box_neighbours = {x: sum(1 for n in _around(x) if inner(n)) for x in grid.exits}
-        self.cell_sides: dict[Cell, list[int]] = {}
+        self.cell_sides: dict[Cell, list[int]] = {}  # the sides around each cell
         for e, (a, b) in enumerate(self.sides):
             for c in (a, b):
-                if c in grid.exits or c in grid.walled:
-                    self.cell_sides.setdefault(c, []).append(e)
+                self.cell_sides.setdefault(c, []).append(e)
         self.enclosure = {w: self._enclosure(w) for w in grid.walled}
         self.corners = {
             x: list(dict.fromkeys([vertex(x[0], x[1]), vertex(x[0] + 1, x[1] + 1)]))
@@ -648,13 +697,19 @@ class _Dual:
         prob.constraints["inflow"] = model.leaving <= self.source_moves - inflow
         most_cost = len(self.weight) * max(self.weight, default=0)
         prob.constraints["cheaper"] = model.cost <= (most_cost if below is None else below - 1)
-        wanted = {frozenset(used) for used in excluded}
-        for used in [u for u in model.excluded if u not in wanted]:
-            del prob.constraints[model.excluded.pop(used)]
-        for used in sorted(wanted - set(model.excluded), key=sorted):
+        wanted = {(frozenset(on), frozenset(off)) for on, off in excluded}
+        for pair in [u for u in model.excluded if u not in wanted]:
+            del prob.constraints[model.excluded.pop(pair)]
+        for on, off in sorted(
+            wanted - set(model.excluded), key=lambda p: (sorted(p[0]), sorted(p[1]))
+        ):
             model.made += 1
-            name = model.excluded[used] = f"excluded{model.made}"
-            prob.constraints[name] = pulp.lpSum(y[e] for e in used if e in y) <= len(used) - 1
+            name = model.excluded[(on, off)] = f"excluded{model.made}"
+            # some side of ``on`` left, or of ``off`` taken
+            prob.constraints[name] = (
+                pulp.lpSum(y[e] for e in on if e in y) - pulp.lpSum(y[e] for e in off if e in y)
+                <= len(on) - 1
+            )
         self.size = {"binary": len(x), "continuous": 0, "constraints": prob.numConstraints()}
         started = time.perf_counter()
         bound = 0

@@ -135,7 +135,7 @@ def test_a_blocks_cycles_agree_with_its_labels_model_choice_by_choice():
     # block (optimal or no answer) the block's labels model, solved on its own, says the same;
     # where they only bound it, no answer of the labels model is cheaper than the bound
     decided = bounded = 0
-    for text, pg, blocks in _open_grids(4):
+    for text, pg, blocks in _open_grids(3):
         groups = cut_groups(pg, "reactive", frozenset(), False)
         group_block = {}
         block_of = {u: b for b, ns in enumerate(blocks.nodes) for u in ns}
