@@ -708,11 +708,12 @@ def _by_labels(pg: ProductGraphs, mode: str, groups, solver: str, time_limit, th
     # a test objective met at one node of a grid: the region's border as a cycle of the
     # planar dual first (seconds where the labels take minutes), the labels where it is left
     # open (its answer then competes with theirs)
+    started = time.perf_counter()
     planar = _by_planar_region(pg, mode, groups, upper, solver, time_limit)
     if planar is not None and planar.proven:
         return planar
-    if planar is not None and time_limit is not None:
-        time_limit = max(time_limit - planar.seconds, 0.0)
+    if time_limit is not None:  # (the cycles' time, with an answer or without one)
+        time_limit = max(time_limit - (time.perf_counter() - started), 0.0)
     return _better_labels(
         planar, _by_labels_models(pg, mode, groups, upper, solver, time_limit, threads), groups
     )

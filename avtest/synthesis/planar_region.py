@@ -234,7 +234,7 @@ def solve_planar_region(
     t0 = time.perf_counter()
     src_cell = next(c for c, u in grid.node_at.items() if u == pg.source)
     (p,) = grid.exits
-    dual = _Dual(grid, src_cell)
+    dual = PlanarDual(grid, src_cell)
     if dual.unplanar:
         return None
     after_outside = mode == "static" and entry.after_on_labels
@@ -284,14 +284,16 @@ def solve_planar_region(
 
 
 MAX_CYCLES = 8  # cycles whose region fails, tried per level before the level is left open
-# seconds for one rooted model: one the solver cannot settle is left open with its bound, and
-# the others still run (bench flow, 15×15, F p1 & F p2 instance 2: one of eight models took
-# 130 s to prove no cycle cheaper than the others' 16, the seven others 1 s each)
+# seconds for one rooted model once a cycle is known: one the solver cannot settle is left
+# open with its bound, and the others still run (bench flow, 15×15, F p1 & F p2 instance 2:
+# one of eight models took 130 s to prove no cycle cheaper than the others' 16, the seven
+# others 1 s each); before a cycle is known a model runs to its end (20×20 F p2 with a
+# reaction #0: boxed at 10 s and started again, its level took 46 s instead of 23)
 MODEL_SECONDS = 10.0
 
 
 def cheapest_region(
-    dual: _Dual,
+    dual: PlanarDual,
     amounts: dict[Cell, int],
     inflow: int,
     after_outside: bool,
@@ -444,7 +446,7 @@ def _around(cell: Cell) -> list[Cell]:
     return [(r - 1, c), (r, c + 1), (r + 1, c), (r, c - 1)]
 
 
-class _Dual:
+class PlanarDual:
     """The grid's dual: a vertex per inner corner and one for the outside (every corner on the
     grid's border), an edge per side between two cells of the grid, weighted by
     :func:`_side_weight`; a simple cycle in it is the border of a region whose two sides are
@@ -639,7 +641,9 @@ class _Dual:
                 if rest is not None and rest <= 0.05:
                     unsolved.setdefault(case, 0)
                     continue
-                budget = rest if limit is None else min(limit, rest or limit)
+                # (until a cycle is found a model runs to its end: its answer is needed)
+                boxed = limit is not None and best[0] == "optimal"
+                budget = min(limit, rest or limit) if boxed else rest
                 # a walled cell inside costs at least its cheapest enclosure, apart from it
                 extra = sum(self.enclosure[w] for w in case[0] if w in self.enclosure)
                 below = best[1] - extra if best[0] == "optimal" else None  # cheaper is news
@@ -695,8 +699,10 @@ class _Dual:
         for n, (cell, sides) in enumerate(model.passing.items()):
             prob.constraints[f"amount{n}"] = sides >= amounts.get(cell, 0)
         prob.constraints["inflow"] = model.leaving <= self.source_moves - inflow
-        most_cost = len(self.weight) * max(self.weight, default=0)
-        prob.constraints["cheaper"] = model.cost <= (most_cost if below is None else below - 1)
+        if below is None:
+            prob.constraints.pop("cheaper", None)
+        else:
+            prob.constraints["cheaper"] = model.cost <= below - 1
         wanted = {(frozenset(on), frozenset(off)) for on, off in excluded}
         for pair in [u for u in model.excluded if u not in wanted]:
             del prob.constraints[model.excluded.pop(pair)]

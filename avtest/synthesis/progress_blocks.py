@@ -40,8 +40,10 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 from avtest.synthesis.milp import add_unit_flow, new_var
+from avtest.synthesis.planar_region import PlanarDual, cheapest_region, planar_grid
 from avtest.synthesis.product import ProductGraphs
 from avtest.synthesis.reactive_labels import gale_capacities, keeps_a_way, nodes_before_i
+from avtest.synthesis.transition_system import parse_cell
 from avtest.synthesis.visit_labels import CutVariables, LabelAnswer, fewest_cuts
 
 MAX_BLOCKS = 8  # blocks of progress before I (2^(blocks − 1) choices of reached ones)
@@ -471,16 +473,22 @@ class BlockCycles:
     cut edges for a choice from below; the region it cuts out, where the block's labels
     model with those labels fixed accepts it at that cost, is the block's optimum."""
 
-    def __init__(self, pg, blocks: Blocks, groups, group_block, solver: str, threads):
+    def __init__(
+        self,
+        pg: ProductGraphs,
+        blocks: Blocks,
+        groups: Sequence[Sequence[int]],
+        group_block: dict[int, int],
+        solver: str,
+        threads: int | None,
+    ):
         self.pg, self.blocks, self.groups = pg, blocks, groups
         self.group_block, self.solver, self.threads = group_block, solver, threads
-        self.duals: dict[tuple[int, frozenset[int]], object] = {}
+        self.duals: dict[tuple[int, frozenset[int]], PlanarDual | None] = {}
 
-    def dual(self, b: int, unreached: frozenset[int]):
+    def dual(self, b: int, unreached: frozenset[int]) -> PlanarDual | None:
         """Block b's dual with the entries of ``unreached`` walled, or None where the block
         is not a grid's (made once per pair)."""
-        from avtest.synthesis.planar_region import _Dual, planar_grid
-
         key = (b, unreached)
         if key not in self.duals:
             blocks, pg = self.blocks, self.pg
@@ -494,12 +502,19 @@ class BlockCycles:
                 source = pg.source if b == 0 else blocks.entry[b]
                 src = next((c for c, u in grid.node_at.items() if u == source), None)
                 if src is not None:
-                    dual = _Dual(grid, src)
+                    dual = PlanarDual(grid, src)
                     dual = None if dual.unplanar else dual
             self.duals[key] = dual
         return self.duals[key]
 
-    def floor(self, b: int, inflow: int, unreached: frozenset[int], time_limit, solves) -> float:
+    def floor(
+        self,
+        b: int,
+        inflow: int,
+        unreached: frozenset[int],
+        time_limit: float | None,
+        solves: list[dict],
+    ) -> float:
         """The cut edges block b costs at least for ``inflow``, however it is split over its
         exits (the cycles with no share asked of any exit); inf where no cycle meets even
         that, 0 where the block is not a grid's or nothing was learnt in time."""
@@ -511,8 +526,9 @@ class BlockCycles:
         solves.append(
             {
                 "flow": inflow,
-                "order": "planar cycle",
-                "status": f"{status} (any split)",
+                "order": [b, inflow, [], sorted(unreached)],
+                "by": "planar cycle, any split",
+                "status": status,
                 "seconds": time.perf_counter() - t,
                 "model": dual.size,
             }
@@ -523,12 +539,12 @@ class BlockCycles:
             return float(cost)
         return float(least or 0.0)
 
-    def solve(self, key: tuple, level: int, time_limit, solves: list[dict]):
+    def solve(
+        self, key: tuple, level: int, time_limit: float | None, solves: list[dict]
+    ) -> tuple[str, list[int], float] | None:
         """(status, cut groups, cut edges) for a choice: "optimal", "infeasible" (no cycle
         meets the conditions), or "bound" with the cut edges every answer costs at least;
         None where the block is not a grid's or nothing was learnt in time."""
-        from avtest.synthesis.planar_region import cheapest_region
-
         b, inflow, outs, unreached = key
         dual = self.dual(b, unreached)
         if dual is None:
@@ -570,7 +586,5 @@ def grid_blocks(pg: ProductGraphs, blocks: Blocks, groups: Sequence[Sequence[int
     return {b for b in range(len(blocks.nodes)) if cycles.dual(b, frozenset()) is not None}
 
 
-def _cell(pg, node: int):
-    from avtest.synthesis.transition_system import parse_cell
-
+def _cell(pg: ProductGraphs, node: int) -> tuple[int, int]:
     return parse_cell(pg.ts.position(pg.G.nodes[node][0]))
