@@ -271,6 +271,7 @@ def solve_progress_blocks(
     for level in range(upper, 0, -1):
         best: tuple[float, list[int]] | None = None
         undecided = False
+        open_least = math.inf  # the least total (its blocks' bounds) of a choice left open
         for reached, plan in _choices(blocks, level):
             keys = [
                 (b, inflow, outs, frozenset(c for c in blocks.into_blocks[b] if c not in reached))
@@ -303,15 +304,19 @@ def solve_progress_blocks(
                 continue  # a block without an answer, or no better than the best so far
             if open_ or any(k not in exact for k in keys):
                 undecided = True
+                open_least = min(open_least, total)
                 continue
             best = (total, [gi for k in keys for gi in exact[k][1]])
         if best is not None:
+            # left open: every answer costs at least the best or an open choice's bound (a
+            # choice skipped for the best so far costs at least that)
+            at_least = min(best[0], math.ceil(open_least - 1e-6)) if undecided else best[0]
             return LabelAnswer(
                 groups=sorted(best[1]),
                 flow=level,
-                proven=not undecided,
+                proven=at_least >= best[0],  # (open choices the best found later beats)
                 flow_proven=True,
-                cuts_at_least=0 if undecided else int(round(best[0])),
+                cuts_at_least=int(round(at_least)),
                 seconds=time.perf_counter() - t0,
                 solves=solves,
             )
