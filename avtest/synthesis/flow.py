@@ -747,7 +747,11 @@ def _by_labels_models(
 ):
     """The labels MILPs of :func:`_by_labels` (blocks of progress, the labels of all of G,
     visits, a single entry)."""
-    from avtest.synthesis.progress_blocks import block_structure, solve_progress_blocks
+    from avtest.synthesis.progress_blocks import (
+        BlockCycles,
+        block_structure,
+        solve_progress_blocks,
+    )
     from avtest.synthesis.reactive_labels import solve_reactive_labels
     from avtest.synthesis.single_entry import single_entry_structure, solve_single_entry
     from avtest.synthesis.visit_labels import solve_visit_labels, visit_structure
@@ -756,12 +760,21 @@ def _by_labels_models(
         # blocks of the test's progress first (BLOCKS_SHARE of the time), where they apply:
         # one small model per block; then the labels of all of G for the rest
         blocks, by_blocks = block_structure(pg), None
-        largest = 0 if blocks is None else _largest_labels_block(pg, blocks, groups)
+        cycles = None if blocks is None else BlockCycles(pg, blocks, groups, solver, threads)
+        # the most nodes of a block only its labels model solves (on a grid: the cycles first)
+        largest = 0
+        if cycles is not None:
+            on_grid = cycles.on_grid()
+            largest = max(
+                (len(ns) for b, ns in enumerate(blocks.nodes) if b not in on_grid), default=0
+            )
         if blocks is not None and (time_limit is None or largest <= MAX_BLOCK_NODES):
             t = time.perf_counter()
             share = BLOCKS_SHARE if largest else GRID_BLOCKS_SHARE
             budget = None if time_limit is None else time_limit * share
-            by_blocks = solve_progress_blocks(pg, blocks, groups, upper, solver, budget, threads)
+            by_blocks = solve_progress_blocks(
+                pg, blocks, groups, upper, solver, budget, threads, cycles
+            )
             if by_blocks is not None and by_blocks.proven:
                 return by_blocks
             if time_limit is not None:
@@ -790,15 +803,6 @@ GRID_BLOCKS_SHARE = 0.9
 # in 10–25 s or not within a minute, and then the time they take costs the labels of all of G
 # their answer (10×10 F p2 & F p3 instance 1: 4/26 without them, none with them)
 MAX_BLOCK_NODES = 150
-
-
-def _largest_labels_block(pg: ProductGraphs, blocks, groups) -> int:
-    """The most nodes of a block of progress that only its labels model can solve (blocks on
-    a grid are the planar dual's first)."""
-    from avtest.synthesis.progress_blocks import grid_blocks
-
-    on_grid = grid_blocks(pg, blocks, groups)
-    return max((len(ns) for b, ns in enumerate(blocks.nodes) if b not in on_grid), default=0)
 
 
 def _better_labels(a, b, groups):

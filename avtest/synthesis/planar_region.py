@@ -62,6 +62,8 @@ MAX_GOAL_CELLS = 1  # goal cells (one parity: the goal the system reaches is out
 MAX_REQUIRED = 3  # cells the system passes after an exit, one parity each
 
 Cell = tuple[int, int]
+# cycles ruled out: every cycle that takes all sides of the first list and none of the second
+Exclusion = tuple[Sequence[int], Sequence[int]]
 
 
 @dataclass(frozen=True)
@@ -310,12 +312,12 @@ def cheapest_region(
     regions failed or the next cycle could not be asked for soundly, ("none", …) when the
     time ran out. ``bound``: the cut edges every answer costs at least (the cheapest cycle's
     cost once the failed ones are excluded, or less where a model was left open:
-    :data:`MODEL_SECONDS`). ``neck``: where a
-    region fails, the cells on p's side of a cut of R narrower than the flow (with p, whose
-    side of the cycle every model fixes), or None; then every cycle that agrees with the
-    failed one on the sides around them is excluded, not only it."""
+    :data:`MODEL_SECONDS`). ``neck``: where a region fails, the cells on p's side of a cut
+    of R narrower than the flow (with p, whose side of the cycle every model fixes), or
+    None; then every cycle that agrees with the failed one on the sides around them is
+    excluded, not only it."""
     t0 = time.perf_counter()
-    excluded: list[list[int]] = []
+    excluded: list[Exclusion] = []
     bound: int | None = None
     for _ in range(MAX_CYCLES):
         left = None if time_limit is None else time_limit - (time.perf_counter() - t0)
@@ -486,8 +488,10 @@ class PlanarDual:
                 e = self.exit_sides[x][n]
                 if n in grid.goal_cells and e is not None:
                     self.kept_open.add(e)
-        inner = lambda c: c[0] in grid.rows and c[1] in grid.cols  # noqa: E731
-        self.box_neighbours = {x: sum(1 for n in _around(x) if inner(n)) for x in grid.exits}
+        self.box_neighbours = {  # an exit's neighbour cells on the grid
+            x: sum(1 for r, c in _around(x) if r in grid.rows and c in grid.cols)
+            for x in grid.exits
+        }
         self.cell_sides: dict[Cell, list[int]] = {}  # the sides around each cell
         for e, (a, b) in enumerate(self.sides):
             for c in (a, b):
@@ -597,16 +601,16 @@ class PlanarDual:
         amounts: dict[Cell, int],
         inflow: int,
         after_outside: bool,
-        excluded: list[list[int]],
+        excluded: list[Exclusion],
         solver: str,
         left: float | None,
-    ) -> tuple[str, int, list[tuple[Cell, Cell]]]:
-        """The cheapest simple cycle with the parities, other than the ``excluded`` edge sets,
-        that passes a side of an exit outside (the system's last way out of R is one), with
+    ) -> tuple[str, int, list[tuple[Cell, Cell]], int | None]:
+        """The cheapest simple cycle with the parities, none that the ``excluded`` pairs rule
+        out, that passes a side of an exit outside (the system's last way out of R is one), with
         each exit x outside R's hole-free hull through at least amounts[x] of its sides and
         not all of them (:meth:`most_inside` where it is the only one outside), or inside with
         none, and at most S's moves less ``inflow`` of S's sides: (status, its cost, its
-        sides). One model per choice of the exits inside and corner of an exit outside (every
+        sides, the cost every such cycle has at least). One model per choice of the exits inside and corner of an exit outside (every
         cycle that passes a side of x passes its top-left or bottom-right corner), each
         without the corners before it."""
         best: tuple = ("infeasible", 0, [], None)
@@ -645,7 +649,7 @@ class PlanarDual:
                 boxed = limit is not None and best[0] == "optimal"
                 budget = min(limit, rest or limit) if boxed else rest
                 # a walled cell inside costs at least its cheapest enclosure, apart from it
-                extra = sum(self.enclosure[w] for w in case[0] if w in self.enclosure)
+                extra = sum(self.enclosure.get(w, 0) for w in case[0])
                 below = best[1] - extra if best[0] == "optimal" else None  # cheaper is news
                 answer = self._rooted(case, amounts, inflow, excluded, solver, budget, below)
                 if answer[0] in ("optimal", "none", "feasible"):

@@ -127,32 +127,30 @@ def solve_progress_blocks(
     solver: str = "auto",
     time_limit: float | None = None,
     threads: int | None = None,
+    cycles: BlockCycles | None = None,
 ) -> LabelAnswer | None:
     """MILP-REACTIVE's optimum block by block (module docstring), flow level by level from
     ``upper``. ``groups``: MILP-REACTIVE's cut groups, each within one history. None when a
-    group spans two blocks, or no level was decided before the time ran out."""
+    group spans two blocks, or no level was decided before the time ran out. ``cycles``: the
+    blocks' planar duals where the caller has made them already."""
     t0 = time.perf_counter()
-    block_of = {u: b for b, ns in enumerate(blocks.nodes) for u in ns}
-    group_block: dict[int, int] = {}
-    for gi, g in enumerate(groups):
-        owners = {block_of.get(pg.G.edges[k][0]) for k in g} - {None}
-        if len(owners) > 1:
-            return None
-        if owners:
-            group_block[gi] = owners.pop()
+    group_block = group_blocks(pg, blocks, groups)
+    if group_block is None:
+        return None
     solves: list[dict] = []
     exact: dict[tuple, tuple[str, list[int], float]] = {}  # optimal or infeasible
     lower: dict[tuple, float] = {}  # proven lower bounds on a block's cut edges
     tried: set[tuple] = set()  # the least and most flows asked for first, once each
     by_cycles: set[tuple] = set()  # choices the planar cycles were asked about
-    cycles = BlockCycles(pg, blocks, groups, group_block, solver, threads)
+    if cycles is None:
+        cycles = BlockCycles(pg, blocks, groups, solver, threads)
     floors: dict[tuple, float] = {}  # a bound for every split of a block's inflow
 
     def floor(key: tuple) -> float:
         """The cheapest cycle of a block with several ways out for its inflow, whatever the
         split: a bound of each of its choices, found once for all of them."""
         b, inflow, outs, unreached = key
-        if len(outs) < 2 or b != 0 and inflow == 0:
+        if len(outs) < 2 or inflow == 0:
             return 0.0
         at = (b, inflow, unreached)
         if at not in floors:
@@ -436,10 +434,13 @@ def _block_model(
             amounts[blocks.entry[where] if kind == "block" else where] = amount
     prob = pulp.LpProblem("progress_block", pulp.LpMinimize)
     x: dict[int, object] = {
-        u: 0 if u == source else new_var(prob, f"x{u}", 0, 1, "Binary") for u in sorted(nodes)
+        u: labels[u]
+        if labels is not None
+        else 0
+        if u == source
+        else new_var(prob, f"x{u}", 0, 1, "Binary")
+        for u in sorted(nodes)
     }
-    if labels is not None:
-        x = {u: labels[u] for u in sorted(nodes)}
     group_of = {k: gi for gi, g in enumerate(groups) if group_block.get(gi) == b for k in g}
     cuts = CutVariables(prob, group_of)
     cut, cut_of = cuts.by_group, cuts.of
@@ -483,12 +484,12 @@ class BlockCycles:
         pg: ProductGraphs,
         blocks: Blocks,
         groups: Sequence[Sequence[int]],
-        group_block: dict[int, int],
-        solver: str,
-        threads: int | None,
+        solver: str = "auto",
+        threads: int | None = None,
     ):
         self.pg, self.blocks, self.groups = pg, blocks, groups
-        self.group_block, self.solver, self.threads = group_block, solver, threads
+        self.group_block = group_blocks(pg, blocks, groups) or {}
+        self.solver, self.threads = solver, threads
         self.duals: dict[tuple[int, frozenset[int]], PlanarDual | None] = {}
 
     def dual(self, b: int, unreached: frozenset[int]) -> PlanarDual | None:
@@ -511,6 +512,10 @@ class BlockCycles:
                     dual = None if dual.unplanar else dual
             self.duals[key] = dual
         return self.duals[key]
+
+    def on_grid(self) -> set[int]:
+        """The blocks the cycles take (on a grid, every later block reached)."""
+        return {b for b in range(len(self.blocks.nodes)) if self.dual(b, frozenset()) is not None}
 
     def floor(
         self,
@@ -585,10 +590,20 @@ class BlockCycles:
         return "bound", [], float(bound)
 
 
-def grid_blocks(pg: ProductGraphs, blocks: Blocks, groups: Sequence[Sequence[int]]) -> set[int]:
-    """The blocks :class:`BlockCycles` takes (on a grid, every later block reached)."""
-    cycles = BlockCycles(pg, blocks, groups, {}, "auto", None)
-    return {b for b in range(len(blocks.nodes)) if cycles.dual(b, frozenset()) is not None}
+def group_blocks(
+    pg: ProductGraphs, blocks: Blocks, groups: Sequence[Sequence[int]]
+) -> dict[int, int] | None:
+    """The block each cut group's edges leave (groups of no block's edges left out); None
+    when a group spans two blocks."""
+    block_of = {u: b for b, ns in enumerate(blocks.nodes) for u in ns}
+    group_block: dict[int, int] = {}
+    for gi, g in enumerate(groups):
+        owners = {block_of.get(pg.G.edges[k][0]) for k in g} - {None}
+        if len(owners) > 1:
+            return None
+        if owners:
+            group_block[gi] = owners.pop()
+    return group_block
 
 
 def _cell(pg: ProductGraphs, node: int) -> tuple[int, int]:

@@ -15,7 +15,7 @@ from avtest.synthesis.progress_blocks import (
     _choices,
     _compositions,
     block_structure,
-    grid_blocks,
+    group_blocks,
     solve_progress_blocks,
 )
 from avtest.synthesis.transition_system import from_grid
@@ -137,14 +137,9 @@ def test_a_blocks_cycles_agree_with_its_labels_model_choice_by_choice():
     decided = bounded = 0
     for text, pg, blocks in _open_grids(3):
         groups = cut_groups(pg, "reactive", frozenset(), False)
-        group_block = {}
-        block_of = {u: b for b, ns in enumerate(blocks.nodes) for u in ns}
-        for gi, g in enumerate(groups):
-            owners = {block_of.get(pg.G.edges[k][0]) for k in g} - {None}
-            if owners:
-                group_block[gi] = owners.pop()
-        cycles = BlockCycles(pg, blocks, groups, group_block, "auto", None)
-        assert grid_blocks(pg, blocks, groups) == set(range(len(blocks.nodes)))
+        group_block = group_blocks(pg, blocks, groups)
+        cycles = BlockCycles(pg, blocks, groups)
+        assert cycles.on_grid() == set(range(len(blocks.nodes)))
         seen = set()
         for level in range(uncut_max_flow(pg), 0, -1):
             for reached, plan in _choices(blocks, level):
