@@ -441,6 +441,9 @@ class _RootedModel:
     # (sides taken, sides left) of the excluded cycles → their constraints
     excluded: dict[tuple[frozenset[int], frozenset[int]], str] = field(default_factory=dict)
     made: int = 0  # exclusions made (their names)
+    # whether an arc leaves the root and one comes back (else the flow constraints would
+    # hold nothing of the root, and an empty path would pass for the cycle)
+    rooted: bool = True
 
 
 def _around(cell: Cell) -> list[Cell]:
@@ -698,6 +701,8 @@ class PlanarDual:
             model = self.models[case] = self._model(case)
         prob, x, arcs, y = model.prob, model.x, model.arcs, model.y
         root = case[1]
+        if not model.rooted:
+            return "infeasible", 0, [], 0  # no arc leaves the root or comes back to it
         # this call's flows, cap and excluded cycles (the cuts of cycles apart from the
         # path, valid for every call, stay)
         for n, (cell, sides) in enumerate(model.passing.items()):
@@ -767,7 +772,10 @@ class PlanarDual:
         leaving = pulp.lpSum(y[e] for e in self.source_sides if e in y)
         cost = pulp.lpSum(w * y[e] for e, w in enumerate(self.weight) if w and e in y)
         prob += cost
-        return _RootedModel(prob, x, arcs, y, cost, passing, leaving)
+        rooted = any(a == root and la == 0 for _, a, la, _, _ in arcs) and any(
+            b == root and lb == end for _, _, _, b, lb in arcs
+        )
+        return _RootedModel(prob, x, arcs, y, cost, passing, leaving, rooted=rooted)
 
     def flips(self, targets: Sequence[Cell]) -> list[int]:
         """Per side, the parities it flips: bit i for the primal path from S to targets[i]."""

@@ -11,7 +11,9 @@ and three consequences the relaxation of the plain model does not see:
 * the flow (Lemma 4.7) passes nodes before I only at label 0 (a flow path reaches them);
 * (c6)–(c8): under the cuts of history q, a path of G_sys from each source to T_sys. Such a
   path, once it last leaves a state of label 0 in q, is outside q's label 0 for good: from
-  there the only ways on are cut, or leave q (the move after the last such state). So besides
+  there the only ways on are cut, or leave q (the move after the last such state: into
+  another history or a node no run passes before I, or a move G has no edge for in q — the
+  system, in another state of its own, may take it where q's runs could not go on). So besides
   the exact unit flow per source, a unit flow from the sources and the states where moves
   leave q, on states not at label 0 in q, is valid — and it makes the labels of a region the
   system must cross on its way to its goal whole;
@@ -172,16 +174,9 @@ def keeps_a_way(prob, pg: ProductGraphs, before, x, cut, group_of) -> bool:
         wall_of = walls[q]
         if not wall_of:
             continue  # no cut in q: its sources keep their paths
-        # the labels of q's nodes, by state; the states of the moves that leave them (to
-        # another history, or to a node of q no run passes before I)
+        # the labels of q's nodes, by state; the states of the moves that leave them
         label = {G.nodes[u][0]: x[u] for u in before if pg.history(u) == q}
-        leave = {
-            G.nodes[v][0]
-            for u in before
-            if pg.history(u) == q and u not in pg.T
-            for v in (G.edges[k][1] for k in G.out[u])
-            if v not in pg.T and (pg.history(v) != q or v not in before)
-        }
+        leave = _leaving_moves(pg, {u for u in before if pg.history(u) == q})
 
         def crossing(k: int, wall_of=wall_of) -> list:
             a, b = Gs.edges[k]
@@ -203,3 +198,28 @@ def keeps_a_way(prob, pg: ProductGraphs, before, x, cut, group_of) -> bool:
         ks = [k for k, (a, b) in enumerate(Gs.edges) if a in reach and b in reach]
         add_unit_flow(prob, f"h{q}_", Gs.edges, ks, starts, targets, 1, off_label_0)
     return True
+
+
+def _leaving_moves(pg: ProductGraphs, inside: set[int]) -> set[str]:
+    """The states a system's path can step to from a node of ``inside`` (one history's nodes
+    before I) without its label binding the step: a move of the system whose edges of G go
+    to another history or to a node no run passes before I, or that has no edge of G at all
+    (G keeps only the moves a run of that history can go on from: the system, in another
+    state of its own automaton at the same place, may still take it — into its goal, say,
+    after meeting an obligation this history still has pending). Moves into T are left out:
+    from a node at label 0 they are cut."""
+    G, ts = pg.G, pg.ts
+    leave: set[str] = set()
+    for u in sorted(inside - pg.T):
+        here = G.nodes[u][0]
+        heads: dict[str, list[int]] = {}
+        for k in G.out[u]:
+            v = G.edges[k][1]
+            heads.setdefault(G.nodes[v][0], []).append(v)
+        for t in ts.successors(here):
+            if t == here:
+                continue
+            vs = heads.get(t)
+            if not vs or any(v not in pg.T and v not in inside for v in vs):
+                leave.add(t)
+    return leave
