@@ -104,14 +104,18 @@ def planar_grid(
     exits: Sequence[int],
     walled: Iterable[int],
     groups: Sequence[Sequence[int]],
+    goals: Iterable[int] | None = None,
 ) -> PlanarRegion | None:
     """The grid of a part of G a run passes (``part``: one node per cell, its goals among
     them) whose moves into the ``exits`` (nodes of G) are the test's way on and whose moves
     into ``walled`` nodes are cut; None where it is not a grid with moves to the four
     neighbours, or has more than one goal cell (a goal no run reaches may lie in a hole of
-    R, apart from the cycle's parity)."""
-    G, T, ts = pg.G, pg.T, pg.ts
+    R, apart from the cycle's parity). ``goals``: the nodes of ``part`` the system must reach
+    from R's exits (default: those of T; the cells the system passes after an exit are on
+    its ways to them)."""
+    G, ts = pg.G, pg.ts
     part = set(part)
+    T = set(pg.T) if goals is None else set(goals)
     walled = set(walled)
     cell_of: dict[int, Cell] = {}
     try:
@@ -163,7 +167,7 @@ def planar_grid(
     candidates = set(node_at) - set(goal_cells)
     required: dict[Cell, tuple[Cell, ...]] = {}
     for x in exits:
-        found = _required_outside(pg, cell_of[x], candidates)
+        found = _required_outside(pg, cell_of[x], candidates, None if goals is None else goal_cells)
         if found is None:
             return None
         required[cell_of[x]] = tuple(found[:MAX_REQUIRED])
@@ -183,18 +187,21 @@ def planar_grid(
     )
 
 
-def _required_outside(pg: ProductGraphs, p: Cell, candidates: set[Cell]) -> list[Cell] | None:
-    """The candidate cells on every path of G_sys from a node at p to T_sys that does not
-    come back to p. Under the cuts of R, the system's way to its goal (c6)–(c8) leaves R only
-    through p, so after its last visit of p it stays outside R: such a cell is never in R.
-    None where a state of G_sys is not a grid cell."""
+def _required_outside(
+    pg: ProductGraphs, p: Cell, candidates: set[Cell], to: Iterable[Cell] | None = None
+) -> list[Cell] | None:
+    """The candidate cells on every path of G_sys from a node at p to T_sys (or to a cell of
+    ``to``) that does not come back to p. Under the cuts of R, the system's way to its goal
+    (c6)–(c8) leaves R only through p, so after its last visit of p it stays outside R: such
+    a cell is never in R. None where a state of G_sys is not a grid cell."""
     Gs, ts = pg.G_sys, pg.ts
     try:
         cells = [parse_cell(ts.position(s)) for s, _ in Gs.nodes]
     except SpecError:
         return None
     starts = [i for i, c in enumerate(cells) if c == p]
-    goals = set(pg.T_sys)
+    ends = None if to is None else set(to)
+    goals = set(pg.T_sys) if ends is None else {i for i, c in enumerate(cells) if c in ends}
 
     def path_without(banned: Cell | None) -> list[int] | None:
         parent = {i: i for i in starts}
@@ -776,6 +783,13 @@ class PlanarDual:
             b == root and lb == end for _, _, _, b, lb in arcs
         )
         return _RootedModel(prob, x, arcs, y, cost, passing, leaving, rooted=rooted)
+
+    def parities(self) -> int:
+        """The most parities a model of this dual tracks: the goal, the cells passed after
+        the exits (as many as any exit has), every exit and walled cell."""
+        grid = self.grid
+        most = max((len(r) for r in grid.required.values()), default=0)
+        return len(grid.goal_cells) + most + len(grid.exits) + len(grid.walled)
 
     def flips(self, targets: Sequence[Cell]) -> list[int]:
         """Per side, the parities it flips: bit i for the primal path from S to targets[i]."""

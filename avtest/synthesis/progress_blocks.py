@@ -1,9 +1,12 @@
 """MILP-REACTIVE by blocks of the test's progress: one small labels model per block.
 
 A reactive cut is one decision per move in one history (4.13). The nodes of G that a run
-passes before I fall into *blocks* by the state of the test's automaton (its progress: for
-``F p1 & F p2``, nothing met, p1 met, p2 met). Where every block but the start's is entered at
-one node (the place whose visit makes that progress), two blocks meet only there:
+passes before I fall into *blocks*: by history where that meets the conditions below, else by
+the state of the test's automaton (its progress: for ``F p1 & F p2``, nothing met, p1 met, p2
+met). By history, a reaction's obligation makes layers of its own: with ``G(p2 -> F q2)``, the
+layer where p2 is met and q2 pending (entered at p2, left at q2) and the one where q2 is met
+(entered at q2; its moves back into p2 return to the pending layer's entry). Where every block
+but the start's is entered at one node, two blocks meet only there:
 
 * the labels of one block (:mod:`avtest.synthesis.reactive_labels`: 0 where a run reaches a
   node) bind another only through its entry: reached (label 0, then the entered block must
@@ -13,22 +16,38 @@ one node (the place whose visit makes that progress), two blocks meet only there
   entry nodes, in whole amounts (unit capacities: some max flow is integral);
 * (c6)–(c8) are per history, and a history lies in one block.
 
+Arcs back into the entry of a block every way to them passes (a met layer into its pending
+layer) carry no flow (a flow path would pass that entry twice) and need no cut (the entry is
+reached whenever the block they leave is); the other arcs must form a DAG.
+
 So given which entries are reached and the amount of flow over each boundary, the fewest cuts
 are the sum of each block's fewest cuts for them: small labels models, each solved to
 optimality on its own, where the joint model's branch and bound must close all their gaps
-at once. The choices are enumerated: a block reached or not, and the flow's amounts along the
-blocks' order (a DAG: the test's progress never goes back), within Gale's conditions after I
+at once. The choices are enumerated: a block reached or not (some answer's labels are 0 just
+where a run reaches, so a reached block is entered from a reached one), and the flow's amounts
+along the blocks' order, within Gale's conditions after I
 (:func:`avtest.synthesis.reactive_labels.gale_capacities`). Every answer of MILP-REACTIVE is one
 such choice with an answer of each block's model, and conversely; the best over all choices
 at the highest flow level with any is the optimum (10×10 ``F p1 & F p2``: the joint labels
-model left 3/27 cut edges with a bound of 14 after 60 s).
+model left 3/27 cut edges with a bound of 14 after 60 s). A block's choice costs at least the
+fewest cut edges that part its source from what it must wall (:func:`wall_floor`, a minimum
+cut), found once for every split of its flow.
 
 A block on a grid (one node per cell, moves to the four neighbours) is first asked of the
 cheapest cycles of the planar dual (:class:`BlockCycles`, :mod:`avtest.synthesis.planar_region`):
 a cycle's cost bounds the block's cut edges for a choice from below, and its region, checked
 by the block's labels model with the labels fixed, is the block's optimum where it costs no
 more. Its labels model runs only where the cycles leave a choice open (15×15 ``F p1 & F p2``,
-instance 0: 4/31 proven in 48 s; the labels of all of G had 4/58 after 60 s).
+instance 0: 4/31 proven in 48 s; the labels of all of G had 4/58 after 60 s), or first where
+the block is small and its cycle models track many parities. A pending layer has no goal; with
+its met layer's entry walled off, that entry takes the goal's place (:func:`_first_target`).
+
+Per flow level the choices are taken by their bounds, least first (those with every block
+reached before the rest: their models are quick, and the best bounds the others); each block
+model is boxed at BLOCK_SECONDS in a first pass (one that runs long leaves its choice open with
+its bound, and its best answer so far, not the level), then the choices left open get the time
+that is left. Where no choice is decided, the best with every block answered (some unproven) is
+the level's answer, with the least bound of the open choices.
 """
 
 from __future__ import annotations
@@ -41,19 +60,27 @@ from dataclasses import dataclass
 
 from avtest.synthesis.milp import add_unit_flow, new_var
 from avtest.synthesis.planar_region import PlanarDual, cheapest_region, planar_grid
-from avtest.synthesis.product import ProductGraphs
+from avtest.synthesis.product import ProductGraphs, coreachable
 from avtest.synthesis.reactive_labels import gale_capacities, keeps_a_way, nodes_before_i
 from avtest.synthesis.transition_system import parse_cell
 from avtest.synthesis.visit_labels import CutVariables, LabelAnswer, fewest_cuts
 
 MAX_BLOCKS = 8  # blocks of progress before I (2^(blocks − 1) choices of reached ones)
+# seconds for one block model in a level's first pass: one the solver cannot settle leaves its
+# choice open (bench flow, 10×10, F p2 & F p3 with reactions, instance 1: S's block with a
+# pending layer walled off ran 28 s unsolved, and the level ended with no answer)
+BLOCK_SECONDS = 5.0
+SMALL_BLOCK = 150  # nodes of a block whose labels model is quick (flow.MAX_BLOCK_NODES)
+FEW_PARITIES = 3  # the most parities of a small block whose cycle models go first
 
 
 @dataclass(frozen=True)
 class Blocks:
     """The blocks of G before I (block 0 holds S), each later one's entry node, the blocks and
-    the nodes of I each block's edges enter, the goal nodes of each block's histories, and the
-    max flow after I from each set of I's entry nodes (Gale's conditions)."""
+    the nodes of I each block's edges enter (``into_blocks``: forward, in an order the blocks
+    never go back on; ``back``: the entries of blocks it returns to, each passed by every run
+    that reaches it), the goal nodes of each block's histories, and the max flow after I from
+    each set of I's entry nodes (Gale's conditions)."""
 
     nodes: tuple[frozenset[int], ...]
     entry: tuple[int | None, ...]
@@ -61,62 +88,105 @@ class Blocks:
     into_i: tuple[tuple[int, ...], ...]
     goals: tuple[frozenset[int], ...]
     after: dict[frozenset[int], int]
+    back: tuple[tuple[int, ...], ...] = ()
+
+    def returns_to(self, b: int) -> tuple[int, ...]:
+        """The blocks whose entries block b's edges return to (reached whenever b is)."""
+        return self.back[b] if self.back else ()
 
 
 def block_structure(pg: ProductGraphs) -> Blocks | None:
     """The blocks where the decomposition applies (module docstring), else None: at least two
-    blocks, each but the first entered at one node, in an order the edges never go back on,
-    few nodes of I entered (reactive_labels.MAX_ENTRIES)."""
+    blocks, each but the first entered at one node, in an order the edges never go back on but
+    into the entry of a block every run to them passes, few nodes of I entered
+    (reactive_labels.MAX_ENTRIES). Blocks by history (the system's state and the test's) where
+    they apply — a reaction's pending and met layers are blocks of their own, each one node
+    per place — else by the test's progress alone."""
     if pg.source in pg.I:
         return None
     parts = nodes_before_i(pg)
-    before, _ = parts
-    G, T = pg.G, pg.T
     after = gale_capacities(pg, parts)
     if after is None:
         return None
+    for by in (lambda q: pg.components[q], lambda q: pg.components[q][1]):
+        blocks = _blocks_by(pg, parts, after, by)
+        if blocks is not None:
+            return blocks
+    return None
 
-    def progress(u: int) -> object:
-        return pg.components[pg.history(u)][1]
 
-    keys = sorted({progress(u) for u in before if u not in T}, key=repr)
-    key_of = {k: i for i, k in enumerate(keys)}
-    first = key_of[progress(pg.source)]
-    order = [first] + [i for i in range(len(keys)) if i != first]
-    index = {k: order.index(i) for k, i in key_of.items()}  # block ids, S's block first
+def _blocks_by(pg: ProductGraphs, parts, after, by) -> Blocks | None:
+    """The blocks of the nodes before I by ``by`` of their history, or None where they do not
+    meet the conditions of :func:`block_structure`."""
+    before, in_i = parts
+    G, T = pg.G, pg.T
+    keys = sorted({by(pg.history(u)) for u in before if u not in T}, key=repr)
     if not 2 <= len(keys) <= MAX_BLOCKS:
         return None
+    key_of = {k: i for i, k in enumerate(keys)}
+    first = key_of[by(pg.history(pg.source))]
+    order = [first] + [i for i in range(len(keys)) if i != first]
+    index = {k: order.index(i) for k, i in key_of.items()}  # block ids, S's block first
     nodes: list[set[int]] = [set() for _ in keys]
-    goals: list[set[int]] = [set() for _ in keys]
+    goals: list[set[int]] = [set() for _ in keys]  # the goal nodes each block's edges enter
     for u in before:
-        (goals if u in T else nodes)[index[progress(u)]].add(u)
+        if u not in T:
+            nodes[index[by(pg.history(u))]].add(u)
     entries: list[set[int]] = [set() for _ in keys]
-    into_blocks: list[set[int]] = [set() for _ in keys]
+    arcs: list[set[int]] = [set() for _ in keys]
     into_i: list[set[int]] = [set() for _ in keys]
-    in_i = parts[1]
     block_of = {u: b for b, ns in enumerate(nodes) for u in ns}
     for u, v in G.edges:
         b = block_of.get(u)
         if b is None:
             continue
         c = block_of.get(v)
-        if c is not None and c != b:
+        if v in T and v in before:
+            goals[b].add(v)
+        elif c is not None and c != b:
             entries[c].add(v)
-            into_blocks[b].add(c)
+            arcs[b].add(c)
         elif v in in_i:
             into_i[b].add(v)
     if entries[0] or any(len(e) != 1 for e in entries[1:]):
         return None  # S's block entered again, or a block with several entries
-    if _topological(into_blocks) is None:
+    dominators = _dominators(arcs)
+    # an arc into a block that every way to it passes carries no flow (a flow path would pass
+    # that block's entry twice) and needs no cut (that entry is reached)
+    back = [{c for c in arcs[b] if c in dominators[b]} for b in range(len(keys))]
+    forward = [arcs[b] - back[b] for b in range(len(keys))]
+    if _topological(forward) is None:
         return None
     return Blocks(
         nodes=tuple(frozenset(n) for n in nodes),
         entry=(None, *(next(iter(e)) for e in entries[1:])),
-        into_blocks=tuple(tuple(sorted(x)) for x in into_blocks),
+        into_blocks=tuple(tuple(sorted(x)) for x in forward),
         into_i=tuple(tuple(sorted(x)) for x in into_i),
         goals=tuple(frozenset(g) for g in goals),
         after=after,
+        back=tuple(tuple(sorted(x)) for x in back),
     )
+
+
+def _dominators(arcs: Sequence[Iterable[int]]) -> list[frozenset[int]]:
+    """Per block, the blocks every way from block 0 to it passes (itself among them; every
+    block for one no way reaches)."""
+    n = len(arcs)
+    preds: list[set[int]] = [set() for _ in range(n)]
+    for b, targets in enumerate(arcs):
+        for c in targets:
+            preds[c].add(b)
+    everything = frozenset(range(n))
+    dom = [frozenset({0})] + [everything] * (n - 1)
+    changed = True
+    while changed:
+        changed = False
+        for b in range(1, n):
+            common = frozenset.intersection(*(dom[p] for p in preds[b])) if preds[b] else everything
+            new = common | {b}
+            if new != dom[b]:
+                dom[b], changed = new, True
+    return dom
 
 
 def solve_progress_blocks(
@@ -147,11 +217,15 @@ def solve_progress_blocks(
     floors: dict[tuple, float] = {}  # a bound for every split of a block's inflow
 
     def floor(key: tuple) -> float:
-        """The cheapest cycle of a block with several ways out for its inflow, whatever the
-        split: a bound of each of its choices, found once for all of them."""
+        """A bound of a block's choice found once for many: the fewest cut edges that part its
+        source from what it must wall (every split of its inflow), and for a block with several
+        ways out the cheapest cycle for its inflow, whatever the split."""
         b, inflow, outs, unreached = key
-        if len(outs) < 2 or inflow == 0:
-            return 0.0
+        if (b, unreached) not in floors:
+            floors[(b, unreached)] = wall_floor(pg, blocks, b, unreached, groups, group_block)
+        bound = floors[(b, unreached)]
+        if len(outs) < 2 or inflow == 0 or bound == math.inf:
+            return bound
         at = (b, inflow, unreached)
         if at not in floors:
             rest = left()
@@ -160,7 +234,7 @@ def solve_progress_blocks(
                 if rest is not None and rest <= 0.05
                 else cycles.floor(b, inflow, unreached, rest, solves)
             )
-        return floors[at]
+        return max(bound, floors[at])
 
     def left() -> float | None:
         if time_limit is None:
@@ -170,6 +244,21 @@ def solve_progress_blocks(
         return time_limit - (time.perf_counter() - t0)
 
     given_up: list[bool] = []  # a block model went unsolved in the time left: stop asking
+    box: list[float | None] = [BLOCK_SECONDS]  # seconds per block model in this pass
+    boxed: set[tuple] = set()  # choices of a block left open in the boxed pass
+    incumbent: dict[tuple, tuple[list[int], float]] = {}  # a block's answers left unproven
+
+    def budget() -> float | None:
+        rest, most = left(), box[0]
+        return rest if most is None else most if rest is None else min(rest, most)
+
+    def unsolved(key: tuple) -> None:
+        """A block model ran out of its time: left open for this pass, or for good."""
+        rest = left()
+        if box[0] is not None and (rest is None or rest > 0.05):
+            boxed.add(key)
+        else:
+            given_up.append(True)
 
     def evaluate(key: tuple, cutoff: float | None, level: int) -> tuple[str, list[int], float]:
         """A block's fewest cut edges for one choice: ("optimal", groups, edges),
@@ -177,10 +266,16 @@ def solve_progress_blocks(
         bound)."""
         if key in exact:
             return exact[key]
+        if key in boxed:
+            return "undecided", [], lower.get(key, 0.0)
+        if lower.get(key) == math.inf:  # no cut parts the block's source from its walls
+            exact[key] = ("infeasible", [], 0.0)
+            return exact[key]
         rest = left()
         if rest is not None and rest <= 0.05:
             return "undecided", [], lower.get(key, 0.0)
-        if key not in by_cycles:  # a block on a grid: the planar dual's cycles first
+        if key not in by_cycles and cycles.first(key[0], key[3]):
+            # a block on a grid: the planar dual's cycles first
             by_cycles.add(key)
             found = cycles.solve(key, level, left(), solves)
             if found is not None and found[0] in ("optimal", "infeasible"):
@@ -210,10 +305,12 @@ def solve_progress_blocks(
             cutoff = above[2] - 1  # only a better answer than the larger flow's is news
         if cutoff is not None and bound > cutoff:  # (above > bound: answered just before)
             return "above", [], bound
-        if inflow > 0 and b != 0:  # the least flow first: a bound for every other
-            zero = (b, 0, tuple((kind, at, 0) for kind, at, _ in outs), unreached)
+        if inflow > 0 and b != 0 and len(outs) == 1 and inflow < level:
+            # the most flow first: an answer for every flow below it, and a bound where equal
+            # (not the least: with no flow to carry a met layer's model took over 5 s where
+            # its real flows took 1 s, bench flow 10×10 F p2 & F p3 with reactions)
             top = (b, level, tuple((kind, at, level) for kind, at, _ in outs), unreached)
-            ends = [zero] + ([top] if len(outs) == 1 and inflow < level else [])
+            ends = [top]
             for end in ends:  # and the most: equal ends settle every flow between
                 if end not in exact and end not in tried:
                     tried.add(end)
@@ -222,11 +319,13 @@ def solve_progress_blocks(
         if bound > 0 and (cutoff is None or bound <= cutoff):
             # an answer at the bound is the best: asking for one is often quicker
             status, chosen, edges, _, size = _block_model(
-                pg, blocks, b, inflow, outs, unreached, groups, group_block, solver, left(),
+                pg, blocks, b, inflow, outs, unreached, groups, group_block, solver, budget(),
                 threads, bound,
             )  # fmt: skip
+            if status == "feasible" and edges <= bound:
+                status = "optimal"  # at the bound: none is cheaper
             if status not in ("optimal", "infeasible"):
-                given_up.append(True)
+                unsolved(key)
                 return "undecided", [], bound
             if status == "optimal":
                 exact[key] = (status, chosen, edges)
@@ -240,7 +339,7 @@ def solve_progress_blocks(
             return "undecided", [], bound
         t = time.perf_counter()
         status, chosen, edges, solver_bound, size = _block_model(
-            pg, blocks, b, inflow, outs, unreached, groups, group_block, solver, left(),
+            pg, blocks, b, inflow, outs, unreached, groups, group_block, solver, budget(),
             threads, cutoff,
         )  # fmt: skip
         solves.append(
@@ -263,48 +362,91 @@ def solve_progress_blocks(
             return "above", [], lower[key]
         if solver_bound is not None:
             lower[key] = max(bound, math.ceil(solver_bound - 1e-6))
-        given_up.append(True)
+        if status == "feasible" and (key not in incumbent or edges < incumbent[key][1]):
+            incumbent[key] = (chosen, edges)  # an answer of the block, not proven the best
+        unsolved(key)
         return "undecided", [], lower.get(key, bound)
 
     for level in range(upper, 0, -1):
-        best: tuple[float, list[int]] | None = None
-        undecided = False
-        open_least = math.inf  # the least total (its blocks' bounds) of a choice left open
-        for reached, plan in _choices(blocks, level):
-            keys = [
-                (b, inflow, outs, frozenset(c for c in blocks.into_blocks[b] if c not in reached))
-                for b, inflow, outs in plan
+        # every block model boxed first (one that runs long leaves its choice open, not the
+        # level), then the choices left open with the time that is left
+        for limit in (BLOCK_SECONDS, None):
+            box[0] = limit
+            boxed.clear()
+            best: tuple[float, list[int]] | None = None
+            fallback: tuple[float, list[int]] | None = None  # the best with unproven blocks
+            undecided = False
+            open_least = math.inf  # the least total (its blocks' bounds) of a choice left open
+            plans = [
+                [
+                    (
+                        b,
+                        inflow,
+                        outs,
+                        frozenset(c for c in blocks.into_blocks[b] if c not in reached),
+                    )
+                    for b, inflow, outs in plan
+                ]
+                for reached, plan in _choices(blocks, level)
             ]
-            if any(exact.get(key, ("",))[0] == "infeasible" for key in keys):
-                continue
-            # the cheapest choice first: known costs and bounds of its blocks
-            value = {
-                k: exact[k][2] if k in exact else max(lower.get(k, 0.0), floor(k)) for k in keys
-            }
-            open_ = False
-            # known ones first, then the later blocks (one way out, small models: a choice one
-            # of them refutes costs S's block nothing)
-            for key in sorted(keys, key=lambda k: (k not in exact, -k[0])):
-                total = sum(value.values())
-                if total == math.inf or best is not None and total >= best[0]:
-                    break
-                if key in exact:
+
+            def known(k: tuple) -> float:
+                """A choice's block: its cost where known, else its bound (the floors' at least)."""
+                if k in exact:
+                    return math.inf if exact[k][0] == "infeasible" else exact[k][2]
+                lower[k] = max(lower.get(k, 0.0), floor(k))
+                return lower[k]
+
+            # the choices by their bounds, least first: the first answers found are good ones, and
+            # every later choice costs at least its bound (a stable sort: the same order each
+            # run); those with every block reached first (their models are quick, and the best
+            # of them bounds the rest: a block walling off another's entry is a hard model)
+            ranked = sorted(
+                plans,
+                key=lambda keys: (any(k[3] for k in keys), sum(known(k) for k in keys)),
+            )
+            for keys in ranked:
+                if any(exact.get(key, ("",))[0] == "infeasible" for key in keys):
                     continue
-                cutoff = None if best is None else best[0] - 1 - (total - value[key])
-                status, _, amount = evaluate(key, cutoff, level)
-                if status == "infeasible":
-                    value[key] = math.inf
-                    break
-                value[key] = amount
-                open_ |= status == "undecided"
-            total = sum(value.values())
-            if total == math.inf or (best is not None and total >= best[0]):
-                continue  # a block without an answer, or no better than the best so far
-            if open_ or any(k not in exact for k in keys):
-                undecided = True
-                open_least = min(open_least, total)
-                continue
-            best = (total, [gi for k in keys for gi in exact[k][1]])
+                value = {k: known(k) for k in keys}
+                if best is not None and sum(value.values()) >= best[0]:
+                    # (ranked by bounds: a later one may still be lower where bounds rose since)
+                    continue
+                open_ = False
+                # known ones first, then the later blocks (one way out, small models: a choice one
+                # of them refutes costs S's block nothing)
+                for key in sorted(keys, key=lambda k: (k not in exact, -k[0])):
+                    total = sum(value.values())
+                    if total == math.inf or best is not None and total >= best[0]:
+                        break
+                    if key in exact:
+                        continue
+                    cutoff = None if best is None else best[0] - 1 - (total - value[key])
+                    status, _, amount = evaluate(key, cutoff, level)
+                    if status == "infeasible":
+                        value[key] = math.inf
+                        break
+                    value[key] = amount
+                    open_ |= status == "undecided"
+                total = sum(value.values())
+                if total == math.inf or (best is not None and total >= best[0]):
+                    continue  # a block without an answer, or no better than the best so far
+                if open_ or any(k not in exact for k in keys):
+                    undecided = True
+                    open_least = min(open_least, total)
+                    answers = [exact[k] if k in exact else incumbent.get(k) for k in keys]
+                    if all(a is not None and a[0] != "infeasible" for a in answers):
+                        cost = sum(a[-1] for a in answers)  # every block with an answer
+                        if fallback is None or cost < fallback[0]:
+                            fallback = (cost, [gi for a in answers for gi in a[-2]])
+                    continue
+                best = (total, [gi for k in keys for gi in exact[k][1]])
+            if not undecided or best is not None and open_least >= best[0]:
+                break  # (every open choice costs at least the best: nothing to resume)
+            if best is None and fallback is None:
+                break  # no answer from boxed models: the time left is the caller's
+        if best is None and fallback is not None and fallback[0] < math.inf:
+            best = fallback  # no choice decided: the best answer of those left open
         if best is not None:
             # left open: every answer costs at least the best or an open choice's bound (a
             # choice skipped for the best so far costs at least that)
@@ -332,7 +474,10 @@ def _choices(blocks: Blocks, level: int) -> Iterator[tuple[frozenset[int], list[
     for r in range(len(blocks.nodes) - 1, -1, -1):
         for subset in itertools.combinations(later, r):
             reached = frozenset((0, *subset))
-            yield from _flows(blocks, order, reached, level)
+            # label 0 where a run reaches (an answer's labels may be just those): a reached
+            # block is entered from a reached one, the last step of a way to it forward
+            if all(any(b in blocks.into_blocks[a] for a in reached) for b in subset):
+                yield from _flows(blocks, order, reached, level)
 
 
 def _flows(blocks: Blocks, order: list[int], reached: frozenset[int], level: int):
@@ -499,10 +644,23 @@ class BlockCycles:
         if key not in self.duals:
             blocks, pg = self.blocks, self.pg
             targets = [c for c in blocks.into_blocks[b] if c not in unreached]
-            exits = [blocks.entry[c] for c in targets] + list(blocks.into_i[b])
+            returns = [blocks.entry[c] for c in blocks.returns_to(b)]  # (no flow, never cut)
+            exits = [blocks.entry[c] for c in targets] + returns + list(blocks.into_i[b])
             walled = [blocks.entry[c] for c in unreached]
             part = blocks.nodes[b] | blocks.goals[b]
-            grid = planar_grid(pg, part, exits, walled, self.groups)
+            goals = None
+            if not blocks.goals[b]:
+                # a block whose runs cannot reach a goal (a reaction pending): the system must
+                # reach the one entry walled off first, through an exit (it takes the goal's
+                # place: the cycle keeps it outside, its sides cost walls)
+                target = _first_target(pg, blocks, b, walled, exits)
+                walled, goals = [], None if target is None else [target]
+                part = part | set(goals or ())
+            grid = (
+                None
+                if goals is None and not blocks.goals[b]
+                else (planar_grid(pg, part, exits, walled, self.groups, goals))
+            )
             dual = None
             if grid is not None:
                 source = pg.source if b == 0 else blocks.entry[b]
@@ -512,6 +670,16 @@ class BlockCycles:
                     dual = None if dual.unplanar else dual
             self.duals[key] = dual
         return self.duals[key]
+
+    def first(self, b: int, unreached: frozenset[int]) -> bool:
+        """Whether block b's cycles are asked before its labels model: on a grid, and either
+        too large for the labels or with few parities (each doubles the cycle models: bench
+        flow, 10×10, ``F p2 & F p3`` with reactions, a met layer's six took 39 s where its
+        labels model took 6 s)."""
+        dual = self.dual(b, unreached)
+        if dual is None:
+            return False
+        return len(self.blocks.nodes[b]) > SMALL_BLOCK or dual.parities() <= FEW_PARITIES
 
     def on_grid(self) -> set[int]:
         """The blocks the cycles take (on a grid, every later block reached)."""
@@ -604,6 +772,77 @@ def group_blocks(
         if owners:
             group_block[gi] = owners.pop()
     return group_block
+
+
+def _first_target(
+    pg: ProductGraphs, blocks: Blocks, b: int, walled: Sequence[int], exits: Sequence[int]
+) -> int | None:
+    """For a block none of whose edges enter a goal: the one walled node w where, from the
+    block's entry, every way of the system to its goal (G_sys, live states) passes w's place
+    and, until it does, steps only on the block's places and its exits — so under the block's
+    cuts its first way out of R towards w is an exit, and w lies outside R beyond it. None
+    where there is no such node (several walled, or a way that steps elsewhere first)."""
+    if len(walled) != 1:
+        return None
+    (target,) = walled
+    G, Gs = pg.G, pg.G_sys
+    entry = blocks.entry[b]
+    if entry is None:
+        return None
+    at = G.nodes[target][0]
+    places = {G.nodes[u][0] for u in blocks.nodes[b]} | {G.nodes[x][0] for x in exits}
+    live = coreachable(len(Gs.nodes), Gs.edges, set(pg.T_sys))
+    seen = {s for s in pg.S_Gsys.get(pg.history(entry), ()) if s in live}
+    stack = list(seen)
+    while stack:
+        a = stack.pop()
+        if a in pg.T_sys or Gs.nodes[a][0] not in places:
+            return None  # the goal, or a place the block's cuts cannot close, before w
+        for k in Gs.out[a]:
+            c = Gs.edges[k][1]
+            if c in live and c not in seen and Gs.nodes[c][0] != at:
+                seen.add(c)
+                stack.append(c)
+    return target if seen else None
+
+
+def wall_floor(
+    pg: ProductGraphs,
+    blocks: Blocks,
+    b: int,
+    unreached: frozenset[int],
+    groups: Sequence[Sequence[int]],
+    group_block: Mapping[int, int],
+) -> float:
+    """The fewest cut edges that part block b's source from the nodes it must keep its runs
+    from (the goals outside I, the entries of ``unreached`` blocks): a minimum cut of the
+    block's edges, each cut edge counted once, those of no cut group never cut. Every
+    labelling's cuts hold one (its label 0 holds the source, not those nodes); inf where no
+    cut parts them."""
+    import networkx as nx
+
+    nodes = blocks.nodes[b]
+    source = pg.source if b == 0 else blocks.entry[b]
+    walled = {blocks.entry[c] for c in unreached} | {v for v in pg.T if v not in pg.I}
+    cuttable = {k for gi, g in enumerate(groups) if group_block.get(gi) == b for k in g}
+    graph = nx.DiGraph()
+    for k, (u, v) in enumerate(pg.G.edges):
+        if u not in nodes or u == v or (v not in nodes and v not in walled):
+            continue
+        head = v if v in nodes else "walled"
+        known = graph.get_edge_data(u, head)
+        if k not in cuttable:  # (no cut group: never cut)
+            graph.add_edge(u, head)
+        elif known is None:
+            graph.add_edge(u, head, capacity=1)
+        elif "capacity" in known:
+            known["capacity"] += 1
+    if "walled" not in graph or source not in graph:
+        return 0.0
+    try:
+        return float(nx.minimum_cut_value(graph, source, "walled"))
+    except nx.NetworkXUnbounded:
+        return math.inf
 
 
 def _cell(pg: ProductGraphs, node: int) -> tuple[int, int]:

@@ -17,6 +17,7 @@ from avtest.synthesis.progress_blocks import (
     block_structure,
     group_blocks,
     solve_progress_blocks,
+    wall_floor,
 )
 from avtest.synthesis.transition_system import from_grid
 from avtest.synthesis.visit_labels import LabelAnswer
@@ -98,16 +99,18 @@ def test_the_better_of_two_answers_keeps_both_bounds():
     assert _better_labels(None, joint, groups) is joint
 
 
-def _open_grids(count: int):
-    """Open 5×5 grids with S, a goal and two places: the bench's two-visit family at
-    a size the plain MILP proves (every block reached or not, several flow splits)."""
+TWO_REACTIONS = ("F goal & G(p2 -> F q2) & G(p3 -> F q3)", "F p2 & F p3")
+
+
+def _open_grids(count: int, n: int = 5, family=("F goal", "F p1 & F p2"), places=("p1", "p2")):
+    """Open n×n grids with S, a goal and the places: by default the bench's two-visit family
+    at a size the plain MILP proves (every block reached or not, several flow splits)."""
     from avtest.bench.flow import random_layout
 
     rng, found = random.Random(7), []
     while len(found) < count:
-        n = 5
-        text, labels = random_layout(n, ["p1", "p2"], rng)
-        pg = build_product_graphs(from_grid(text, cell_labels=labels), "F goal", "F p1 & F p2")
+        text, labels = random_layout(n, list(places), rng)
+        pg = build_product_graphs(from_grid(text, cell_labels=labels), *family)
         blocks = block_structure(pg)
         if pg.T and pg.I and blocks is not None:
             found.append((text, pg, blocks))
@@ -163,3 +166,71 @@ def test_a_blocks_cycles_agree_with_its_labels_model_choice_by_choice():
                     assert by_cycles[0] == status, (text, key)
                     assert status == "infeasible" or by_cycles[2] == edges, (text, key)
     assert decided >= 40 and decided >= 4 * bounded
+
+
+def _two_reaction_grids(count: int):
+    return _open_grids(count, 4, TWO_REACTIONS, ("p2", "q2", "p3", "q3"))
+
+
+def test_two_reactions_make_blocks_by_history():
+    # nothing met; p2 met with q2 pending, then q2 met; the same for p3: five blocks, each
+    # one node per place, a met layer's moves back into p's pending layer are back arcs
+    for text, pg, blocks in _two_reaction_grids(3):
+        assert len(blocks.nodes) == 5, text
+        assert all(len({pg.history(u) for u in ns}) == 1 for ns in blocks.nodes)
+        pending = [b for b in range(1, 5) if not blocks.goals[b]]
+        met = [b for b in range(1, 5) if blocks.goals[b]]
+        assert len(pending) == 2 and len(met) == 2, text
+        for b in pending:  # a pending layer leads on into its met layer
+            (m,) = blocks.into_blocks[b]
+            assert m in met and blocks.returns_to(m) == (b,), text
+        assert sorted(blocks.into_blocks[0]) == pending, text
+
+
+def test_two_reaction_blocks_agree_with_the_plain_model():
+    for text, pg, blocks in _two_reaction_grids(3):
+        groups = cut_groups(pg, "reactive", frozenset(), False)
+        answer = solve_progress_blocks(pg, blocks, groups, uncut_max_flow(pg))
+        plain = solve_flow(pg, "reactive", labels=False)
+        assert plain.status == "optimal" and answer.proven, text
+        edges = sum(len(groups[gi]) for gi in answer.groups)
+        assert (answer.flow, edges) == (plain.flow, plain.n_cuts), text
+
+
+def test_two_reaction_cycles_and_wall_floors_bound_each_choice():
+    # per choice: the least cut edges parting a block's source from its walls, and the
+    # cycles (a pending layer's aim its met layer's entry, walled off), against its labels
+    # model solved on its own
+    decided = pending_decided = floors = 0
+    for text, pg, blocks in _two_reaction_grids(1):
+        groups = cut_groups(pg, "reactive", frozenset(), False)
+        group_block = group_blocks(pg, blocks, groups)
+        cycles = BlockCycles(pg, blocks, groups)
+        seen = set()
+        for level in range(uncut_max_flow(pg), 0, -1):
+            for reached, plan in _choices(blocks, level):
+                for b, inflow, outs in plan:
+                    unreached = frozenset(c for c in blocks.into_blocks[b] if c not in reached)
+                    key = (b, inflow, outs, unreached)
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    status, _, edges, _, _ = _block_model(
+                        pg, blocks, b, inflow, outs, unreached, groups, group_block, "auto",
+                        None, None,
+                    )  # fmt: skip
+                    floor = wall_floor(pg, blocks, b, unreached, groups, group_block)
+                    if status == "optimal":
+                        assert floor <= edges, (text, key)
+                        floors += floor > 0
+                    by_cycles = cycles.solve(key, level, None, [])
+                    if by_cycles is None:
+                        continue
+                    if by_cycles[0] == "bound":
+                        assert status == "infeasible" or edges >= by_cycles[2], (text, key)
+                        continue
+                    decided += 1
+                    pending_decided += not blocks.goals[b]
+                    assert by_cycles[0] == status, (text, key)
+                    assert status == "infeasible" or by_cycles[2] == edges, (text, key)
+    assert decided >= 20 and pending_decided >= 5 and floors >= 10
