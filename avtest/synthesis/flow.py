@@ -748,6 +748,7 @@ def _by_labels_models(
     """The labels MILPs of :func:`_by_labels` (blocks of progress, the labels of all of G,
     visits, a single entry)."""
     from avtest.synthesis.progress_blocks import (
+        SMALL_BLOCK,
         BlockCycles,
         block_structure,
         solve_progress_blocks,
@@ -768,7 +769,7 @@ def _by_labels_models(
             largest = max(
                 (len(ns) for b, ns in enumerate(blocks.nodes) if b not in on_grid), default=0
             )
-        if blocks is not None and (time_limit is None or largest <= MAX_BLOCK_NODES):
+        if blocks is not None and (time_limit is None or largest <= SMALL_BLOCK):
             t = time.perf_counter()
             share = BLOCKS_SHARE if largest else GRID_BLOCKS_SHARE
             budget = None if time_limit is None else time_limit * share
@@ -798,11 +799,6 @@ BLOCKS_SHARE = 2 / 3
 # where every block is on a grid (the planar dual's cycles): bench flow, 15×15, F p1 & F p2,
 # instance 0: the blocks prove 4 / 31 in 51 s; the labels of all of G had 4 / 58 after 60 s
 GRID_BLOCKS_SHARE = 0.9
-# under a time limit, blocks of progress only up to this many nodes each: measured, blocks of
-# about 100 nodes (10×10, two visits) solve in 1–12 s each; of 200 (10×10 with reactions, 15×15)
-# in 10–25 s or not within a minute, and then the time they take costs the labels of all of G
-# their answer (10×10 F p2 & F p3 instance 1: 4/26 without them, none with them)
-MAX_BLOCK_NODES = 150
 
 
 def _better_labels(a, b, groups):

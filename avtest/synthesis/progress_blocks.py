@@ -70,7 +70,12 @@ MAX_BLOCKS = 8  # blocks of progress before I (2^(blocks − 1) choices of reach
 # choice open (bench flow, 10×10, F p2 & F p3 with reactions, instance 1: S's block with a
 # pending layer walled off ran 28 s unsolved, and the level ended with no answer)
 BLOCK_SECONDS = 5.0
-SMALL_BLOCK = 150  # nodes of a block whose labels model is quick (flow.MAX_BLOCK_NODES)
+# under a time limit, blocks off the grid only up to this many nodes each (flow's gate), and
+# the size up to which a block's labels model may go before its cycles: measured, blocks of
+# about 100 nodes (10×10, two visits) solve in 1–12 s each; of 200 (10×10 with reactions by
+# the test's progress, 15×15) in 10–25 s or not within a minute, and then the time they take
+# costs the labels of all of G their answer
+SMALL_BLOCK = 150
 FEW_PARITIES = 3  # the most parities of a small block whose cycle models go first
 
 
