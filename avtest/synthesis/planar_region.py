@@ -620,9 +620,9 @@ class PlanarDual:
         each exit x outside R's hole-free hull through at least amounts[x] of its sides and
         not all of them (:meth:`most_inside` where it is the only one outside), or inside with
         none, and at most S's moves less ``inflow`` of S's sides: (status, its cost, its
-        sides, the cost every such cycle has at least). One model per choice of the exits inside and corner of an exit outside (every
-        cycle that passes a side of x passes its top-left or bottom-right corner), each
-        without the corners before it."""
+        sides, the cost every such cycle has at least). One model per choice of the exits
+        inside and corner of an exit outside (every cycle that passes a side of x passes its
+        top-left or bottom-right corner), each without the corners before it."""
         best: tuple = ("infeasible", 0, [], None)
         started = time.perf_counter()
         exits = self.grid.exits

@@ -44,10 +44,10 @@ its met layer's entry walled off, that entry takes the goal's place (:func:`_fir
 
 Per flow level the choices are taken by their bounds, least first (those with every block
 reached before the rest: their models are quick, and the best bounds the others); each block
-model is boxed at BLOCK_SECONDS in a first pass (one that runs long leaves its choice open with
-its bound, and its best answer so far, not the level), then the choices left open get the time
-that is left. Where no choice is decided, the best with every block answered (some unproven) is
-the level's answer, with the least bound of the open choices.
+model is boxed at BLOCK_SECONDS in a first pass under a time limit (one that runs long leaves
+its choice open with its bound, and its best answer so far, not the level), then the choices
+left open get the time that is left. Where no choice is decided, the best with every block
+answered (some unproven) is the level's answer, with the least bound of the open choices.
 """
 
 from __future__ import annotations
@@ -249,7 +249,7 @@ def solve_progress_blocks(
         return time_limit - (time.perf_counter() - t0)
 
     given_up: list[bool] = []  # a block model went unsolved in the time left: stop asking
-    box: list[float | None] = [BLOCK_SECONDS]  # seconds per block model in this pass
+    box: list[float | None] = [None]  # seconds per block model in this pass (None: no box)
     boxed: set[tuple] = set()  # choices of a block left open in the boxed pass
     incumbent: dict[tuple, tuple[list[int], float]] = {}  # a block's answers left unproven
 
@@ -373,9 +373,10 @@ def solve_progress_blocks(
         return "undecided", [], lower.get(key, bound)
 
     for level in range(upper, 0, -1):
-        # every block model boxed first (one that runs long leaves its choice open, not the
-        # level), then the choices left open with the time that is left
-        for limit in (BLOCK_SECONDS, None):
+        # under a time limit every block model boxed first (one that runs long leaves its
+        # choice open, not the level), then the choices left open with the time that is left;
+        # without one, each to its end (the same answer every run)
+        for limit in (BLOCK_SECONDS, None) if time_limit is not None else (None,):
             box[0] = limit
             boxed.clear()
             best: tuple[float, list[int]] | None = None
