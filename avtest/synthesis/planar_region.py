@@ -200,8 +200,8 @@ def _required_outside(
     except SpecError:
         return None
     starts = [i for i, c in enumerate(cells) if c == p]
-    ends = None if to is None else set(to)
-    goals = set(pg.T_sys) if ends is None else {i for i, c in enumerate(cells) if c in ends}
+    ends = set(to or ())
+    goals = set(pg.T_sys) if to is None else {i for i, c in enumerate(cells) if c in ends}
 
     def path_without(banned: Cell | None) -> list[int] | None:
         parent = {i: i for i in starts}

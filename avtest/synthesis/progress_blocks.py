@@ -383,18 +383,7 @@ def solve_progress_blocks(
             fallback: tuple[float, list[int]] | None = None  # the best with unproven blocks
             undecided = False
             open_least = math.inf  # the least total (its blocks' bounds) of a choice left open
-            plans = [
-                [
-                    (
-                        b,
-                        inflow,
-                        outs,
-                        frozenset(c for c in blocks.into_blocks[b] if c not in reached),
-                    )
-                    for b, inflow, outs in plan
-                ]
-                for reached, plan in _choices(blocks, level)
-            ]
+            plans = list(choice_keys(blocks, level))
 
             def known(k: tuple) -> float:
                 """A choice's block: its cost where known, else its bound (the floors' at least)."""
@@ -469,6 +458,16 @@ def solve_progress_blocks(
         if undecided:
             return None  # a level neither refuted nor solved
     return None
+
+
+def choice_keys(blocks: Blocks, level: int) -> Iterator[list[tuple]]:
+    """Per choice of :func:`_choices`, its blocks' keys: (block, inflow, outflow per
+    boundary, the blocks it enters that are not reached)."""
+    for reached, plan in _choices(blocks, level):
+        yield [
+            (b, inflow, outs, frozenset(c for c in blocks.into_blocks[b] if c not in reached))
+            for b, inflow, outs in plan
+        ]
 
 
 def _choices(blocks: Blocks, level: int) -> Iterator[tuple[frozenset[int], list[tuple]]]:
@@ -576,9 +575,7 @@ def _block_model(
     G = pg.G
     nodes = blocks.nodes[b]
     source = pg.source if b == 0 else blocks.entry[b]
-    # label 1: the entries of unreached blocks, and the goals (T outside I: entering one
-    # before I is a bypass)
-    walled = {blocks.entry[c] for c in unreached} | {v for v in pg.T if v not in pg.I}
+    walled = _walled(pg, blocks, unreached)  # label 1
     amounts: dict[int, int] = {}  # the flow's amount into each boundary node it enters
     for kind, where, amount in boundary:
         if amount > 0:
@@ -642,6 +639,14 @@ class BlockCycles:
         self.group_block = group_blocks(pg, blocks, groups) or {}
         self.solver, self.threads = solver, threads
         self.duals: dict[tuple[int, frozenset[int]], PlanarDual | None] = {}
+        self._live: frozenset[int] | None = None
+
+    def live_sys(self) -> frozenset[int]:
+        """The states of G_sys with a way to T_sys (found once)."""
+        if self._live is None:
+            Gs = self.pg.G_sys
+            self._live = frozenset(coreachable(len(Gs.nodes), Gs.edges, set(self.pg.T_sys)))
+        return self._live
 
     def dual(self, b: int, unreached: frozenset[int]) -> PlanarDual | None:
         """Block b's dual with the entries of ``unreached`` walled, or None where the block
@@ -654,19 +659,16 @@ class BlockCycles:
             exits = [blocks.entry[c] for c in targets] + returns + list(blocks.into_i[b])
             walled = [blocks.entry[c] for c in unreached]
             part = blocks.nodes[b] | blocks.goals[b]
-            goals = None
-            if not blocks.goals[b]:
+            if blocks.goals[b]:
+                grid = planar_grid(pg, part, exits, walled, self.groups)
+            else:
                 # a block whose runs cannot reach a goal (a reaction pending): the system must
                 # reach the one entry walled off first, through an exit (it takes the goal's
                 # place: the cycle keeps it outside, its sides cost walls)
-                target = _first_target(pg, blocks, b, walled, exits)
-                walled, goals = [], None if target is None else [target]
-                part = part | set(goals or ())
-            grid = (
-                None
-                if goals is None and not blocks.goals[b]
-                else (planar_grid(pg, part, exits, walled, self.groups, goals))
-            )
+                target = _first_target(pg, blocks, b, walled, exits, self.live_sys())
+                grid = None
+                if target is not None:
+                    grid = planar_grid(pg, part | {target}, exits, [], self.groups, [target])
             dual = None
             if grid is not None:
                 source = pg.source if b == 0 else blocks.entry[b]
@@ -781,13 +783,19 @@ def group_blocks(
 
 
 def _first_target(
-    pg: ProductGraphs, blocks: Blocks, b: int, walled: Sequence[int], exits: Sequence[int]
+    pg: ProductGraphs,
+    blocks: Blocks,
+    b: int,
+    walled: Sequence[int],
+    exits: Sequence[int],
+    live: frozenset[int],
 ) -> int | None:
     """For a block none of whose edges enter a goal: the one walled node w where, from the
     block's entry, every way of the system to its goal (G_sys, live states) passes w's place
     and, until it does, steps only on the block's places and its exits — so under the block's
     cuts its first way out of R towards w is an exit, and w lies outside R beyond it. None
-    where there is no such node (several walled, or a way that steps elsewhere first)."""
+    where there is no such node (several walled, or a way that steps elsewhere first).
+    ``live``: the states of G_sys with a way to T_sys."""
     if len(walled) != 1:
         return None
     (target,) = walled
@@ -797,7 +805,6 @@ def _first_target(
         return None
     at = G.nodes[target][0]
     places = {G.nodes[u][0] for u in blocks.nodes[b]} | {G.nodes[x][0] for x in exits}
-    live = coreachable(len(Gs.nodes), Gs.edges, set(pg.T_sys))
     seen = {s for s in pg.S_Gsys.get(pg.history(entry), ()) if s in live}
     stack = list(seen)
     while stack:
@@ -810,6 +817,12 @@ def _first_target(
                 seen.add(c)
                 stack.append(c)
     return target if seen else None
+
+
+def _walled(pg: ProductGraphs, blocks: Blocks, unreached: frozenset[int]) -> set[int]:
+    """The nodes a block's runs are kept from (label 1): the entries of the ``unreached``
+    blocks, and the goals outside I (entering one before I is a bypass)."""
+    return {blocks.entry[c] for c in unreached} | {v for v in pg.T if v not in pg.I}
 
 
 def wall_floor(
@@ -829,7 +842,7 @@ def wall_floor(
 
     nodes = blocks.nodes[b]
     source = pg.source if b == 0 else blocks.entry[b]
-    walled = {blocks.entry[c] for c in unreached} | {v for v in pg.T if v not in pg.I}
+    walled = _walled(pg, blocks, unreached)
     cuttable = {k for gi, g in enumerate(groups) if group_block.get(gi) == b for k in g}
     graph = nx.DiGraph()
     for k, (u, v) in enumerate(pg.G.edges):

@@ -12,9 +12,9 @@ from avtest.synthesis.product import build_product_graphs
 from avtest.synthesis.progress_blocks import (
     BlockCycles,
     _block_model,
-    _choices,
     _compositions,
     block_structure,
+    choice_keys,
     group_blocks,
     solve_progress_blocks,
     wall_floor,
@@ -143,29 +143,33 @@ def test_a_blocks_cycles_agree_with_its_labels_model_choice_by_choice():
         group_block = group_blocks(pg, blocks, groups)
         cycles = BlockCycles(pg, blocks, groups)
         assert cycles.on_grid() == set(range(len(blocks.nodes)))
-        seen = set()
-        for level in range(uncut_max_flow(pg), 0, -1):
-            for reached, plan in _choices(blocks, level):
-                for b, inflow, outs in plan:
-                    unreached = frozenset(c for c in blocks.into_blocks[b] if c not in reached)
-                    key = (b, inflow, outs, unreached)
-                    if key in seen:
-                        continue
-                    seen.add(key)
-                    by_cycles = cycles.solve(key, level, None, [])
-                    status, _, edges, _, _ = _block_model(
-                        pg, blocks, b, inflow, outs, unreached, groups, group_block, "auto",
-                        None, None,
-                    )  # fmt: skip
-                    assert by_cycles is not None, (text, key)
-                    if by_cycles[0] == "bound":
-                        bounded += 1
-                        assert status == "infeasible" or edges >= by_cycles[2], (text, key)
-                        continue
-                    decided += 1
-                    assert by_cycles[0] == status, (text, key)
-                    assert status == "infeasible" or by_cycles[2] == edges, (text, key)
+        for level, key in _distinct_choices(pg, blocks):
+            b, inflow, outs, unreached = key
+            by_cycles = cycles.solve(key, level, None, [])
+            status, _, edges, _, _ = _block_model(
+                pg, blocks, b, inflow, outs, unreached, groups, group_block, "auto",
+                None, None,
+            )  # fmt: skip
+            assert by_cycles is not None, (text, key)
+            if by_cycles[0] == "bound":
+                bounded += 1
+                assert status == "infeasible" or edges >= by_cycles[2], (text, key)
+                continue
+            decided += 1
+            assert by_cycles[0] == status, (text, key)
+            assert status == "infeasible" or by_cycles[2] == edges, (text, key)
     assert decided >= 40 and decided >= 4 * bounded
+
+
+def _distinct_choices(pg, blocks):
+    """(flow level, a block's key) for every block of every choice of every level, once each."""
+    seen = set()
+    for level in range(uncut_max_flow(pg), 0, -1):
+        for keys in choice_keys(blocks, level):
+            for key in keys:
+                if key not in seen:
+                    seen.add(key)
+                    yield level, key
 
 
 def _two_reaction_grids(count: int):
@@ -206,31 +210,24 @@ def test_two_reaction_cycles_and_wall_floors_bound_each_choice():
         groups = cut_groups(pg, "reactive", frozenset(), False)
         group_block = group_blocks(pg, blocks, groups)
         cycles = BlockCycles(pg, blocks, groups)
-        seen = set()
-        for level in range(uncut_max_flow(pg), 0, -1):
-            for reached, plan in _choices(blocks, level):
-                for b, inflow, outs in plan:
-                    unreached = frozenset(c for c in blocks.into_blocks[b] if c not in reached)
-                    key = (b, inflow, outs, unreached)
-                    if key in seen:
-                        continue
-                    seen.add(key)
-                    status, _, edges, _, _ = _block_model(
-                        pg, blocks, b, inflow, outs, unreached, groups, group_block, "auto",
-                        None, None,
-                    )  # fmt: skip
-                    floor = wall_floor(pg, blocks, b, unreached, groups, group_block)
-                    if status == "optimal":
-                        assert floor <= edges, (text, key)
-                        floors += floor > 0
-                    by_cycles = cycles.solve(key, level, None, [])
-                    if by_cycles is None:
-                        continue
-                    if by_cycles[0] == "bound":
-                        assert status == "infeasible" or edges >= by_cycles[2], (text, key)
-                        continue
-                    decided += 1
-                    pending_decided += not blocks.goals[b]
-                    assert by_cycles[0] == status, (text, key)
-                    assert status == "infeasible" or by_cycles[2] == edges, (text, key)
+        for level, key in _distinct_choices(pg, blocks):
+            b, inflow, outs, unreached = key
+            status, _, edges, _, _ = _block_model(
+                pg, blocks, b, inflow, outs, unreached, groups, group_block, "auto",
+                None, None,
+            )  # fmt: skip
+            floor = wall_floor(pg, blocks, b, unreached, groups, group_block)
+            if status == "optimal":
+                assert floor <= edges, (text, key)
+                floors += floor > 0
+            by_cycles = cycles.solve(key, level, None, [])
+            if by_cycles is None:
+                continue
+            if by_cycles[0] == "bound":
+                assert status == "infeasible" or edges >= by_cycles[2], (text, key)
+                continue
+            decided += 1
+            pending_decided += not blocks.goals[b]
+            assert by_cycles[0] == status, (text, key)
+            assert status == "infeasible" or by_cycles[2] == edges, (text, key)
     assert decided >= 20 and pending_decided >= 5 and floors >= 10
