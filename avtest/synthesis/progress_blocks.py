@@ -850,8 +850,11 @@ def wall_floor(
             continue
         head = v if v in nodes else "walled"
         known = graph.get_edge_data(u, head)
-        if k not in cuttable:  # (no cut group: never cut)
-            graph.add_edge(u, head)
+        if k not in cuttable:  # (no cut group: never cut, nor the edges beside it)
+            if known is None:
+                graph.add_edge(u, head)
+            else:
+                known.pop("capacity", None)
         elif known is None:
             graph.add_edge(u, head, capacity=1)
         elif "capacity" in known:

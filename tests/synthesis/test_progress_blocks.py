@@ -231,3 +231,16 @@ def test_two_reaction_cycles_and_wall_floors_bound_each_choice():
             assert by_cycles[0] == status, (text, key)
             assert status == "infeasible" or by_cycles[2] == edges, (text, key)
     assert decided >= 20 and pending_decided >= 5 and floors >= 10
+
+
+def test_a_wall_floor_never_cuts_an_edge_no_group_holds():
+    # S (0) reaches 1 by two ways (via 5 and 6); from 1 a cuttable edge enters an unreached
+    # entry (3) and one no cut group holds enters another (2): the walls must stand before 1
+    from types import SimpleNamespace
+
+    edges = [(0, 5), (5, 1), (0, 6), (6, 1), (1, 3), (1, 2)]
+    pg = SimpleNamespace(G=SimpleNamespace(edges=edges), T=set(), I=set(), source=0)
+    blocks = SimpleNamespace(nodes=[frozenset({0, 1, 5, 6})], entry=[None, 2, 3])
+    groups = [[k] for k in range(5)]  # every edge but 1 → 2
+    floor = wall_floor(pg, blocks, 0, frozenset({1, 2}), groups, dict.fromkeys(range(5), 0))
+    assert floor == 2
