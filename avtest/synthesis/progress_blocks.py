@@ -574,7 +574,7 @@ def _block_model(
     started = time.perf_counter()
     G = pg.G
     nodes = blocks.nodes[b]
-    source = pg.source if b == 0 else blocks.entry[b]
+    source = _block_source(pg, blocks, b)
     walled = _walled(pg, blocks, unreached)  # label 1
     amounts: dict[int, int] = {}  # the flow's amount into each boundary node it enters
     for kind, where, amount in boundary:
@@ -671,7 +671,7 @@ class BlockCycles:
                     grid = planar_grid(pg, part | {target}, exits, [], self.groups, [target])
             dual = None
             if grid is not None:
-                source = pg.source if b == 0 else blocks.entry[b]
+                source = _block_source(pg, blocks, b)
                 src = next((c for c, u in grid.node_at.items() if u == source), None)
                 if src is not None:
                     dual = PlanarDual(grid, src)
@@ -819,6 +819,11 @@ def _first_target(
     return target if seen else None
 
 
+def _block_source(pg: ProductGraphs, blocks: Blocks, b: int) -> int:
+    """Where block b's runs start: S for block 0, else the block's entry."""
+    return pg.source if b == 0 else blocks.entry[b]
+
+
 def _walled(pg: ProductGraphs, blocks: Blocks, unreached: frozenset[int]) -> set[int]:
     """The nodes a block's runs are kept from (label 1): the entries of the ``unreached``
     blocks, and the goals outside I (entering one before I is a bypass)."""
@@ -841,7 +846,7 @@ def wall_floor(
     import networkx as nx
 
     nodes = blocks.nodes[b]
-    source = pg.source if b == 0 else blocks.entry[b]
+    source = _block_source(pg, blocks, b)
     walled = _walled(pg, blocks, unreached)
     cuttable = {k for gi, g in enumerate(groups) if group_block.get(gi) == b for k in g}
     graph = nx.DiGraph()
