@@ -38,6 +38,7 @@ __all__ = [
     "actors_update_bytes",
     "frame_transform",
     "frame_transform_bytes",
+    "scene_bytes",
     "truth",
     "stamp",
     "scene_update_schema",
@@ -294,25 +295,9 @@ def _actor_template(name: str, kind: str) -> Callable[..., str]:
     return template
 
 
-def actors_update_bytes(seconds: float, actors: Iterable[Actor]) -> bytes:
+def actors_update_bytes(seconds: float, actors: Sequence[Actor]) -> bytes:
     """:func:`actors_update` as its canonical JSON bytes (from templates)."""
-    sec, nsec = divmod(int(round(seconds * 1e9)), 1_000_000_000)
-    entities = []
-    for a in actors:
-        if "\x00" in a.name:  # a name that could read as a hole: the dict, encoded
-            entities.append(_canonical(_actor_entity({"sec": sec, "nsec": nsec}, a)))
-            continue
-        back = SIZES[a.kind][0] / 2 if a.kind != "pedestrian" else 0.0
-        heading, half = a.heading, a.heading / 2
-        x, y, qz, qw = _numbers(
-            float(a.x - back * math.cos(heading)),
-            float(a.y - back * math.sin(heading)),
-            math.sin(half),
-            math.cos(half),
-        )
-        fill = _actor_template(a.name, a.kind)
-        entities.append(fill(sec=sec, nsec=nsec, x=x, y=y, qz=qz, qw=qw))
-    return ('{"deletions":[],"entities":[' + ",".join(entities) + "]}").encode()
+    return scene_bytes(seconds, actors, frame=False)[0]
 
 
 _TF_TEMPLATE = _template(
@@ -332,6 +317,43 @@ def frame_transform_bytes(seconds: float, sut: Actor) -> bytes:
     half = sut.heading / 2
     x, y, qz, qw = _numbers(sut.x, sut.y, math.sin(half), math.cos(half))
     return _TF_TEMPLATE(sec=sec, nsec=nsec, x=x, y=y, qz=qz, qw=qw).encode()
+
+
+def scene_bytes(
+    seconds: float, actors: Sequence[Actor], frame: bool = True
+) -> tuple[bytes, bytes | None]:
+    """A step's :func:`actors_update_bytes` and, with ``frame`` when the first actor is the
+    system (kind ``sut``), its :func:`frame_transform_bytes`: the same bytes, with every number
+    of both written in one pass."""
+    sec, nsec = divmod(int(round(seconds * 1e9)), 1_000_000_000)
+    cos, sin = math.cos, math.sin
+    values: list[float] = []
+    for a in actors:
+        back = SIZES[a.kind][0] / 2 if a.kind != "pedestrian" else 0.0
+        heading, half = a.heading, a.heading / 2
+        values += (
+            float(a.x - back * cos(heading)),
+            float(a.y - back * sin(heading)),
+            sin(half),
+            cos(half),
+        )
+    sut = actors[0] if frame and actors and actors[0].kind == "sut" else None
+    if sut is not None:
+        values += (sut.x, sut.y)
+    texts = _numbers(*values)
+    entities = []
+    for i, a in enumerate(actors):
+        if "\x00" in a.name:  # a name that could read as a hole: the dict, encoded
+            entities.append(_canonical(_actor_entity({"sec": sec, "nsec": nsec}, a)))
+            continue
+        x, y, qz, qw = texts[4 * i : 4 * i + 4]
+        fill = _actor_template(a.name, a.kind)
+        entities.append(fill(sec=sec, nsec=nsec, x=x, y=y, qz=qz, qw=qw))
+    scene = ('{"deletions":[],"entities":[' + ",".join(entities) + "]}").encode()
+    if sut is None:
+        return scene, None
+    x, y = texts[-2:]  # the frame turns as the system's box does
+    return scene, _TF_TEMPLATE(sec=sec, nsec=nsec, x=x, y=y, qz=texts[2], qw=texts[3]).encode()
 
 
 def truth(

@@ -142,6 +142,25 @@ def encode(data: dict) -> bytes:
     return "".join(_encode_chunks(data)).encode("utf-8")
 
 
+# the last roads written, as (lanes, areas, the message's bytes): a campaign's runs draw the
+# same road (avtest.sim.sumo.common.road_of: tuples, made once per network)
+_ROADS: list[tuple[Any, Any, bytes]] = []
+
+
+def _road_payload(lanes: Any, areas: Any) -> bytes:
+    """``encode(foxglove.road_update(lanes, areas))``, kept for a road given as tuples (taken
+    as unchanging: the same objects again give the same bytes)."""
+    for known_lanes, known_areas, payload in _ROADS:
+        if known_lanes is lanes and known_areas is areas:
+            return payload
+    payload = encode(foxglove.road_update(lanes, areas))
+    if type(lanes) is tuple and type(areas) is tuple:
+        if len(_ROADS) >= 8:
+            _ROADS.pop(0)
+        _ROADS.append((lanes, areas, payload))
+    return payload
+
+
 _SCHEMA_DATA: dict[str, bytes] = {}
 
 
@@ -218,6 +237,10 @@ class RunLogWriter:
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, list[int]] = {}  # topic -> [channel id, next sequence]
         self._component_topics: dict[str, str] = {}  # checked component name -> topic
+        # the channels of the components' messages, by their names in order (made on first use)
+        self._component_channels: dict[tuple, list[list[int]]] = {}
+        # the scene's channels, without and with the system's frame (made on first use)
+        self._scene_channels: list[list[list[int]] | None] = [None, None]
         self._last_ns = 0
         self._state = "new"  # new -> running -> judged -> closed | aborted
 
@@ -255,19 +278,21 @@ class RunLogWriter:
                 COMPONENT_PREFIX + "*",
                 "comes after /avtest/meta and before the verdict",
             )
-        log_ns = self._time_ns(COMPONENT_PREFIX + "*", {"k": k, "time": time})
-        topics, known = self._component_topics, self._channels
-        channels = [known.get(topics.get(name, "")) for name in ios]
+        log_ns = self._step_ns(COMPONENT_PREFIX + "*", k, time)
+        names = tuple(ios)
+        channels = self._component_channels.get(names)
         messages = [{"k": k, "time": time, **io} for io in ios.values()]
         payloads = None
-        if None not in channels:  # a new topic's channel is registered before its message
+        if channels is not None:  # else a new topic's channel is registered before its message
             try:
                 payloads = encode_all(messages)
             except (TypeError, ValueError):
                 pass  # one by one below: the message that is not JSON says why
         if payloads is None:
-            for name, message in zip(ios, messages):
+            for name, message in zip(names, messages):
                 self._add(self._component_topic(name), message, log_ns)
+            topics = [self._component_topics[name] for name in names]
+            self._component_channels[names] = [self._channels[t] for t in topics]
             return
         self._writer.add_messages(channels, log_ns, payloads)
         self._last_ns = log_ns
@@ -277,7 +302,11 @@ class RunLogWriter:
         lanes as (shape, width, kind), junction areas as polygons)."""
         if self._state != "running":
             self._expect(("running",), SCENE_TOPIC, "comes after /avtest/meta")
-        self._add(SCENE_TOPIC, foxglove.road_update(lanes, areas), 0)
+        try:
+            payload = _road_payload(lanes, areas)
+        except (TypeError, ValueError) as e:
+            raise LogError(f"{SCENE_TOPIC}: the message is not JSON ({e})") from None
+        self._add_payload(SCENE_TOPIC, payload, 0)
 
     def scene(
         self, k: int, time: float, actors: list, labels: dict, domains: dict | None = None
@@ -287,19 +316,17 @@ class RunLogWriter:
         numbers (``domains``: the named values of each variable)."""
         if self._state != "running":
             self._expect(("running",), SCENE_TOPIC, "comes after /avtest/meta")
-        log_ns = self._time_ns(SCENE_TOPIC, {"k": k, "time": time})
-        sut = actors[0] if actors and actors[0].kind == "sut" else None
-        topics = [SCENE_TOPIC, TRUTH_TOPIC] + ([TF_TOPIC] if sut is not None else [])
+        log_ns = self._step_ns(SCENE_TOPIC, k, time)
+        truth = foxglove.truth(k, time, labels, domains or {})
         try:  # the same bytes as encode() of the dicts, from templates (foxglove.py)
-            payloads = [
-                foxglove.actors_update_bytes(time, actors),
-                *encode_all([foxglove.truth(k, time, labels, domains or {})]),
-            ]
-            if sut is not None:
-                payloads.append(foxglove.frame_transform_bytes(time, sut))
+            scene, frame = foxglove.scene_bytes(time, actors)
+            payloads = [scene, encode(truth)] if frame is None else [scene, encode(truth), frame]
         except (TypeError, ValueError) as e:
             raise LogError(f"{SCENE_TOPIC}: the message is not JSON ({e})") from None
-        channels = [self._channel(topic) for topic in topics]  # registered on first use
+        channels = self._scene_channels[frame is not None]
+        if channels is None:  # registered on first use
+            topics = [SCENE_TOPIC, TRUTH_TOPIC] + ([TF_TOPIC] if frame is not None else [])
+            channels = self._scene_channels[frame is not None] = [self._channel(t) for t in topics]
         self._writer.add_messages(channels, log_ns, payloads)
         self._last_ns = log_ns
 
@@ -393,12 +420,23 @@ class RunLogWriter:
     def _time_ns(self, topic: str, data: Any) -> int:
         if not isinstance(data, dict) or "k" not in data or "time" not in data:
             self._require(topic, data, ("k", "time"))
-        k, t = data["k"], data["time"]
-        if not isinstance(k, int) or isinstance(k, bool) or k < 0:
-            raise LogError(f"{topic}: 'k' must be a non-negative int, not {k!r}")
-        if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t) or t < 0:
-            raise LogError(f"{topic}: 'time' must be non-negative seconds, not {t!r}")
-        ns = _ns(t)
+        return self._step_ns(topic, data["k"], data["time"])
+
+    def _step_ns(self, topic: str, k: Any, t: Any) -> int:
+        """The log time of a message at step k, time t (LogError for a bad k or t, or a time
+        before the previous message's)."""
+        if k.__class__ is not int or k < 0:  # bool is an int's subclass, not int
+            if not isinstance(k, int) or isinstance(k, bool) or k < 0:
+                raise LogError(f"{topic}: 'k' must be a non-negative int, not {k!r}")
+        if t.__class__ is not float or not 0 <= t < math.inf:
+            if (
+                not isinstance(t, (int, float))
+                or isinstance(t, bool)
+                or not math.isfinite(t)
+                or t < 0
+            ):
+                raise LogError(f"{topic}: 'time' must be non-negative seconds, not {t!r}")
+        ns = int(round(t * 1e9))
         if ns < self._last_ns:
             raise LogError(
                 f"{topic}: time {t} s at step {k} is before the previous message "
@@ -411,6 +449,9 @@ class RunLogWriter:
             payload = encode(data)
         except (TypeError, ValueError) as e:
             raise LogError(f"{topic}: the message is not JSON ({e})") from None
+        self._add_payload(topic, payload, log_ns)
+
+    def _add_payload(self, topic: str, payload: bytes, log_ns: int) -> None:
         channel = self._channel(topic)
         self._writer.add_message(channel[0], log_ns, payload, log_ns, channel[1])
         channel[1] += 1

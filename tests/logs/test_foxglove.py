@@ -216,6 +216,13 @@ def test_the_scene_bytes_from_templates_are_the_dicts_canonical_json(seconds, ac
     assert foxglove.frame_transform_bytes(seconds, actors[0]) == encode(
         foxglove.frame_transform(seconds, actors[0])
     )
+    scene, frame = foxglove.scene_bytes(seconds, actors)  # both in one pass: the same bytes
+    assert scene == encode(foxglove.actors_update(seconds, actors))
+    if actors[0].kind == "sut":
+        assert frame == encode(foxglove.frame_transform(seconds, actors[0]))
+    else:
+        assert frame is None
+    assert foxglove.scene_bytes(seconds, actors, frame=False) == (scene, None)
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
@@ -227,3 +234,22 @@ def test_a_scene_number_that_is_not_json_is_refused_as_json_refuses_it(bad):
         foxglove.actors_update_bytes(1.0, [actor])
     with pytest.raises(ValueError):
         foxglove.frame_transform_bytes(1.0, actor)
+    with pytest.raises(ValueError):
+        foxglove.scene_bytes(1.0, [foxglove.Actor("sut", "sut", 0.0, 0.0, 0.0), actor])
+
+
+def test_a_road_of_tuples_is_encoded_once_and_a_changed_road_again():
+    from avtest.logs import mcap_log
+
+    lanes = ((((0.0, 0.0), (10.0, 0.0)), 3.2, "lane"),)
+    areas = (((0.0, 0.0), (1.0, 0.0), (1.0, 1.0)),)
+    first = mcap_log._road_payload(lanes, areas)
+    assert first == encode(foxglove.road_update(lanes, areas))
+    assert mcap_log._road_payload(lanes, areas) is first  # the same objects: kept
+    wider = ((((0.0, 0.0), (10.0, 0.0)), 3.5, "lane"),)  # equal shape, another road
+    assert mcap_log._road_payload(wider, areas) == encode(foxglove.road_update(wider, areas))
+    assert mcap_log._road_payload(wider, areas) != first
+    as_lists = [[[[0.0, 0.0], [10.0, 0.0]], 3.2, "lane"]]  # mutable: encoded every time
+    assert mcap_log._road_payload(as_lists, []) == encode(foxglove.road_update(as_lists, []))
+    as_lists[0][1] = 4.0
+    assert mcap_log._road_payload(as_lists, []) == encode(foxglove.road_update(as_lists, []))

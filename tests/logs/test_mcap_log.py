@@ -153,6 +153,54 @@ def test_a_steps_components_at_once_are_the_messages_one_by_one(tmp_path):
     assert not (tmp_path / "bad.mcap").exists()
 
 
+BAD_STEPS = [
+    (-1, 0.0, "non-negative int"),
+    (True, 0.0, "non-negative int"),
+    (1.0, 0.0, "non-negative int"),
+    ("1", 0.0, "non-negative int"),
+    (0, -2.0, "non-negative seconds"),
+    (0, -0.0001, "non-negative seconds"),
+    (0, float("nan"), "non-negative seconds"),
+    (0, float("inf"), "non-negative seconds"),
+    (0, True, "non-negative seconds"),
+    (0, "1.0", "non-negative seconds"),
+]
+
+
+@pytest.mark.parametrize("k, t, message", BAD_STEPS)
+@pytest.mark.parametrize("kind", ["step", "component", "components", "scene"])
+def test_a_bad_step_or_time_is_refused_by_every_message_of_a_step(tmp_path, kind, k, t, message):
+    from avtest.logs.foxglove import Actor
+
+    path = tmp_path / "bad.mcap"
+    with pytest.raises(LogError, match=message):
+        with RunLogWriter(path) as log:
+            log.meta(META)
+            if kind == "step":
+                log.step({"k": k, "time": t})
+            elif kind == "component":
+                log.component("planner", {"k": k, "time": t})
+            elif kind == "components":
+                log.components(k, t, {"planner": {"inputs": {}}})
+            else:
+                log.scene(k, t, [Actor("sut", "sut", 0.0, 0.0, 0.0)], {"x": 1})
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("k, t", [(0, 0), (3, 2), (2**40, 1e6), (1, 0.25)])
+def test_an_int_time_and_a_big_step_are_accepted(tmp_path, k, t):
+    from avtest.logs.foxglove import Actor
+
+    with RunLogWriter(tmp_path / "ok.mcap") as log:
+        log.meta(META)
+        log.step({"k": k, "time": t})
+        log.components(k, t, {"planner": {"inputs": {}}})
+        log.scene(k, t, [Actor("sut", "sut", 0.0, 0.0, 0.0)], {"x": 1})
+        log.verdict(VERDICT)
+    times = RunLog.open(tmp_path / "ok.mcap").log_times("scene")
+    assert times == [int(round(t * 1e9))]
+
+
 def test_crash_inside_the_context_manager_leaves_no_file(tmp_path):
     path = tmp_path / "run.mcap"
     with pytest.raises(RuntimeError, match="simulator crashed"):

@@ -1,4 +1,5 @@
-"""avtest's MCAP writer writes the bytes of the mcap library's Writer (ZSTD chunks)."""
+"""avtest's MCAP writer writes the bytes of the mcap library's Writer (ZSTD chunks; at level 3,
+the library's, and at avtest's default level when the library compresses at that one)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from avtest.logs.mcap_writer import McapWriter
+from avtest.logs.mcap_writer import LEVEL, McapWriter
 
 
 def _script(seed: int) -> list[tuple]:
@@ -97,7 +98,7 @@ def _counted(calls: list[tuple]) -> list[tuple]:
 def test_same_bytes_as_the_mcap_library(seed, chunk_size):
     calls = _script(seed)
     ours, theirs = io.BytesIO(), io.BytesIO()
-    _play(McapWriter(ours, chunk_size=chunk_size), calls)
+    _play(McapWriter(ours, chunk_size=chunk_size, level=3), calls)
     _play(Writer(theirs, chunk_size=chunk_size, compression=CompressionType.ZSTD), calls)
     assert ours.getvalue() == theirs.getvalue()
     ours.seek(0)
@@ -114,7 +115,7 @@ def test_batched_messages_are_the_same_bytes(seed, chunk_size):
     pairs = zip(calls, calls[1:])
     assert any(a[0] == b[0] == "message" and a[2] == b[2] for a, b in pairs)  # real batches
     ours, theirs = io.BytesIO(), io.BytesIO()
-    _play_batched(McapWriter(ours, chunk_size=chunk_size), calls)
+    _play_batched(McapWriter(ours, chunk_size=chunk_size, level=3), calls)
     _play(Writer(theirs, chunk_size=chunk_size, compression=CompressionType.ZSTD), calls)
     assert ours.getvalue() == theirs.getvalue()
 
@@ -126,6 +127,30 @@ def test_a_file_without_messages_is_the_same_too():
         ("channel", "/t", "json", 1),
     ]
     ours, theirs = io.BytesIO(), io.BytesIO()
-    _play(McapWriter(ours), calls)
+    _play(McapWriter(ours, level=3), calls)
     _play(Writer(theirs, compression=CompressionType.ZSTD), calls)
     assert ours.getvalue() == theirs.getvalue()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_default_level_is_the_library_writer_at_that_level(seed, monkeypatch):
+    """The default (LEVEL) writes what the mcap library's Writer writes when its ZSTD
+    compresses at that level, and the file reads back with every message."""
+    import mcap.writer
+    import zstandard
+
+    assert LEVEL != 3  # else the tests above cover it
+    compressor = zstandard.ZstdCompressor(level=LEVEL)
+    monkeypatch.setattr(mcap.writer.zstandard, "compress", compressor.compress)
+    calls = _script(seed)
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    _play(McapWriter(ours, chunk_size=700), calls)
+    _play(Writer(theirs, chunk_size=700, compression=CompressionType.ZSTD), calls)
+    assert ours.getvalue() == theirs.getvalue()
+    three = io.BytesIO()
+    _play(McapWriter(three, chunk_size=700, level=3), calls)
+    if any(c[0] == "message" and len(c[3]) > 100 for c in calls):
+        assert three.getvalue() != ours.getvalue()  # the level is used
+    ours.seek(0)
+    messages = [m.data for _, _, m in make_reader(ours).iter_messages(log_time_order=False)]
+    assert messages == [c[3] for c in calls if c[0] == "message"]

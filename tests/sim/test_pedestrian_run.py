@@ -74,6 +74,25 @@ def test_steps_in_one_call_are_the_single_steps():
     assert [round(t, 6) for t, _, _ in batched[:3]] == [0.3, 0.55, 0.8]
 
 
+def test_a_person_state_if_present_is_its_state_or_none_once_it_has_left():
+    meta = load_meta(NET_DIR)
+    ped = meta["pedestrian"]
+    with _session(1) as sim:
+        sim.add_person("ped", ped["start_edge"], ped["start_pos"], ped["walk"], 5.0)
+        sim.step()
+        assert sim.person_state_if_present("nobody") is None
+        seen = []
+        for _ in range(400):
+            state = sim.person_state_if_present("ped")
+            present = "ped" in sim.persons()
+            assert (state is not None) == present
+            if present:
+                assert state == sim.person_state("ped")
+            seen.append(present)
+            sim.step(5)
+        assert seen[0] and not seen[-1]  # it walked to its arrival and left
+
+
 def test_the_speed_mode_is_set_once_and_again_after_release():
     meta = load_meta(NET_DIR)
     with _session(1) as sim:

@@ -214,6 +214,29 @@ def test_a_network_folder_and_its_file_are_one_network(nets, tmp_path):
         resolve_net_file(tmp_path)
 
 
+def test_a_network_is_read_again_when_its_file_changes_and_by_any_name(nets, tmp_path, monkeypatch):
+    import shutil
+
+    path = tmp_path / "mine.net.xml"
+    shutil.copy(nets["line"], path)
+    first = RoadNetwork.open(path)
+    assert RoadNetwork.open(path) is first
+    monkeypatch.chdir(tmp_path)
+    assert RoadNetwork.open("mine.net.xml") is first  # a relative name of the same file
+    assert RoadNetwork.open(Path(".") / "mine.net.xml") is first
+    shutil.copy(nets["wide"], path)
+    os.utime(path, ns=(first.key[2] + 10**9, first.key[2] + 10**9))
+    changed = RoadNetwork.open("mine.net.xml")
+    assert changed is not first
+    assert {e.getID() for e in changed.net.getEdges()} == {
+        e.getID() for e in _sumolib(nets["wide"]).getEdges()
+    }
+    assert RoadNetwork.open(path) is changed
+    path.unlink()
+    with pytest.raises(SimulationError, match="no such .net.xml"):
+        RoadNetwork.open("mine.net.xml")
+
+
 # --- geometry helpers ------------------------------------------------------------------------
 
 

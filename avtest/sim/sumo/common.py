@@ -78,13 +78,14 @@ def net_file(network: Path) -> Path:
 
 
 @functools.lru_cache(maxsize=8)
-def road_of(network: RoadNetwork) -> tuple[list, list]:
+def road_of(network: RoadNetwork) -> tuple[tuple, tuple]:
     """A network as the scene draws it: (shape, width, kind) of every lane (kind ``lane``,
     ``sidewalk`` or ``crossing``; walking areas and internal car lanes left out) and every
-    junction's polygon, coordinates rounded to centimetres."""
+    junction's polygon, coordinates rounded to centimetres; tuples throughout (the run log
+    keeps the road's message for the same objects: avtest.logs.mcap_log)."""
 
-    def points(shape: Any) -> list[tuple[float, float]]:
-        return [(round(x, 2), round(y, 2)) for x, y, *_ in shape]
+    def points(shape: Any) -> tuple[tuple[float, float], ...]:
+        return tuple((round(x, 2), round(y, 2)) for x, y, *_ in shape)
 
     lanes = []
     for edge in network.net.getEdges(withInternal=True):
@@ -97,8 +98,8 @@ def road_of(network: RoadNetwork) -> tuple[list, list]:
             else:
                 kind = "lane" if lane.allows("passenger") else "sidewalk"
             lanes.append((points(lane.getShape()), round(lane.getWidth(), 2), kind))
-    areas = [points(n.getShape()) for n in network.net.getNodes() if len(n.getShape()) >= 3]
-    return lanes, areas
+    areas = tuple(points(n.getShape()) for n in network.net.getNodes() if len(n.getShape()) >= 3)
+    return tuple(lanes), areas
 
 
 def _shipped(net_file: Path) -> bool:
@@ -366,7 +367,7 @@ class SumoGrounding(Grounding):
         runs on its shipped network only, from its meta.json)."""
         return None
 
-    def road(self) -> tuple[list, list] | None:
+    def road(self) -> tuple[tuple, tuple] | None:
         """The network's lanes (car lanes, sidewalks, crossings) and junction areas, for the
         run's scene (read once per network and process)."""
         return road_of(RoadNetwork.open(self.net_file))

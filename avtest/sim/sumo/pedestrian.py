@@ -210,7 +210,7 @@ class PedestrianGrounding(SumoGrounding):
             return None
         car = sim.vehicle_state("ego")
         position = self.car_start + car["distance"]
-        person = sim.person_state("ped") if sim.has_person("ped") else None
+        person = sim.person_state_if_present("ped")
         on_crossing = person is not None and person["edge"] == self.cross_edge
         if self.phase == "approach" and person is not None and person["edge"] == self.kerb:
             if _walk_towards(sim, self.kerb_sign * (self.hold_at - person["lane_pos"])):

@@ -15,6 +15,7 @@ connections), keyed by the file's path, size and modification time.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -84,6 +85,9 @@ def resolve_net_file(network: str | Path) -> Path:
 
 
 _OPENED: dict[tuple[str, int, int], RoadNetwork] = {}
+# the same by the name a caller gave (its text and the working directory): RoadNetwork.open
+# resolving the name costs 15 times the one stat that checks the file is unchanged
+_OPENED_AS: dict[tuple[str, str], RoadNetwork] = {}
 
 
 class RoadNetwork:
@@ -99,6 +103,23 @@ class RoadNetwork:
     def open(cls, network: str | Path) -> RoadNetwork:
         """The network of a ``.net.xml`` (or a network folder), read once per process while the
         file is unchanged; SimulationError for a missing or unreadable file."""
+        given = (os.fspath(network), os.getcwd())  # as the caller names it: one stat to check
+        opened = _OPENED_AS.get(given)
+        if opened is not None:
+            try:
+                stat = os.stat(opened.key[0])
+            except OSError:
+                stat = None
+            if stat is not None and (stat.st_size, stat.st_mtime_ns) == opened.key[1:]:
+                return opened
+        opened = cls._open(network)
+        if len(_OPENED_AS) >= 64:
+            _OPENED_AS.pop(next(iter(_OPENED_AS)))
+        _OPENED_AS[given] = opened
+        return opened
+
+    @classmethod
+    def _open(cls, network: str | Path) -> RoadNetwork:
         path = resolve_net_file(network).resolve()
         stat = path.stat()
         key = (str(path), stat.st_size, stat.st_mtime_ns)

@@ -248,6 +248,14 @@ class SumoSession:
             "angle": round(float(v.getAngle(vid)), 3),
         }
 
+    def person_state_if_present(self, pid: str) -> dict | None:
+        """:meth:`person_state`, None when the pedestrian is not on the network (one query
+        fewer than :meth:`has_person` first: that lists every person of the network)."""
+        try:
+            return self.person_state(pid)
+        except self.ts.TraCIException:
+            return None
+
     def person_state(self, pid: str) -> dict:
         """Edge, position on it, speed and x/y of a pedestrian."""
         p = self.ts.person
