@@ -10,17 +10,23 @@ import os
 import secrets
 from pathlib import Path
 
-__all__ = ["temporary_path", "save_figure"]
+__all__ = ["temporary_path", "open_temporary", "save_figure"]
 
 
 def temporary_path(path: str | Path) -> Path:
     """A new, empty file next to *path*, to be renamed onto it once complete."""
+    tmp, fd = open_temporary(path)
+    os.close(fd)
+    return tmp
+
+
+def open_temporary(path: str | Path) -> tuple[Path, int]:
+    """:func:`temporary_path` and a descriptor open on it for writing (one open, not two)."""
     path = Path(path)
     while True:
         tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.part")
         try:
-            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
-            return tmp
+            return tmp, os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         except FileExistsError:
             continue
 

@@ -22,7 +22,7 @@ from typing import Any
 
 import orjson
 
-from avtest.atomic import temporary_path
+from avtest.atomic import open_temporary
 from avtest.errors import LogError
 from avtest.logs import foxglove
 from avtest.logs.foxglove import SCENE_TOPIC, TF_TOPIC, TRUTH_TOPIC
@@ -222,8 +222,7 @@ class RunLogWriter:
         if self.path.is_dir():
             raise LogError(f"{self.path}: is a directory")
         try:
-            tmp = temporary_path(self.path)
-            fd = os.open(tmp, os.O_WRONLY | os.O_TRUNC)
+            tmp, fd = open_temporary(self.path)
         except OSError as e:
             raise LogError(f"{self.path}: cannot write ({e.strerror})") from None
         self._tmp = tmp

@@ -347,13 +347,38 @@ def _plan_cache():
     return DiskCache("pedestrian-tester", source_version(files))
 
 
+# the plans this process has asked for (read-only dicts), by the disk cache's folder, geometry,
+# objective and weather (none while the cache is off): reading one from disk took 0.4 ms in a
+# run (a bench sim run is 25 ms), and a Dask worker or a bench runs many in one process
+_PLANS: dict[tuple[str, str, str, str], dict] = {}
+MAX_PLANS = 4096
+
+
 def tester_plan(g: Geometry, objective: str, preferred: str) -> dict:
     """What the GR(1) pedestrian tester plays for a geometry, test objective and preferred
     weather: the run's ``visibility``, its ``goals`` and ``never`` (:func:`_weather`), the car
     states it steps on at (``step_on``, Sec. 3.6's hardest step-on) and the size of its game
     (``game_states``, ``winning_states``, ``realizable``). Kept on disk (:mod:`avtest.diskcache`):
     every run of a campaign is its own process, and synthesizing took most of a pedestrian
-    run's time (0.3 of 0.45 s)."""
+    run's time (0.3 of 0.45 s); and in memory for the process's next runs (a dict not to
+    change)."""
+    from avtest.diskcache import cache_dir
+
+    folder = cache_dir()
+    if folder is None:  # the cache is off: synthesized afresh
+        return _stored_plan(g, objective, preferred)
+    asked = (str(folder), repr(g), objective, preferred)
+    plan = _PLANS.get(asked)
+    if plan is None:
+        plan = _stored_plan(g, objective, preferred)
+        if len(_PLANS) >= MAX_PLANS:
+            _PLANS.pop(next(iter(_PLANS)))
+        _PLANS[asked] = plan
+    return plan
+
+
+def _stored_plan(g: Geometry, objective: str, preferred: str) -> dict:
+    """:func:`tester_plan` from the disk cache, or solved and stored there."""
     cache = _plan_cache()
     key = cache.key([repr(g), objective, preferred])
     stored = cache.get(key)

@@ -97,6 +97,32 @@ def test_testers_of_one_geometry_share_one_solved_game_but_not_their_decisions()
     assert int(win.sum()) == fresh.summary()["winning_states"]
 
 
+def test_a_process_keeps_its_plans_per_cache_folder_and_none_with_the_cache_off(
+    tmp_path, monkeypatch
+):
+    from avtest.scenarios import pedestrian
+    from avtest.scenarios.pedestrian import Geometry
+
+    g, objective = Geometry(road_end=30, crosswalk=22), pedestrian._T2_T3_OBJECTIVE
+    monkeypatch.setenv("AVTEST_CACHE_DIR", str(tmp_path / "a"))
+    first = pedestrian.tester_plan(g, objective, "high")
+    for stored in (tmp_path / "a").rglob("*.json"):
+        stored.unlink()  # the process's plan, not the file, answers again
+    assert pedestrian.tester_plan(g, objective, "high") is first
+    assert not list((tmp_path / "a").rglob("*.json"))
+    monkeypatch.setenv("AVTEST_CACHE_DIR", str(tmp_path / "b"))  # another folder: its own
+    other = pedestrian.tester_plan(g, objective, "high")
+    assert other == first and other is not first
+    assert len(list((tmp_path / "b").rglob("*.json"))) == 1
+    monkeypatch.setenv("AVTEST_CACHE_DIR", "off")  # off: synthesized each time
+    assert pedestrian.tester_plan(g, objective, "high") is not pedestrian.tester_plan(
+        g, objective, "high"
+    )
+    assert pedestrian.tester_plan(g, objective, "low") == pedestrian._stored_plan(
+        g, objective, "low"
+    )
+
+
 def test_the_testers_plan_from_disk_is_the_plan_synthesized(tmp_path, monkeypatch):
     """A tester's plan kept on disk is exactly the one synthesized afresh (goals, step-on
     states, game size), and a tester playing it decides as one that synthesized it."""
@@ -109,6 +135,7 @@ def test_the_testers_plan_from_disk_is_the_plan_synthesized(tmp_path, monkeypatc
     assert len(list(tmp_path.rglob("*.json"))) == 1
     pedestrian._weather.cache_clear()
     pedestrian._tester_game.cache_clear()
+    pedestrian._PLANS.clear()  # this process's plans: the next one is read from disk
     assert pedestrian.tester_plan(g, pedestrian._T2_T3_OBJECTIVE, "high") == computed
     assert computed["step_on"] and computed["realizable"]
     from_disk = GR1StepOnStrategy(g)
