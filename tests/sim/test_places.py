@@ -235,6 +235,11 @@ def test_a_network_is_read_again_when_its_file_changes_and_by_any_name(nets, tmp
     path.unlink()
     with pytest.raises(SimulationError, match="no such .net.xml"):
         RoadNetwork.open("mine.net.xml")
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    monkeypatch.chdir(gone)
+    gone.rmdir()  # a working directory that no longer exists: an absolute name still opens
+    assert RoadNetwork.open(nets["line"]) is RoadNetwork.open(nets["line"])
 
 
 # --- geometry helpers ------------------------------------------------------------------------

@@ -103,7 +103,10 @@ class RoadNetwork:
     def open(cls, network: str | Path) -> RoadNetwork:
         """The network of a ``.net.xml`` (or a network folder), read once per process while the
         file is unchanged; SimulationError for a missing or unreadable file."""
-        given = (os.fspath(network), os.getcwd())  # as the caller names it: one stat to check
+        try:
+            given = (os.fspath(network), os.getcwd())  # as the caller names it: one stat
+        except OSError:  # the working directory is gone: the name resolves as it can
+            return cls._open(network)
         opened = _OPENED_AS.get(given)
         if opened is not None:
             try:
