@@ -5,7 +5,8 @@ microseconds of Python on each (a record object, a dozen small buffer writes). T
 appends each message record to one buffer with one ``struct.pack`` and keeps the same indexes,
 statistics and summary, so its output is byte for byte what ``mcap.writer.Writer(stream,
 compression=CompressionType.ZSTD)`` writes for the same calls, with the chunks compressed at
-ZSTD's level :data:`LEVEL` (the library: 3; tests/logs/test_mcap_writer.py checks both). It covers what the run logs use: schemas, channels without metadata, messages.
+ZSTD's level :data:`LEVEL` (the library: 3; tests/logs/test_mcap_writer.py checks both). It
+covers what the run logs use: schemas, channels without metadata, messages.
 """
 
 from __future__ import annotations
