@@ -435,7 +435,7 @@ class RunLogWriter:
                 or t < 0
             ):
                 raise LogError(f"{topic}: 'time' must be non-negative seconds, not {t!r}")
-        ns = int(round(t * 1e9))
+        ns = _ns(t)
         if ns < self._last_ns:
             raise LogError(
                 f"{topic}: time {t} s at step {k} is before the previous message "
