@@ -22,9 +22,18 @@ from typing import Any
 
 from avtest.atomic import temporary_path
 
-__all__ = ["DiskCache", "cache_dir", "source_version"]
+__all__ = ["DiskCache", "cache_dir", "remember", "source_version"]
 
 OFF = ("off", "0", "none", "")
+
+
+def remember(memo: dict, key: Any, value: Any, most: int) -> Any:
+    """Keep *value* under *key* in an in-process *memo* of at most *most* entries (the oldest
+    dropped first); the value. The memory beside the disk: a process's repeated questions."""
+    if len(memo) >= most and key not in memo:
+        memo.pop(next(iter(memo)))
+    memo[key] = value
+    return value
 
 
 def cache_dir() -> Path | None:

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from avtest.contracts.arena import Arena, Enum
-from avtest.diskcache import DiskCache
+from avtest.diskcache import DiskCache, remember
 
 
 def _arena(dynamics: tuple[str, ...] = ()) -> Arena:
@@ -62,3 +62,12 @@ def test_the_cache_can_be_off(tmp_path, monkeypatch):
     cache.put(cache.key(["q"]), [1, 2])
     assert cache.get(cache.key(["q"])) == [1, 2]
     assert cache.key(["q"]) != DiskCache("satisfiable", "w").key(["q"])
+
+
+def test_remember_keeps_at_most_its_size_dropping_the_oldest():
+    memo: dict = {}
+    for i in range(5):
+        assert remember(memo, i, str(i), 3) == str(i)
+    assert memo == {2: "2", 3: "3", 4: "4"}
+    remember(memo, 3, "three", 3)  # a key it has is replaced, nothing dropped
+    assert memo == {2: "2", 3: "three", 4: "4"}

@@ -362,7 +362,7 @@ def tester_plan(g: Geometry, objective: str, preferred: str) -> dict:
     every run of a campaign is its own process, and synthesizing took most of a pedestrian
     run's time (0.3 of 0.45 s); and in memory for the process's next runs (a dict not to
     change)."""
-    from avtest.diskcache import cache_dir
+    from avtest.diskcache import cache_dir, remember
 
     folder = cache_dir()
     if folder is None:  # the cache is off: synthesized afresh
@@ -370,10 +370,7 @@ def tester_plan(g: Geometry, objective: str, preferred: str) -> dict:
     asked = (str(folder), repr(g), objective, preferred)
     plan = _PLANS.get(asked)
     if plan is None:
-        plan = _stored_plan(g, objective, preferred)
-        if len(_PLANS) >= MAX_PLANS:
-            _PLANS.pop(next(iter(_PLANS)))
-        _PLANS[asked] = plan
+        plan = remember(_PLANS, asked, _stored_plan(g, objective, preferred), MAX_PLANS)
     return plan
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from avtest.diskcache import remember
 from avtest.errors import SimulationError
 
 __all__ = [
@@ -115,11 +116,7 @@ class RoadNetwork:
                 stat = None
             if stat is not None and (stat.st_size, stat.st_mtime_ns) == opened.key[1:]:
                 return opened
-        opened = cls._open(network)
-        if len(_OPENED_AS) >= 64:
-            _OPENED_AS.pop(next(iter(_OPENED_AS)))
-        _OPENED_AS[given] = opened
-        return opened
+        return remember(_OPENED_AS, given, cls._open(network), 64)
 
     @classmethod
     def _open(cls, network: str | Path) -> RoadNetwork:
@@ -138,9 +135,7 @@ class RoadNetwork:
                 raise SimulationError(
                     f"network {path}: not a readable SUMO network ({e})"
                 ) from None
-            if len(_OPENED) >= 8:
-                _OPENED.pop(next(iter(_OPENED)))
-            opened = _OPENED[key] = cls(path, net, key)
+            opened = remember(_OPENED, key, cls(path, net, key), 8)
         return opened
 
     # --- what the finders ask ------------------------------------------------------------------
